@@ -1,0 +1,44 @@
+"""The ``sgoce`` command: a thin dispatcher to the subcommands' own modules.
+
+Each subcommand lives in the package that owns it and exposes ``main(argv) -> int``;
+modules are imported lazily so that, e.g., the coordinator runs without MuJoCo.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS: dict[str, tuple[str, str]] = {
+    "demo": ("sgoce_dist.demo", "evolve tripod oscillations without physics (no simulator)"),
+    "evolve": ("sgoce_dist.coordinator.cli_evolve", "run an experiment (coordinator + local workers)"),
+    "worker": ("sgoce_dist.worker.cli", "run a stateless evaluation worker"),
+    "resume": ("sgoce_dist.coordinator.cli_resume", "continue a run from its MCAP log"),
+    "inspect": ("sgoce_dist.coordinator.cli_inspect", "summarise an MCAP run log"),
+    "replay": ("sgoce_dist.coordinator.cli_replay", "re-simulate a logged evaluation"),
+    "export": ("sgoce_dist.coordinator.cli_export", "export a logged genome, network and figures"),
+}
+
+
+def _usage() -> str:
+    lines = ["usage: sgoce COMMAND [ARGS...]", "", "commands:"]
+    lines += [f"  {name:<9} {help_}" for name, (_, help_) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sgoce`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f"sgoce: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    module = importlib.import_module(COMMANDS[name][0])
+    return int(module.main(rest) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
