@@ -1,0 +1,161 @@
+"""Physics-free demonstration fitness: does a network generate a tripod rhythm?
+
+The network (18 motoneurons ``PS.<leg>``, ``RS.<leg>``, ``UP.<leg>`` for the legs
+``L1 L2 L3 R1 R2 R3``) is run open loop, every sensory cell held at ``input_value``, for
+``steps`` control steps of ``dt``; the first ``transient`` steps are discarded. On the
+remaining window, per motor ``i``: ``std_i`` and ``cycles_i`` (upward crossings of
+``mean_i + HYST`` after having been below ``mean_i - HYST``, so noise of amplitude
+< ``HYST`` counts no cycles), and the amplitude gate ``a_i = min(1, std_i / STD_REF)``.
+
+Terms, each in ``[0, 1]``:
+
+- ``oscillation``: mean of ``a_i`` over the 18 motors (partial credit for any variance);
+- ``rhythm``: mean of ``min(1, cycles_i / CYCLES_REF)``;
+- ``in_phase``: over the 6 UP pairs inside a tripod (A = L1 R2 L3, B = R1 L2 R3),
+  mean of ``g_ij (1 + r_ij) / 2`` with ``r`` the Pearson correlation (0 for a constant
+  signal) and ``g_ij = sqrt(a_i a_j)``;
+- ``anti_phase``: the same with ``(1 - r_ij) / 2`` over the 9 UP pairs across tripods;
+- ``ps_rs``: the same with ``(1 - r)/2`` over the 6 (PS, RS) pairs of a leg.
+
+``total`` = mean of the five terms, in ``[0, 1]``; a silent network scores 0, a network
+whose motors wander or oscillate incoherently scores in between. Diagnostics (not in the
+total): ``corr_within``, ``corr_between``, ``corr_ps_rs`` (raw mean correlations),
+``min_std`` and ``min_cycles``. ``success`` is 1.0 iff every motor has
+``std >= SUCCESS_STD`` and ``cycles >= CYCLES_REF``, ``corr_within >= 0.8``,
+``corr_between <= -0.8`` and ``corr_ps_rs <= -0.8`` (else 0.0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sgoce_dist.core.ctrnn import CTRNN
+from sgoce_dist.core.network import NetworkSpec
+
+LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
+TRIPOD_A = ("L1", "R2", "L3")
+TRIPOD_B = ("R1", "L2", "R3")
+MOTOR_NAMES = tuple(f"{m}.{leg}" for leg in LEGS for m in ("PS", "RS", "UP"))
+
+
+@dataclass(frozen=True)
+class OscillationConfig:
+    """Constants of the score (all in output units, outputs are in ``[0, 1]``)."""
+
+    std_ref: float = 0.1        # std giving full amplitude credit (~ 0.28 peak-to-peak sine)
+    success_std: float = 0.07   # per-motor std required for success (~ 0.2 peak-to-peak sine)
+    hyst: float = 0.05          # hysteresis half-width of the cycle counter
+    cycles_ref: float = 3.0     # cycles in the window giving full rhythm credit
+    success_corr: float = 0.8   # |mean correlation| required for success
+
+
+DEFAULT_CONFIG = OscillationConfig()
+
+
+def count_cycles(x: np.ndarray, hyst: float) -> np.ndarray:
+    """Per column of ``x`` (T, M): upward crossings of ``mean + hyst`` coming from below
+    ``mean - hyst`` (vectorised hysteresis counter)."""
+    mu = x.mean(axis=0)
+    label = np.where(x > mu + hyst, 1, 0) - np.where(x < mu - hyst, 1, 0)
+    t = np.arange(x.shape[0])[:, None]
+    last = np.maximum.accumulate(np.where(label != 0, t, 0), axis=0)
+    filled = np.take_along_axis(label, last, axis=0)
+    return np.sum((filled[1:] == 1) & (filled[:-1] == -1), axis=0)
+
+
+def _corr(x: np.ndarray) -> np.ndarray:
+    """Pearson correlation matrix of the columns; 0 where a column is constant."""
+    d = x - x.mean(axis=0)
+    norm = np.sqrt(np.sum(d * d, axis=0))
+    ok = norm > 1e-12
+    d = np.where(ok, d / np.where(ok, norm, 1.0), 0.0)
+    return np.clip(d.T @ d, -1.0, 1.0)
+
+
+def _pairs(cols: dict[str, int], a: list[str], b: list[str], same: bool) -> tuple:
+    ia, ib = [], []
+    for i, u in enumerate(a):
+        for v in (a[i + 1:] if same else b):
+            ia.append(cols[u])
+            ib.append(cols[v])
+    return np.array(ia, dtype=np.int64), np.array(ib, dtype=np.int64)
+
+
+def score_motor_traces(traces: np.ndarray, names: tuple[str, ...],
+                       config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
+    """Score a window of motor outputs ``traces`` (T, n_motors) named by ``names``."""
+    cols = {n: i for i, n in enumerate(names)}
+    missing = [n for n in MOTOR_NAMES if n not in cols]
+    if missing:
+        raise ValueError(f"tripod_oscillation_fitness: motors missing: {missing}")
+    x = traces[:, [cols[n] for n in MOTOR_NAMES]]
+    cols = {n: i for i, n in enumerate(MOTOR_NAMES)}
+    std = x.std(axis=0)
+    amp = np.minimum(1.0, std / config.std_ref)
+    cycles = count_cycles(x, config.hyst)
+    r = _corr(x)
+
+    def up(legs: tuple[str, ...]) -> list[str]:
+        return [f"UP.{leg}" for leg in legs]
+
+    w_a = _pairs(cols, up(TRIPOD_A), [], True)
+    w_b = _pairs(cols, up(TRIPOD_B), [], True)
+    within = tuple(np.concatenate(p) for p in zip(w_a, w_b, strict=True))
+    between = _pairs(cols, up(TRIPOD_A), up(TRIPOD_B), False)
+    ps_rs = (np.array([cols[f"PS.{leg}"] for leg in LEGS]),
+             np.array([cols[f"RS.{leg}"] for leg in LEGS]))
+
+    def term(pairs: tuple, sign: float) -> tuple[float, float]:
+        i, j = pairs
+        rij = r[i, j]
+        gate = np.sqrt(amp[i] * amp[j])
+        return float(np.mean(gate * (1.0 + sign * rij) / 2.0)), float(np.mean(rij))
+
+    t_in, c_in = term(within, 1.0)
+    t_anti, c_between = term(between, -1.0)
+    t_psrs, c_psrs = term(ps_rs, -1.0)
+    terms = {
+        "oscillation": float(amp.mean()),
+        "rhythm": float(np.mean(np.minimum(1.0, cycles / config.cycles_ref))),
+        "in_phase": t_in,
+        "anti_phase": t_anti,
+        "ps_rs": t_psrs,
+    }
+    total = float(np.mean(list(terms.values())))
+    sc = config.success_corr
+    success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
+               and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
+    return {**terms, "total": total, "success": float(success),
+            "corr_within": c_in, "corr_between": c_between, "corr_ps_rs": c_psrs,
+            "min_std": float(std.min()), "min_cycles": float(cycles.min())}
+
+
+def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float = 0.05,
+                               transient: int = 200, noise: float = 0.0, seed: int = 0,
+                               input_value: float = 0.0,
+                               config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
+    """Run ``spec`` open loop and score its tripod rhythm (see the module docstring).
+
+    Args:
+        spec: a network with the 18 motors of :data:`MOTOR_NAMES` (any order, extra ok).
+        steps: control steps simulated (default 600 = 30 time units).
+        dt: control step in the unit of ``tau`` (default 0.05).
+        transient: initial steps discarded (default 200 = 10 time units).
+        noise: bias-noise half-width ``delta``; seed: its generator's seed.
+        input_value: constant value of every sensory cell.
+        config: score constants.
+
+    Returns:
+        Terms ``oscillation, rhythm, in_phase, anti_phase, ps_rs``, ``total`` (their mean,
+        in [0, 1]), ``success`` (1.0 / 0.0) and raw diagnostics.
+    """
+    if not 0 <= transient < steps - 1:
+        raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")
+    net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
+    inputs = np.full((1, net.max_inputs), float(input_value))
+    traces = np.zeros((steps, 1, net.max_motors))
+    for t in range(steps):
+        net.step(inputs, out=traces[t])
+    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, config)
