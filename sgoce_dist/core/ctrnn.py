@@ -12,7 +12,9 @@ input value, it has no dynamics.
 Exponential Euler, exact for a drive held constant over the step, hence stable for any
 ``tau > 0`` (even ``tau << dt``): with ``a_i = exp(-dt / tau_i)``,
 
-    m_i <- a_i * m_i + (1 - a_i) * s_i,      s_i = sum_j w_ij x_j.
+    m_i <- a_i * m_i + (1 - a_i) * s_i,      s_i = sum_j w_ij x_j
+
+(``1 - a_i`` is computed as ``-expm1(-dt / tau_i)``, accurate for ``tau >> dt``).
 
 Update order of one :meth:`CTRNN.step` (time ``t`` -> ``t + dt``):
 
@@ -56,16 +58,23 @@ def logistic(z: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
-def exp_euler_step(m: np.ndarray, decay: np.ndarray, drive: np.ndarray) -> np.ndarray:
-    """One exponential-Euler step in place: ``m = decay * m + (1 - decay) * drive``.
+def exp_euler_coefficients(tau: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(decay, gain) = (exp(-dt / tau), 1 - exp(-dt / tau))``, the gain via ``expm1``."""
+    r = -dt / np.asarray(tau, dtype=np.float64)
+    return np.exp(r), -np.expm1(r)
+
+
+def exp_euler_step(m: np.ndarray, decay: np.ndarray, gain: np.ndarray,
+                   drive: np.ndarray) -> np.ndarray:
+    """One exponential-Euler step in place: ``m = decay * m + gain * drive``.
 
     Args:
         m: potentials, updated in place and returned.
-        decay: ``exp(-dt / tau)``, same shape as ``m``.
-        drive: the connection sums ``s``; overwritten (scaled by ``1 - decay``).
+        decay, gain: from :func:`exp_euler_coefficients`, same shape as ``m``.
+        drive: the connection sums ``s`` (float64); overwritten with ``gain * drive``.
     """
     m *= decay
-    drive *= 1.0 - decay
+    drive *= gain
     m += drive
     return m
 
@@ -108,7 +117,7 @@ class CTRNN:
         self._total = total
         tau = np.concatenate([s.tau for s in specs] + [np.zeros(0)])
         self._bias = np.concatenate([s.bias for s in specs] + [np.zeros(0)])
-        self._decay = np.exp(-self.dt / tau)
+        self._decay, self._gain = exp_euler_coefficients(tau, self.dt)
 
         pre_g, post_g, w, in_idx, mot_g, mot_pos = [], [], [], [], [], []
         in_off = total
@@ -134,6 +143,7 @@ class CTRNN:
         self._x = self._src[:total]            # view: x lives inside the source vector
         self._inputs = self._src[total:]
         self._z = np.zeros(total)
+        self._zeros = np.zeros(total)
         self._contrib = np.zeros(self._w.size)
         self._motor_buf = np.zeros(self._mot_g.size)
         self._noise_buf = np.zeros((NOISE_BLOCK, total)) if self.noise > 0 else None
@@ -177,8 +187,12 @@ class CTRNN:
         np.take(inputs, self._in_idx, out=self._inputs)
         np.take(self._src, self._pre, out=self._contrib)
         self._contrib *= self._w
-        drive = np.bincount(self._post, weights=self._contrib, minlength=self._total)
-        exp_euler_step(self._m, self._decay, drive)
+        if self._w.size:
+            drive = np.bincount(self._post, weights=self._contrib, minlength=self._total)
+        else:
+            drive = self._zeros
+            drive[:] = 0.0
+        exp_euler_step(self._m, self._decay, self._gain, drive)
         if self._noise_buf is not None:
             if self._noise_row == NOISE_BLOCK:
                 self._refill_noise()
