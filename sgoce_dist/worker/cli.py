@@ -1,0 +1,61 @@
+"""``sgoce worker --connect ENDPOINT [--slots K] [--run RUN]``: a stateless evaluation worker."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import signal
+import sys
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sgoce worker", description=__doc__)
+    p.add_argument("--connect", action="append", default=[],
+                   help="Zenoh endpoint of a coordinator or router (repeatable), "
+                        "e.g. tcp/127.0.0.1:7447 or tls/host:7447")
+    p.add_argument("--listen", action="append", default=None,
+                   help="also listen on this endpoint (default: none)")
+    p.add_argument("--slots", type=int, default=1, help="evaluations run concurrently")
+    p.add_argument("--run", default="default", help="run namespace (key prefix sgoce/<run>)")
+    p.add_argument("--id", dest="wid", default=None, help="worker id (default w-<host>-<pid>)")
+    p.add_argument("--kind", default="sim", help="worker kind announced in liveliness")
+    p.add_argument("--pool", choices=["auto", "inline", "thread", "process"], default="auto",
+                   help="how slots run evaluations (auto: processes for CPU-bound kinds)")
+    p.add_argument("--lease-ms", type=int, default=None,
+                   help="Zenoh transport lease (a hung peer is detected after it)")
+    p.add_argument("--zenoh-config", default=None,
+                   help="json5 Zenoh config file (auth, TLS...) applied before the flags")
+    p.add_argument("--zenoh-set", action="append", default=[], metavar="PATH=JSON",
+                   help="extra Zenoh config value, e.g. transport/auth/usrpwd/user='\"w\"'")
+    p.add_argument("--parent-pid", type=int, default=None,
+                   help="exit when this parent process is gone (embedded mode)")
+    p.add_argument("--log-level", default="INFO")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    from .node import Worker
+
+    extra = {}
+    for kv in args.zenoh_set:
+        k, _, v = kv.partition("=")
+        extra[k] = json.loads(v)
+    w = Worker(run=args.run, connect=args.connect or None, listen=args.listen, slots=args.slots,
+               wid=args.wid, kind=args.kind, pool=args.pool, lease_ms=args.lease_ms,
+               zenoh_config_file=args.zenoh_config, zenoh_extra=extra,
+               parent_pid=args.parent_pid)
+
+    def stop(signum, frame):  # noqa: ARG001
+        w.stop_event.set()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    return w.serve()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

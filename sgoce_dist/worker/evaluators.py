@@ -1,0 +1,155 @@
+"""Evaluators a worker can run, selected by ``experiment["evaluator"]["kind"]``.
+
+``make_evaluator(experiment)`` returns ``f(genome, seed) -> dict`` with keys ``fitness``
+(float), ``terms`` (dict name -> float), ``failed`` (bool), ``reason`` (str). ``genome``
+is a :class:`~sgoce_dist.core.tree.Genome` or its wire form.
+
+Kinds:
+- ``null``: instant; fitness is a deterministic function of the genome's canonical wire
+  bytes and the seed (for benchmarks and tests). Options: ``nan_fraction`` (that fraction
+  of evaluations, chosen deterministically, return NaN as a diverging simulation would),
+  ``fail_fraction`` (raise an exception).
+- ``sleep``: like ``null`` but takes ``seconds`` of wall-clock time (simulated remote
+  workers); releases the GIL.
+- ``cpu``: like ``null`` but burns ``iterations`` of pure-Python arithmetic (holds the GIL;
+  for scaling benchmarks).
+- ``sim``: ``sgoce_dist.sim.runner.evaluate_genome(experiment, genome, seed)``.
+- ``oscillation``: ``sgoce_dist.core.runner.evaluate_genome(experiment, genome, seed)``.
+
+A non-finite fitness or term from any evaluator becomes ``failed=True`` with reason
+``"non-finite fitness"`` (fitness ``-inf``), and an exception becomes ``failed=True`` with
+the exception text: the evaluation is reported, never lost, never a crash.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import math
+import struct
+import time
+from collections.abc import Callable
+from typing import Any
+
+from ..protocol import canonical_packb
+
+Evaluator = Callable[[Any, int], dict]
+
+#: evaluator kinds that do CPU work in Python (threads would serialise on the GIL)
+CPU_KINDS = {"sim", "oscillation", "cpu"}
+
+
+def _wire(genome: Any) -> Any:
+    return genome.to_wire() if hasattr(genome, "to_wire") else genome
+
+
+def _genome_obj(genome: Any) -> Any:
+    if hasattr(genome, "to_wire"):
+        return genome
+    from ..core.tree import Genome
+
+    return Genome.from_wire(genome)
+
+
+def _unit(genome: Any, seed: int, salt: bytes = b"") -> float:
+    """A deterministic number in [0, 1) from the genome's wire bytes and the seed."""
+    h = hashlib.sha256(canonical_packb(_wire(genome)) + struct.pack("<Q", seed & (2**64 - 1))
+                       + salt).digest()
+    return int.from_bytes(h[:8], "little") / 2**64
+
+
+def _null_like(opts: dict, work: Callable[[], None] | None) -> Evaluator:
+    nan_fraction = float(opts.get("nan_fraction", 0.0))
+    fail_fraction = float(opts.get("fail_fraction", 0.0))
+
+    def evaluate(genome: Any, seed: int) -> dict:
+        if work is not None:
+            work()
+        u = _unit(genome, seed)
+        if fail_fraction and _unit(genome, seed, b"fail") < fail_fraction:
+            raise RuntimeError("null evaluator: injected failure")
+        if nan_fraction and _unit(genome, seed, b"nan") < nan_fraction:
+            return {"fitness": math.nan, "terms": {"u": math.nan}, "failed": False, "reason": ""}
+        return {"fitness": u, "terms": {"u": u}, "failed": False, "reason": ""}
+
+    return evaluate
+
+
+def _runner(module: str, experiment: dict) -> Evaluator:
+    mod = importlib.import_module(module)  # lazily: the sim needs MuJoCo
+
+    def evaluate(genome: Any, seed: int) -> dict:
+        r = mod.evaluate_genome(experiment, _genome_obj(genome), seed)
+        if isinstance(r, dict):
+            return r
+        return {"fitness": float(r.fitness), "terms": dict(r.terms),
+                "failed": bool(getattr(r, "failed", False)), "reason": str(getattr(r, "reason", ""))}
+
+    return evaluate
+
+
+def make_evaluator(experiment: dict) -> Evaluator:
+    """Build the evaluator the experiment names (see module docstring)."""
+    opts = dict(experiment.get("evaluator", {}) or {})
+    kind = opts.get("kind", "sim")
+    if kind == "null":
+        raw = _null_like(opts, None)
+    elif kind == "sleep":
+        seconds = float(opts.get("seconds", 0.01))
+        raw = _null_like(opts, lambda: time.sleep(seconds))
+    elif kind == "cpu":
+        iterations = int(opts.get("iterations", 200_000))
+
+        def burn() -> None:
+            x = 0
+            for i in range(iterations):
+                x = (x * 31 + i) & 0xFFFFFFFF
+
+        raw = _null_like(opts, burn)
+    elif kind == "sim":
+        raw = _runner("sgoce_dist.sim.runner", experiment)
+    elif kind == "oscillation":
+        raw = _runner("sgoce_dist.core.runner", experiment)
+    else:
+        raise ValueError(f"unknown evaluator kind {kind!r} (null, sleep, cpu, sim, oscillation)")
+    return safe(raw)
+
+
+def safe(raw: Evaluator) -> Evaluator:
+    """Wrap an evaluator: exceptions and non-finite numbers become failed results."""
+
+    def evaluate(genome: Any, seed: int) -> dict:
+        try:
+            r = raw(genome, seed)
+            fitness = float(r["fitness"])
+            terms = {str(k): float(v) for k, v in dict(r.get("terms", {})).items()}
+            failed = bool(r.get("failed", False))
+            reason = str(r.get("reason", ""))[:1000]
+        except Exception as e:  # the evaluation fails, the worker does not
+            return {"fitness": -math.inf, "terms": {}, "failed": True,
+                    "reason": f"{type(e).__name__}: {e}"[:1000]}
+        if failed:
+            return {"fitness": -math.inf, "terms": {k: v for k, v in terms.items()
+                                                    if math.isfinite(v)},
+                    "failed": True, "reason": reason or "failed"}
+        if not math.isfinite(fitness) or not all(math.isfinite(v) for v in terms.values()):
+            return {"fitness": -math.inf, "terms": {k: v for k, v in terms.items()
+                                                    if math.isfinite(v)},
+                    "failed": True, "reason": "non-finite fitness"}
+        return {"fitness": fitness, "terms": terms, "failed": False, "reason": ""}
+
+    return evaluate
+
+
+# ---------------------------------------------------------------- process-pool entry point
+_POOL_CACHE: dict[str, Evaluator] = {}
+
+
+def pool_evaluate(config_hash: str, experiment: dict, genome: Any, seed: int) -> tuple:
+    """Run in a spawned pool process: evaluate and time one genome."""
+    ev = _POOL_CACHE.get(config_hash)
+    if ev is None:
+        ev = _POOL_CACHE[config_hash] = make_evaluator(experiment)
+    t0 = time.time()
+    r = ev(genome, seed)
+    return r, t0, time.time()

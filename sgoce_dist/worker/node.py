@@ -1,0 +1,247 @@
+"""The stateless evaluation worker.
+
+A worker subscribes to ``sgoce/<run>/worker/<wid>/eval``, then declares its liveliness
+token (``alive/worker/<wid>/<kind>/<slots>/<version>``), so a coordinator that sees the
+token can already reach it. Each request message carries one or more evaluations
+(``items``) and names the experiment config by content hash; a config not yet cached is
+fetched once from ``sgoce/<run>/config/<hash>`` and its hash checked. Results are sent,
+batched, to ``sgoce/<run>/results/<coord>`` with eval id, attempt, worker id and timings.
+
+Zenoh callbacks only enqueue bytes; decoding, config fetches and dispatch happen in the
+worker's main loop; evaluations run inline (``null`` evaluator), in threads (``sleep``,
+or evaluators that release the GIL) or in a spawned process pool (CPU-bound kinds).
+Malformed messages are counted and logged (``RejectionCounter``), never fatal.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import queue
+import socket
+import threading
+import time
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from typing import Any
+
+from .. import protocol as P
+from .evaluators import CPU_KINDS, make_evaluator, pool_evaluate
+
+log = logging.getLogger("sgoce.worker")
+
+
+def default_worker_id() -> str:
+    host = "".join(c if c.isalnum() or c in "-_." else "-" for c in socket.gethostname())[:40]
+    return f"w-{host}-{os.getpid()}"
+
+
+class Worker:
+    def __init__(self, *, run: str = "default", connect: list[str] | None = None,
+                 listen: list[str] | None = None, slots: int = 1, wid: str | None = None,
+                 kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
+                 zenoh_config_file: str | None = None, zenoh_extra: dict | None = None,
+                 parent_pid: int | None = None, config_timeout_s: float = 5.0):
+        self.run = P.check_id(run, "run")
+        self.wid = P.check_id(wid or default_worker_id(), "worker id")
+        self.kind = P.check_id(kind, "kind")
+        self.slots = max(1, int(slots))
+        self.pool_mode = pool
+        self.connect, self.listen = connect, listen
+        self.lease_ms = lease_ms
+        self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
+        self.parent_pid = parent_pid
+        self.config_timeout_s = config_timeout_s
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.outbox: queue.SimpleQueue = queue.SimpleQueue()  # (coord, kind, item)
+        self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
+        self.configs: dict[str, dict] = {}
+        self.evaluators: dict[str, Any] = {}
+        self.executors: dict[str, Executor] = {}
+        self.stop_event = threading.Event()
+        self.n_done = 0
+        self._session = None
+
+    # -------------------------------------------------------------- zenoh plumbing
+    def _on_request(self, sample: Any) -> None:
+        try:
+            self.inbox.put(bytes(sample.payload.to_bytes()))
+        except Exception as e:  # never let an exception escape into Zenoh's thread
+            self.rejections.add(P.Rejection("malformed", f"unreadable sample: {e}"))
+
+    def _fetch_config(self, h: str) -> dict | None:
+        key = P.key_config(self.run, h)
+        try:
+            replies = self._session.get(key, timeout=self.config_timeout_s)
+            for reply in replies:
+                if reply.ok is None:
+                    continue
+                msg = P.decode(reply.ok.payload.to_bytes(), "config")
+                if not msg:
+                    self.rejections.add(msg, key)
+                    continue
+                if msg["hash"] != h:
+                    self.rejections.add(P.Rejection("hash_mismatch", f"asked {h}, got {msg['hash']}"))
+                    continue
+                return msg["experiment"]
+        except Exception as e:
+            log.warning("worker %s: config %s fetch failed: %s", self.wid, h[:12], e)
+        return None
+
+    def _executor_for(self, h: str, experiment: dict) -> Executor | None:
+        """None = evaluate inline in the main loop (instant evaluators)."""
+        ekind = (experiment.get("evaluator") or {}).get("kind", "sim")
+        mode = self.pool_mode
+        if mode == "auto":
+            if ekind == "null":
+                return None
+            mode = "process" if (ekind in CPU_KINDS and self.slots > 1) else "thread"
+        if mode == "inline":
+            return None
+        key = f"{mode}"
+        ex = self.executors.get(key)
+        if ex is None:
+            if mode == "process":
+                ex = ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
+            else:
+                ex = ThreadPoolExecutor(self.slots, thread_name_prefix="eval")
+            self.executors[key] = ex
+        return ex
+
+    # -------------------------------------------------------------- request handling
+    def _handle(self, data: bytes) -> None:
+        msg = P.decode(data, "eval_req", run=self.run)
+        if not msg:
+            self.rejections.add(msg, "request")
+            return
+        if msg["worker"] != self.wid:
+            self.rejections.add(P.Rejection("wrong_worker", f"addressed to {msg['worker']}"))
+            return
+        t_recv = time.time()
+        coord, h = msg["coord"], msg["config"]
+        exp = self.configs.get(h)
+        if exp is None:
+            exp = self._fetch_config(h)
+            if exp is None:
+                self._nack(coord, msg["items"], f"config {h[:12]} unavailable")
+                return
+            self.configs[h] = exp
+        ev = self.evaluators.get(h)
+        if ev is None:
+            try:
+                ev = self.evaluators[h] = make_evaluator(exp)
+            except Exception as e:
+                self._nack(coord, msg["items"], f"cannot build evaluator: {e}"[:500])
+                return
+        ex = self._executor_for(h, exp)
+        for it in msg["items"]:
+            eid, att, seed, genome = it["eval_id"], it["attempt"], it["seed"], it["genome"]
+            if ex is None:
+                t0 = time.time()
+                r = ev(genome, seed)
+                self._emit(coord, eid, att, r, t_recv, t0, time.time())
+            elif isinstance(ex, ProcessPoolExecutor):
+                fut = ex.submit(pool_evaluate, h, exp, genome, seed)
+                fut.add_done_callback(self._pool_done(coord, eid, att, t_recv))
+            else:
+                fut = ex.submit(self._timed, ev, genome, seed)
+                fut.add_done_callback(self._pool_done(coord, eid, att, t_recv))
+
+    @staticmethod
+    def _timed(ev: Any, genome: Any, seed: int) -> tuple:
+        t0 = time.time()
+        r = ev(genome, seed)
+        return r, t0, time.time()
+
+    def _pool_done(self, coord: str, eid: int, att: int, t_recv: float):
+        def cb(fut: Future) -> None:
+            try:
+                r, t0, t1 = fut.result()
+            except Exception as e:  # a crashed pool process: report, coordinator decides
+                self.outbox.put((coord, "nack", {"eval_id": eid, "attempt": att,
+                                                 "reason": f"pool error: {e}"[:500]}))
+                return
+            self._emit(coord, eid, att, r, t_recv, t0, t1)
+        return cb
+
+    def _emit(self, coord: str, eid: int, att: int, r: dict, t_recv: float, t0: float,
+              t1: float) -> None:
+        self.outbox.put((coord, "res", {
+            "eval_id": eid, "attempt": att, "fitness": r["fitness"], "terms": r["terms"],
+            "failed": r["failed"], "reason": r["reason"],
+            "t_recv": t_recv, "t_start": t0, "t_end": t1}))
+
+    def _nack(self, coord: str, items: list[dict], reason: str) -> None:
+        log.warning("worker %s: nack %d evaluations: %s", self.wid, len(items), reason)
+        for it in items:
+            self.outbox.put((coord, "nack", {"eval_id": it["eval_id"], "attempt": it["attempt"],
+                                             "reason": reason}))
+
+    def _flush(self) -> None:
+        batches: dict[tuple[str, str], list[dict]] = {}
+        while True:
+            try:
+                coord, k, item = self.outbox.get_nowait()
+            except queue.Empty:
+                break
+            batches.setdefault((coord, k), []).append(item)
+        for (coord, k), items in batches.items():
+            for i in range(0, len(items), P.MAX_ITEMS):
+                chunk = items[i:i + P.MAX_ITEMS]
+                if k == "res":
+                    self.n_done += len(chunk)
+                    m = P.make_eval_result(self.run, coord, self.wid, chunk)
+                else:
+                    m = P.make_eval_nack(self.run, coord, self.wid, chunk)
+                try:
+                    self._session.put(P.key_results(self.run, coord), P.pack(m))
+                except Exception as e:
+                    log.warning("worker %s: cannot send results: %s", self.wid, e)
+
+    # -------------------------------------------------------------- main loop
+    def serve(self) -> int:
+        import zenoh
+
+        cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
+                             config_file=self.zcfg_file, extra=self.zextra)
+        with zenoh.open(cfg) as session:
+            self._session = session
+            sub = session.declare_subscriber(P.key_worker_eval(self.run, self.wid),
+                                             self._on_request)
+            token = session.liveliness().declare_token(
+                P.key_alive_worker(self.run, self.wid, self.kind, self.slots))
+            log.info("worker %s ready (run %s, kind %s, %d slots, protocol %d.%d)", self.wid,
+                     self.run, self.kind, self.slots, P.PROTOCOL_MAJOR, P.PROTOCOL_MINOR)
+            last_parent_check = time.monotonic()
+            try:
+                while not self.stop_event.is_set():
+                    try:
+                        data = self.inbox.get(timeout=0.005)
+                    except queue.Empty:
+                        data = None
+                    if data is not None:
+                        self._handle(data)
+                        # drain what else is queued before flushing: natural batching
+                        for _ in range(256):
+                            try:
+                                self._handle(self.inbox.get_nowait())
+                            except queue.Empty:
+                                break
+                    self._flush()
+                    now = time.monotonic()
+                    if self.parent_pid and now - last_parent_check > 0.5:
+                        last_parent_check = now
+                        if os.getppid() != self.parent_pid:
+                            log.warning("worker %s: parent %d gone, exiting", self.wid,
+                                        self.parent_pid)
+                            break
+            finally:
+                for ex in self.executors.values():
+                    ex.shutdown(wait=False, cancel_futures=True)
+                self._flush()
+                token.undeclare()
+                sub.undeclare()
+                self._session = None
+        log.info("worker %s stopped after %d evaluations; rejections: %s", self.wid,
+                 self.n_done, self.rejections.as_dict())
+        return 0
