@@ -2,27 +2,31 @@
 
 The network (18 motoneurons ``PS.<leg>``, ``RS.<leg>``, ``UP.<leg>`` for the legs
 ``L1 L2 L3 R1 R2 R3``) is run open loop, every sensory cell held at ``input_value``, for
-``steps`` control steps of ``dt``; the first ``transient`` steps are discarded. On the
-remaining window, per motor ``i``: ``std_i`` and ``cycles_i`` (upward crossings of
-``mean_i + HYST`` after having been below ``mean_i - HYST``, so noise of amplitude
-< ``HYST`` counts no cycles), and the amplitude gate ``a_i = min(1, std_i / STD_REF)``.
+``steps`` control steps of ``dt`` (defaults: 600 steps of 0.05 = 30 time units of tau);
+the first ``transient`` steps (200) are discarded. The remaining window is smoothed by a
+moving average of ``smooth`` time units (0.5), so that per-step bias noise does not pass
+for oscillation. Per motor ``i`` of the smoothed window: ``std_i``, ``cycles_i`` (half the
+number of swings between the bands above ``mean_i + hyst`` and below ``mean_i - hyst``)
+and the amplitude gate ``a_i = min(1, std_i / std_ref)``. Constants live in
+:class:`OscillationConfig` (``std_ref`` 0.1, ``hyst`` 0.05, ``cycles_ref`` 3).
 
-Terms, each in ``[0, 1]``:
+Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a constant signal)
+and ``g_ij = sqrt(a_i a_j)``:
 
 - ``oscillation``: mean of ``a_i`` over the 18 motors (partial credit for any variance);
-- ``rhythm``: mean of ``min(1, cycles_i / CYCLES_REF)``;
-- ``in_phase``: over the 6 UP pairs inside a tripod (A = L1 R2 L3, B = R1 L2 R3),
-  mean of ``g_ij (1 + r_ij) / 2`` with ``r`` the Pearson correlation (0 for a constant
-  signal) and ``g_ij = sqrt(a_i a_j)``;
-- ``anti_phase``: the same with ``(1 - r_ij) / 2`` over the 9 UP pairs across tripods;
-- ``ps_rs``: the same with ``(1 - r)/2`` over the 6 (PS, RS) pairs of a leg.
+- ``rhythm``: mean of ``min(1, cycles_i / cycles_ref)``;
+- ``in_phase``: mean of ``g_ij clip(r_ij, 0, 1)`` over the 6 UP pairs inside a tripod
+  (A = L1 R2 L3, B = R1 L2 R3);
+- ``anti_phase``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 9 UP pairs across tripods;
+- ``ps_rs``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 6 (PS, RS) pairs of a leg.
 
-``total`` = mean of the five terms, in ``[0, 1]``; a silent network scores 0, a network
-whose motors wander or oscillate incoherently scores in between. Diagnostics (not in the
-total): ``corr_within``, ``corr_between``, ``corr_ps_rs`` (raw mean correlations),
-``min_std`` and ``min_cycles``. ``success`` is 1.0 iff every motor has
-``std >= SUCCESS_STD`` and ``cycles >= CYCLES_REF``, ``corr_within >= 0.8``,
-``corr_between <= -0.8`` and ``corr_ps_rs <= -0.8`` (else 0.0).
+``total`` = mean of the five terms, in ``[0, 1]``: a silent network scores 0, a
+noise-jittered or incoherent one a little (variance, correct-sign correlations), a
+perfect tripod CPG 1. Diagnostics (not in the total): ``corr_within``, ``corr_between``,
+``corr_ps_rs`` (raw mean correlations of those pair sets), ``min_std``, ``min_cycles``.
+``success`` is 1.0 iff every motor has ``std >= success_std`` (0.07, ~0.2 peak-to-peak
+for a sine) and ``cycles >= cycles_ref``, and ``corr_within >= 0.8``,
+``corr_between <= -0.8`` and ``corr_ps_rs <= -0.8`` (``success_corr``); else 0.0.
 """
 
 from __future__ import annotations
@@ -48,6 +52,7 @@ class OscillationConfig:
     success_std: float = 0.07   # per-motor std required for success (~ 0.2 peak-to-peak sine)
     hyst: float = 0.05          # hysteresis half-width of the cycle counter
     cycles_ref: float = 3.0     # cycles in the window giving full rhythm credit
+    smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
 
 
@@ -55,14 +60,14 @@ DEFAULT_CONFIG = OscillationConfig()
 
 
 def count_cycles(x: np.ndarray, hyst: float) -> np.ndarray:
-    """Per column of ``x`` (T, M): upward crossings of ``mean + hyst`` coming from below
-    ``mean - hyst`` (vectorised hysteresis counter)."""
+    """Per column of ``x`` (T, M): cycles = half the number of swings between the bands
+    ``> mean + hyst`` and ``< mean - hyst`` (vectorised hysteresis counter, 0.5 steps)."""
     mu = x.mean(axis=0)
     label = np.where(x > mu + hyst, 1, 0) - np.where(x < mu - hyst, 1, 0)
     t = np.arange(x.shape[0])[:, None]
     last = np.maximum.accumulate(np.where(label != 0, t, 0), axis=0)
     filled = np.take_along_axis(label, last, axis=0)
-    return np.sum((filled[1:] == 1) & (filled[:-1] == -1), axis=0)
+    return 0.5 * np.sum((filled[1:] != filled[:-1]) & (filled[:-1] != 0), axis=0)
 
 
 def _corr(x: np.ndarray) -> np.ndarray:
@@ -83,14 +88,24 @@ def _pairs(cols: dict[str, int], a: list[str], b: list[str], same: bool) -> tupl
     return np.array(ia, dtype=np.int64), np.array(ib, dtype=np.int64)
 
 
-def score_motor_traces(traces: np.ndarray, names: tuple[str, ...],
+def moving_average(x: np.ndarray, k: int) -> np.ndarray:
+    """Moving average over ``k`` rows of ``x`` (T, M), 'valid' mode: (T - k + 1, M)."""
+    if k <= 1:
+        return x
+    c = np.cumsum(np.concatenate([np.zeros((1, x.shape[1])), x]), axis=0)
+    return (c[k:] - c[:-k]) / k
+
+
+def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
                        config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
-    """Score a window of motor outputs ``traces`` (T, n_motors) named by ``names``."""
+    """Score a window of motor outputs ``traces`` (T, n_motors) named by ``names``,
+    sampled every ``dt``."""
     cols = {n: i for i, n in enumerate(names)}
     missing = [n for n in MOTOR_NAMES if n not in cols]
     if missing:
         raise ValueError(f"tripod_oscillation_fitness: motors missing: {missing}")
-    x = traces[:, [cols[n] for n in MOTOR_NAMES]]
+    k = max(1, min(len(traces) // 2, round(config.smooth / dt)))
+    x = moving_average(traces[:, [cols[n] for n in MOTOR_NAMES]], k)
     cols = {n: i for i, n in enumerate(MOTOR_NAMES)}
     std = x.std(axis=0)
     amp = np.minimum(1.0, std / config.std_ref)
@@ -111,7 +126,7 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...],
         i, j = pairs
         rij = r[i, j]
         gate = np.sqrt(amp[i] * amp[j])
-        return float(np.mean(gate * (1.0 + sign * rij) / 2.0)), float(np.mean(rij))
+        return float(np.mean(gate * np.clip(sign * rij, 0.0, 1.0))), float(np.mean(rij))
 
     t_in, c_in = term(within, 1.0)
     t_anti, c_between = term(between, -1.0)
@@ -158,4 +173,4 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float
     traces = np.zeros((steps, 1, net.max_motors))
     for t in range(steps):
         net.step(inputs, out=traces[t])
-    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, config)
+    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, dt, config)

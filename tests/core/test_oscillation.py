@@ -1,0 +1,108 @@
+"""Tests of the physics-free tripod oscillation fitness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sgoce_dist.core.network import NetworkSpec
+from sgoce_dist.core.oscillation import (
+    MOTOR_NAMES,
+    TRIPOD_A,
+    count_cycles,
+    tripod_oscillation_fitness,
+)
+
+TERMS = ("oscillation", "rhythm", "in_phase", "anti_phase", "ps_rs")
+
+
+def half_centre_cpg(tripods: bool = True, order: list[int] | None = None) -> NetworkSpec:
+    """Half-centre oscillator: neurons A, B (self-excitation, cross inhibition), each with a
+    slow adaptation neuron (SA, SB) that it excites and that inhibits it; every motoneuron is
+    driven by +6 (A - B) or +6 (B - A). With ``tripods``: UP and RS of tripod A and PS of
+    tripod B follow A, the rest follow B; without, every motor follows A (all in phase)."""
+    fast, slow = 0.25, 0.25 * 8.19
+    tau = [fast, fast, slow, slow]
+    bias = [-0.78, -0.79, -5.62, -5.62]  # tiny asymmetry breaks the A/B tie
+    conns = [(0, 0, 4.04), (1, 1, 4.04), (1, 0, -1.9), (0, 1, -1.9),
+             (2, 0, -7.41), (3, 1, -7.41), (0, 2, 9.22), (1, 3, 9.22)]
+    names = [MOTOR_NAMES[i] for i in (order or range(len(MOTOR_NAMES)))]
+    for name in names:
+        muscle, leg = name.split(".")
+        i = len(tau)
+        tau.append(fast)
+        bias.append(0.0)
+        on = 0 if not tripods or (leg in TRIPOD_A) == (muscle != "PS") else 1
+        conns += [(on, i, 6.0), (1 - on, i, -6.0)]
+    pre, post, w = zip(*conns, strict=True)
+    return NetworkSpec(tau=np.array(tau), bias=np.array(bias), pre=np.array(pre),
+                       post=np.array(post), weight=np.array(w), input_names=(),
+                       motor_names=tuple(names), motor_index=np.arange(4, 4 + len(names)))
+
+
+def silent(bias: float = 0.0, n_inputs: int = 0) -> NetworkSpec:
+    """18 unconnected motoneurons (what development gives when nothing grows)."""
+    return NetworkSpec(tau=np.ones(18), bias=np.full(18, bias), pre=np.zeros(0, np.int64),
+                       post=np.zeros(0, np.int64), weight=np.zeros(0),
+                       input_names=tuple(f"s{i}" for i in range(n_inputs)),
+                       motor_names=MOTOR_NAMES, motor_index=np.arange(18))
+
+
+def test_half_centre_cpg_scores_high():
+    f = tripod_oscillation_fitness(half_centre_cpg())
+    assert f["total"] > 0.99 and f["success"] == 1.0
+    assert f["corr_within"] > 0.99 and f["corr_between"] < -0.99 and f["corr_ps_rs"] < -0.99
+    assert f["min_cycles"] >= 3 and f["min_std"] > 0.3
+    assert f["total"] == pytest.approx(np.mean([f[t] for t in TERMS]))
+    noisy = tripod_oscillation_fitness(half_centre_cpg(), noise=0.3, seed=3)
+    assert noisy["total"] > 0.95 and noisy["success"] == 1.0
+
+
+def test_silent_network_scores_zero_and_noise_gives_gradient():
+    f = tripod_oscillation_fitness(silent(n_inputs=4), input_value=0.5)
+    assert f["total"] == 0.0 and f["success"] == 0.0
+    noisy = [tripod_oscillation_fitness(silent(b), noise=0.5, seed=1)["total"] for b in
+             (0.0, 2.0, 4.0)]
+    assert all(0.0 < t < 0.3 for t in noisy)
+    assert noisy[0] > noisy[1] > noisy[2]  # flatter logistic => less variance => lower
+
+
+def test_partial_credit_ordering():
+    in_phase = tripod_oscillation_fitness(half_centre_cpg(tripods=False))
+    assert in_phase["success"] == 0.0
+    assert in_phase["oscillation"] == 1.0 and in_phase["in_phase"] > 0.99
+    assert in_phase["anti_phase"] < 0.01 and in_phase["ps_rs"] < 0.01
+    tripod = tripod_oscillation_fitness(half_centre_cpg())
+    empty = tripod_oscillation_fitness(silent(), noise=0.5)
+    assert empty["total"] < in_phase["total"] < tripod["total"]
+    for f in (in_phase, tripod, empty):
+        assert all(0.0 <= f[t] <= 1.0 for t in (*TERMS, "total"))
+
+
+def test_motor_order_does_not_matter_and_is_deterministic():
+    order = list(np.random.default_rng(0).permutation(len(MOTOR_NAMES)))
+    a = tripod_oscillation_fitness(half_centre_cpg())
+    b = tripod_oscillation_fitness(half_centre_cpg(order=order))
+    assert a == pytest.approx(b, abs=1e-12)
+    c = tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=5)
+    assert c == tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=5)
+    assert c != tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=6)
+
+
+def test_missing_motors_and_bad_window_raise():
+    spec = half_centre_cpg()
+    short = NetworkSpec(tau=spec.tau, bias=spec.bias, pre=spec.pre, post=spec.post,
+                        weight=spec.weight, input_names=(), motor_names=spec.motor_names[:-1],
+                        motor_index=spec.motor_index[:-1])
+    with pytest.raises(ValueError, match="motors missing"):
+        tripod_oscillation_fitness(short)
+    with pytest.raises(ValueError):
+        tripod_oscillation_fitness(spec, steps=100, transient=100)
+
+
+def test_count_cycles_hysteresis():
+    t = np.linspace(0, 3, 300, endpoint=False)
+    sine = 0.5 + 0.3 * np.sin(2 * np.pi * t)
+    jitter = 0.5 + np.random.default_rng(0).uniform(-0.04, 0.04, 300)
+    counts = count_cycles(np.stack([sine, jitter, np.full(300, 0.2)], axis=1), hyst=0.05)
+    assert counts.tolist() == [2.5, 0.0, 0.0]
