@@ -23,7 +23,7 @@ Update order of one :meth:`CTRNN.step` (time ``t`` -> ``t + dt``):
    to this call;
 2. ``s = W x_src`` (connection sums, :func:`numpy.bincount` in connection order);
 3. ``m(t + dt) = a * m(t) + (1 - a) * s``;
-4. draw ``B(t + dt) = b + U(-delta, delta)`` (skipped when ``delta == 0``: ``B = b``);
+4. draw ``B(t + dt) = b + delta * (2u - 1)``, ``u ~ U[0, 1)`` (none when ``delta == 0``);
 5. ``x(t + dt) = sigma(m(t + dt) + B(t + dt))``; the motoneurons' ``x(t + dt)`` is returned.
 
 Initial state (after construction and :meth:`CTRNN.reset`): ``m = 0`` and
@@ -32,9 +32,10 @@ acts on the first returned motor output.
 
 Batching: all networks' neurons are flattened into one vector (network ``b`` at offset
 ``off_b``); every network has its own ``Generator(PCG64(seed_b))`` that pre-draws its bias
-noise in fixed blocks of :data:`NOISE_BLOCK` steps. Sums are accumulated by ``bincount``
-in connection order, element-wise operations are per element, so a network's trajectory
-is bit-identical alone or in any batch.
+noise in fixed blocks of :data:`NOISE_BLOCK` steps (``n_b * NOISE_BLOCK`` doubles
+``u`` by ``Generator.random``, step-major; ``B = b + delta * (2u - 1)``). Sums are
+accumulated by ``bincount`` in connection order, element-wise operations are per element,
+so a network's trajectory is bit-identical alone or in any batch.
 """
 
 from __future__ import annotations
@@ -147,6 +148,7 @@ class CTRNN:
         self._contrib = np.zeros(self._w.size)
         self._motor_buf = np.zeros(self._mot_g.size)
         self._noise_buf = np.zeros((NOISE_BLOCK, total)) if self.noise > 0 else None
+        self._scratch = np.zeros(NOISE_BLOCK * int(n.max(initial=0)) if self.noise > 0 else 0)
         self._noise_row = NOISE_BLOCK
         self._B = self._bias.copy()
         self._rngs: list[np.random.Generator] = []
@@ -162,10 +164,15 @@ class CTRNN:
         self._noise_row = NOISE_BLOCK
 
     def _refill_noise(self) -> None:
-        buf, d = self._noise_buf, self.noise
+        buf = self._noise_buf
         for b, rng in enumerate(self._rngs):
             lo, hi = int(self._off[b]), int(self._off[b + 1])
-            buf[:, lo:hi] = self._bias[lo:hi] + rng.uniform(-d, d, size=(NOISE_BLOCK, hi - lo))
+            u = self._scratch[:NOISE_BLOCK * (hi - lo)].reshape(NOISE_BLOCK, hi - lo)
+            rng.random(out=u)  # u in [0, 1), step-major, contiguous
+            buf[:, lo:hi] = u
+        buf *= 2.0
+        buf -= 1.0           # exact: v = 2u - 1 in [-1, 1)
+        buf *= self.noise    # |delta * v| <= delta after rounding
         self._noise_row = 0
 
     def step(self, inputs: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
@@ -196,7 +203,7 @@ class CTRNN:
         if self._noise_buf is not None:
             if self._noise_row == NOISE_BLOCK:
                 self._refill_noise()
-            self._B = self._noise_buf[self._noise_row]
+            np.add(self._bias, self._noise_buf[self._noise_row], out=self._B)
             self._noise_row += 1
         np.add(self._m, self._B, out=self._z)
         logistic(self._z, out=self._x)
