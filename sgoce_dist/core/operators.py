@@ -1,0 +1,346 @@
+"""Variation operators of the SGOCE evolutionary algorithm (paper §3.3, docs/ea.md).
+
+Pure functions of trees/genomes and an explicit :class:`numpy.random.Generator`; no
+global random state. Every operator returns a *new* tree that derives from the same
+grammar variable as its input (the property tests check this for every shipped grammar).
+
+* :func:`crossover` — compatible-subtree crossover: a uniformly random node ``i`` of
+  parent A among those whose grammar variable also labels some node of parent B, then a
+  uniformly random node ``j`` of B derived from the same variable whose subtree keeps the
+  offspring within ``max_nodes``; offspring = A with subtree ``i`` replaced by B's
+  subtree ``j``. If no ``j`` fits, another ``i`` is drawn (at most ``max_tries`` draws in
+  all); if none fits, A is returned unchanged (``crossover_info`` reports it).
+* :func:`subtree_mutation` — a uniformly random node's subtree is replaced by a tree
+  freshly generated from the node's variable by ``Grammar.generate`` with a node budget
+  that keeps the whole tree within ``max_nodes``.
+* :func:`parameter_mutation` — the number ``c`` of parameters to modify is drawn from
+  Binomial(n, p) (paper: n = 6, p = 0.5) and capped at the number ``m`` of real-valued
+  parameters of the evolved subprogram(s); ``c`` distinct parameters are chosen
+  uniformly without replacement among the ``m``; each is perturbed by a Gaussian of
+  standard deviation ``sigma · (hi − lo)`` and folded back into ``[lo, hi]`` by
+  reflection (:func:`reflect`). Integer parameters (``JP``'s ``k``) are never mutated.
+
+:class:`GenomeSpec` binds a genome template (all fixed subprograms) to the subprogram(s)
+that evolve and their grammars, and composes the operators into :meth:`GenomeSpec.vary`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from .grammar import Grammar, GrammarError
+from .tree import Genome, Tree
+
+
+class GenomeError(GrammarError):
+    """A genome that does not match its :class:`GenomeSpec`."""
+
+
+# --------------------------------------------------------------------------- helpers
+def reflect(value: float, lo: float, hi: float) -> float:
+    """Fold ``value`` into ``[lo, hi]`` by reflection at the bounds.
+
+    With ``w = hi − lo`` and ``y = (value − lo) mod 2w``: the result is ``lo + y`` if
+    ``y ≤ w`` else ``lo + 2w − y`` — i.e. reflection repeated as often as needed (a
+    perturbation several ranges wide still lands inside). A final clamp guards against
+    rounding. ``w = 0`` gives ``lo``.
+    """
+    w = hi - lo
+    if w <= 0.0:
+        return float(lo)
+    y = math.fmod(value - lo, 2.0 * w)
+    if y < 0.0:
+        y += 2.0 * w
+    if y > w:
+        y = 2.0 * w - y
+    return float(min(max(lo + y, lo), hi))
+
+
+def _subtree_size(tree: Tree, i: int) -> int:
+    return tree.ends[i] - i
+
+
+# ------------------------------------------------------------------------- crossover
+@dataclass(frozen=True)
+class CrossoverInfo:
+    """What :func:`crossover_info` did: nodes exchanged, or ``None`` if it fell back."""
+
+    node_a: int | None
+    node_b: int | None
+    variable: str | None
+
+
+def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
+                   max_nodes: int | None = None, max_tries: int = 8
+                   ) -> tuple[Tree, CrossoverInfo]:
+    """Compatible-subtree crossover (module docstring); returns offspring and info.
+
+    Args:
+        a: the parent that receives the subtree (offspring = a modified).
+        b: the donor parent (same subprogram, same grammar).
+        rng: the event's generator.
+        max_nodes: bound on the offspring size (the grammar's ``max_nodes``) or None.
+        max_tries: draws of ``i`` before giving up (A returned unchanged).
+    """
+    if max_tries < 1:
+        raise ValueError(f"max_tries must be >= 1, got {max_tries}")
+    b_vars = b.variables
+    by_var: dict[str | None, list[int]] = {}
+    for j, v in enumerate(b_vars):
+        by_var.setdefault(v, []).append(j)
+    cand_a = [i for i, v in enumerate(a.variables) if v is not None and v in by_var]
+    if not cand_a:
+        return a, CrossoverInfo(None, None, None)
+    n_a = len(a)
+    for _ in range(max_tries):
+        i = cand_a[int(rng.integers(len(cand_a)))]
+        var = a.variables[i]
+        cand_b = by_var[var]
+        if max_nodes is not None:
+            room = max_nodes - (n_a - _subtree_size(a, i))
+            cand_b = [j for j in cand_b if _subtree_size(b, j) <= room]
+            if not cand_b:
+                continue
+        j = cand_b[int(rng.integers(len(cand_b)))]
+        return a.replace(i, b.subtree(j)), CrossoverInfo(i, j, var)
+    return a, CrossoverInfo(None, None, None)
+
+
+def crossover(a: Tree, b: Tree, rng: np.random.Generator, max_nodes: int | None = None,
+              max_tries: int = 8) -> Tree:
+    """Offspring of :func:`crossover_info` (A with a compatible subtree of B)."""
+    return crossover_info(a, b, rng, max_nodes, max_tries)[0]
+
+
+# -------------------------------------------------------------------------- mutation
+def subtree_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator) -> Tree:
+    """Replace a uniformly random node's subtree by a fresh one from the same variable.
+
+    The fresh subtree gets the budget ``max_nodes − (len(tree) − size of the old
+    subtree)`` (no bound when the grammar has none), so the result respects
+    ``grammar.max_nodes``; since the old subtree itself fits, the budget is never below
+    the variable's smallest derivation for a valid tree.
+
+    Raises:
+        GrammarError: if the chosen node has no grammar variable (unannotated tree).
+    """
+    i = int(rng.integers(len(tree)))
+    var = tree.variables[i]
+    if var is None:
+        raise GrammarError(f"{grammar.name}: node {i} '{tree.ops[i]}' has no grammar "
+                           f"variable; annotate the tree with Grammar.annotate first")
+    budget = None
+    if grammar.max_nodes is not None:
+        budget = grammar.max_nodes - (len(tree) - _subtree_size(tree, i))
+    return tree.replace(i, grammar.generate(rng, var, budget))
+
+
+def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, float]]:
+    """``(node, parameter index, lo, hi)`` of every real-valued parameter of ``tree``."""
+    out: list[tuple[int, int, float, float]] = []
+    cache: dict[str, tuple[tuple[int, float, float], ...]] = {}
+    for i, op in enumerate(tree.ops):
+        if not tree.params[i]:
+            continue
+        specs = cache.get(op)
+        if specs is None:
+            specs = tuple((k, p.lo, p.hi) for k, p in enumerate(grammar.param_specs(op))
+                          if not p.integer)
+            cache[op] = specs
+        for k, lo, hi in specs:
+            out.append((i, k, lo, hi))
+    return out
+
+
+def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Generator,
+                  binom_n: int = 6, binom_p: float = 0.5, sigma: float = 0.1
+                  ) -> tuple[list[Tree], int]:
+    """Parameter mutation over the real-valued parameters of several trees jointly.
+
+    Returns the new trees (unchanged ones are the same objects) and the number of
+    parameters modified. Draw order: ``binomial``, then ``choice`` (if any), then one
+    ``normal`` per chosen parameter in increasing slot order.
+    """
+    slots: list[tuple[int, int, int, float, float]] = []
+    for t_idx, (tree, g) in enumerate(zip(trees, grammars, strict=True)):
+        slots.extend((t_idx, i, k, lo, hi) for i, k, lo, hi in param_slots(tree, g))
+    count = min(int(rng.binomial(binom_n, binom_p)), len(slots))
+    if count == 0:
+        return list(trees), 0
+    chosen = np.sort(rng.choice(len(slots), size=count, replace=False))
+    noise = rng.normal(0.0, 1.0, size=count)
+    new_params: dict[int, list[tuple[float, ...]]] = {}
+    for c, z in zip(chosen.tolist(), noise.tolist(), strict=True):
+        t_idx, i, k, lo, hi = slots[c]
+        plist = new_params.get(t_idx)
+        if plist is None:
+            plist = new_params[t_idx] = list(trees[t_idx].params)
+        vals = list(plist[i])
+        vals[k] = reflect(vals[k] + z * sigma * (hi - lo), lo, hi)
+        plist[i] = tuple(vals)
+    out = list(trees)
+    for t_idx, plist in new_params.items():
+        t = trees[t_idx]
+        out[t_idx] = Tree(t.ops, t.arities, tuple(plist), t.variables)
+    return out, count
+
+
+def parameter_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator,
+                       binom_n: int = 6, binom_p: float = 0.5, sigma: float = 0.1) -> Tree:
+    """Single-tree :func:`mutate_params` (see the module docstring)."""
+    return mutate_params([tree], [grammar], rng, binom_n, binom_p, sigma)[0][0]
+
+
+# -------------------------------------------------------------------------- genomes
+class VariationParams(Protocol):
+    """What :meth:`GenomeSpec.vary` reads from its config (``EAConfig`` provides it)."""
+
+    p_crossover: float
+    p_mutation: float
+    binom_n: int
+    binom_p: float
+    param_sigma: float
+
+
+@dataclass(frozen=True)
+class DefaultVariation:
+    """The paper's variation parameters (§3.3); used when ``vary`` gets no config."""
+
+    p_crossover: float = 0.6
+    p_mutation: float = 0.2
+    binom_n: int = 6
+    binom_p: float = 0.5
+    param_sigma: float = 0.1
+
+
+@dataclass(frozen=True)
+class Variation:
+    """What :meth:`GenomeSpec.vary_info` did (for the integration log)."""
+
+    crossover: bool          # a subtree was actually exchanged
+    subtree_mutation: bool
+    n_params: int            # parameters perturbed
+
+    def code(self) -> str:
+        """Compact form for logs, e.g. ``"xm3"`` (crossover, mutation, 3 parameters)."""
+        return ("x" if self.crossover else "") + ("m" if self.subtree_mutation else "") + \
+            str(self.n_params)
+
+
+@dataclass(frozen=True, eq=False)
+class GenomeSpec:
+    """The genome template and which subprograms evolve under which grammar.
+
+    Attributes:
+        template: a genome holding every fixed subprogram (the evolved slots' contents
+            are ignored by :meth:`random_genome`, but must be trees).
+        evolved: ``(subprogram index, grammar)`` pairs, usually one.
+    """
+
+    template: Genome
+    evolved: tuple[tuple[int, Grammar], ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "evolved", tuple((int(k), g) for k, g in self.evolved))
+        if not self.evolved:
+            raise ValueError("GenomeSpec needs at least one evolved subprogram")
+        n = len(self.template.subprograms)
+        seen = set()
+        for k, g in self.evolved:
+            if not 0 <= k < n:
+                raise ValueError(f"evolved subprogram {k} out of range 0..{n - 1}")
+            if k in seen:
+                raise ValueError(f"subprogram {k} listed twice in evolved")
+            if not isinstance(g, Grammar):
+                raise TypeError(f"subprogram {k}: expected a Grammar, got {type(g).__name__}")
+            seen.add(k)
+        object.__setattr__(self, "_indices", tuple(k for k, _ in self.evolved))
+        object.__setattr__(self, "_grammars", [g for _, g in self.evolved])
+        object.__setattr__(self, "_fixed", tuple(k for k in range(n) if k not in seen))
+
+    @classmethod
+    def single(cls, grammar: Grammar) -> GenomeSpec:
+        """A one-subprogram genome (subprogram 0) evolving under ``grammar``."""
+        placeholder = grammar.generate(np.random.default_rng(0))
+        return cls(Genome((placeholder,)), ((0, grammar),))
+
+    # -------------------------------------------------------------------------
+    def random_genome(self, rng: np.random.Generator) -> Genome:
+        """The template with every evolved subprogram generated afresh (in index order)."""
+        subs = list(self.template.subprograms)
+        for k, g in self.evolved:
+            subs[k] = g.generate(rng)
+        return Genome(tuple(subs))
+
+    def validate(self, genome: Genome) -> None:
+        """Raise :class:`GenomeError` unless ``genome`` matches this spec.
+
+        Fixed subprograms must equal the template's; evolved ones must derive from their
+        grammar's start variable with matching node annotations. The message names the
+        subprogram, and (from the grammar) the node and the expected variable.
+        """
+        n = len(self.template.subprograms)
+        if len(genome.subprograms) != n:
+            raise GenomeError(f"genome has {len(genome.subprograms)} subprograms, "
+                              f"spec expects {n}")
+        for k in self._fixed:  # type: ignore[attr-defined]
+            if genome.subprograms[k] != self.template.subprograms[k]:
+                raise GenomeError(f"subprogram {k} is fixed but differs from the template: "
+                                  f"{genome.subprograms[k].to_text()!r}")
+        for k, g in self.evolved:
+            try:
+                g.validate(genome.subprograms[k])
+            except GrammarError as exc:
+                raise GenomeError(f"subprogram {k}: {exc}") from exc
+
+    def vary(self, parent_a: Genome, parent_b: Genome | None, rng: np.random.Generator,
+             config: VariationParams | None = None) -> Genome:
+        """Offspring of ``parent_a`` (see :meth:`vary_info`)."""
+        return self.vary_info(parent_a, parent_b, rng, config)[0]
+
+    def vary_info(self, parent_a: Genome, parent_b: Genome | None,
+                  rng: np.random.Generator, config: VariationParams | None = None
+                  ) -> tuple[Genome, Variation]:
+        """Apply the paper's operators in order and report what was applied.
+
+        Draw order (fixed, part of the reproducibility contract):
+
+        1. ``u_c = rng.random()``; if ``u_c < p_crossover`` and ``parent_b`` is given:
+           crossover on one evolved subprogram (drawn uniformly if several) with B's
+           same subprogram;
+        2. ``u_m = rng.random()``; if ``u_m < p_mutation``: subtree mutation of one
+           evolved subprogram (drawn uniformly if several);
+        3. parameter mutation over all evolved subprograms jointly (always).
+        """
+        cfg = config if config is not None else _DEFAULTS
+        idx: tuple[int, ...] = self._indices  # type: ignore[attr-defined]
+        grammars: list[Grammar] = self._grammars  # type: ignore[attr-defined]
+        trees = [parent_a.subprograms[k] for k in idx]
+        crossed = mutated = False
+        if rng.random() < cfg.p_crossover and parent_b is not None:
+            s = int(rng.integers(len(idx))) if len(idx) > 1 else 0
+            new, info = crossover_info(trees[s], parent_b.subprograms[idx[s]], rng,
+                                       grammars[s].max_nodes)
+            crossed = info.node_a is not None
+            trees[s] = new
+        if rng.random() < cfg.p_mutation:
+            s = int(rng.integers(len(idx))) if len(idx) > 1 else 0
+            trees[s] = subtree_mutation(trees[s], grammars[s], rng)
+            mutated = True
+        trees, n_params = mutate_params(trees, grammars, rng, cfg.binom_n, cfg.binom_p,
+                                        cfg.param_sigma)
+        subs = list(parent_a.subprograms)
+        for k, t in zip(idx, trees, strict=True):
+            subs[k] = t
+        return Genome(tuple(subs)), Variation(crossed, mutated, n_params)
+
+
+_DEFAULTS = DefaultVariation()
+
+__all__ = ["CrossoverInfo", "DefaultVariation", "GenomeError", "GenomeSpec", "Variation",
+           "VariationParams", "crossover", "crossover_info", "mutate_params",
+           "param_slots", "parameter_mutation", "reflect", "subtree_mutation"]

@@ -1,0 +1,180 @@
+"""Ring population, circular neighbourhood law, tournament selection (paper §3.3).
+
+``N`` individuals sit on a circle. Around an event position ``P`` the individual at
+signed circular offset ``d`` is drawn with probability
+
+    p_s(d) = max(R − |d|, 0) / S,   S = Σ_d max(R − |d|, 0)
+
+over the integer offsets ``|d| < R``. For integer ``R`` the paper's normaliser ``R²``
+is exact: ``S = R + 2·Σ_{d=1}^{R−1}(R − d) = R + R(R − 1) = R²`` (``R = 4``: the
+weights 1,2,3,4,3,2,1 over d = −3..3 sum to 16). For non-integer ``R`` we divide by
+``S`` so that the law is a distribution. When the ring is smaller than the window
+(``N < 2⌈R⌉ − 1``) offsets that land on the same individual are merged (their
+probabilities add up: the law is folded modulo ``N``), so the law stays a distribution
+over the ``min(N, 2⌈R⌉ − 1)`` distinct neighbours.
+
+Tournaments draw **two distinct individuals** (without replacement): the first from
+``p_s``, the second from ``p_s`` restricted to the others and renormalised; only a
+neighbourhood with a single individual (``N = 1`` or ``R ≤ 1``) draws the same one
+twice. Selection keeps the fitter (maximisation), anti-selection the less fit. Equal
+fitness (including two failed individuals, fitness ``−inf``) is broken by a fair coin
+``rng.random() < 0.5`` (a draw made only on ties). A failed individual (``−inf``) is
+therefore never chosen as the better of a pair unless both failed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .tree import Genome
+
+
+@dataclass(frozen=True)
+class Neighbourhood:
+    """The folded neighbourhood law of a ring of ``size`` individuals, radius ``radius``.
+
+    Attributes:
+        size: ring size ``N``.
+        radius: ``R`` (> 0).
+        offsets: distinct ring offsets ``d`` (in ``−(N−1)//2 .. N//2`` after folding),
+            ascending by their unfolded value.
+        probs: their probabilities (sum 1).
+    """
+
+    size: int
+    radius: float
+    offsets: tuple[int, ...] = field(init=False)
+    probs: tuple[float, ...] = field(init=False)
+
+    def __post_init__(self) -> None:
+        if int(self.size) != self.size or self.size < 1:
+            raise ValueError(f"ring size must be a positive integer, got {self.size}")
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise ValueError(f"neighbourhood radius must be finite and > 0, got {self.radius}")
+        weights = neighbourhood_weights(self.radius)
+        folded: dict[int, float] = {}
+        for d, w in weights.items():
+            r = d % self.size
+            if r > self.size // 2:
+                r -= self.size
+            folded[r] = folded.get(r, 0.0) + w
+        total = sum(folded.values())
+        offs = sorted(folded)
+        object.__setattr__(self, "offsets", tuple(offs))
+        object.__setattr__(self, "probs", tuple(folded[d] / total for d in offs))
+        cdf = np.cumsum(self.probs)
+        cdf[-1] = 1.0
+        object.__setattr__(self, "_cdf", tuple(float(c) for c in cdf))
+
+    def prob(self, d: int) -> float:
+        """Probability of the individual at ring offset ``d`` from the centre."""
+        r = d % self.size
+        if r > self.size // 2:
+            r -= self.size
+        try:
+            return self.probs[self.offsets.index(r)]
+        except ValueError:
+            return 0.0
+
+    def draw(self, centre: int, rng: np.random.Generator) -> int:
+        """One individual's index drawn from the law around ``centre``."""
+        u = rng.random()
+        cdf: tuple[float, ...] = self._cdf  # type: ignore[attr-defined]
+        for k, c in enumerate(cdf):
+            if u < c:
+                return (centre + self.offsets[k]) % self.size
+        return (centre + self.offsets[-1]) % self.size
+
+    def draw_pair(self, centre: int, rng: np.random.Generator) -> tuple[int, int]:
+        """Two distinct individuals (see module docstring); 2 uniform draws."""
+        offs, probs = self.offsets, self.probs
+        n = len(offs)
+        if n == 1:
+            rng.random()
+            rng.random()
+            return centre % self.size, centre % self.size
+        u = rng.random()
+        cdf: tuple[float, ...] = self._cdf  # type: ignore[attr-defined]
+        first = n - 1
+        for k, c in enumerate(cdf):
+            if u < c:
+                first = k
+                break
+        # second: from the law restricted to offsets != first
+        v = rng.random() * (1.0 - probs[first])
+        acc = 0.0
+        second = n - 1 if first != n - 1 else n - 2
+        for k in range(n):
+            if k == first:
+                continue
+            acc += probs[k]
+            if v < acc:
+                second = k
+                break
+        return (centre + offs[first]) % self.size, (centre + offs[second]) % self.size
+
+
+def neighbourhood_weights(radius: float) -> dict[int, float]:
+    """Unnormalised weights ``max(R − |d|, 0)`` for the integer offsets ``|d| < R``."""
+    m = math.ceil(radius) - 1
+    return {d: radius - abs(d) for d in range(-m, m + 1) if radius - abs(d) > 0}
+
+
+def circular_distance(i: int, j: int, n: int) -> int:
+    """Distance between positions ``i`` and ``j`` on a circle of ``n``."""
+    d = (i - j) % n
+    return min(d, n - d)
+
+
+def better(fa: float, fb: float, rng: np.random.Generator) -> bool:
+    """True if ``a`` wins a selection tournament against ``b`` (ties: fair coin)."""
+    if fa > fb:
+        return True
+    if fa < fb:
+        return False
+    return bool(rng.random() < 0.5)
+
+
+class Ring:
+    """A steady-state ring of genomes with fitnesses (mutable; owned by an island).
+
+    Attributes:
+        genomes: ``N`` genomes (None for a slot not yet filled).
+        fitness: their fitnesses (``−inf`` = failed or not yet evaluated).
+    """
+
+    def __init__(self, size: int, radius: float) -> None:
+        self.hood = Neighbourhood(size, radius)
+        self.size = size
+        self.genomes: list[Genome | None] = [None] * size
+        self.fitness: list[float] = [-math.inf] * size
+
+    def select(self, centre: int, rng: np.random.Generator) -> int:
+        """Two-tournament selection around ``centre``: the fitter of two (index)."""
+        a, b = self.hood.draw_pair(centre, rng)
+        return a if better(self.fitness[a], self.fitness[b], rng) else b
+
+    def anti_select(self, centre: int, rng: np.random.Generator) -> int:
+        """Two-tournament anti-selection around ``centre``: the less fit of two (index)."""
+        a, b = self.hood.draw_pair(centre, rng)
+        return b if better(self.fitness[a], self.fitness[b], rng) else a
+
+    def replace(self, slot: int, genome: Genome, fitness: float) -> None:
+        """Put ``genome`` with ``fitness`` at ``slot``."""
+        self.genomes[slot] = genome
+        self.fitness[slot] = fitness
+
+    def best(self) -> int:
+        """Index of the fittest individual (lowest index on ties)."""
+        f = self.fitness
+        return max(range(self.size), key=lambda i: (f[i], -i))
+
+    def median(self) -> float:
+        """Median fitness (failed individuals count as ``−inf``)."""
+        return float(np.median(np.asarray(self.fitness, dtype=float)))
+
+
+__all__ = ["Neighbourhood", "Ring", "better", "circular_distance", "neighbourhood_weights"]
