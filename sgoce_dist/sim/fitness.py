@@ -1,0 +1,147 @@
+"""Fitness functions of paper §5: named terms and a documented total (larger is better).
+
+All integrals are rectangle sums over control cycles (``dt`` = one cycle in seconds)
+of the state *after* each cycle; derivatives are finite differences between cycles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sgoce_dist.sim.trace import Recording
+
+FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle")
+
+
+@dataclass(frozen=True)
+class FitnessSpec:
+    """Which fitness to compute, with its constants.
+
+    Attributes:
+        name: one of ``locomotion``, ``speed``, ``goal``, ``obstacle``.
+        epsilon: weight of the leg-motion term of ``locomotion`` (rad and m per s).
+        k: weight of stability in the speed-control reward r = k s - |v|.
+        command_threshold: ``command.0`` above this counts as True.
+        goal_radius: X within this distance of the source = goal reached, m.
+        stable_weight: weight of the time-stable integral in ``obstacle`` (1 = paper).
+    """
+
+    name: str = "locomotion"
+    epsilon: float = 1e-3
+    k: float = 0.01
+    command_threshold: float = 0.5
+    goal_radius: float = 0.1
+    stable_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.name not in FITNESS_NAMES:
+            raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
+
+    @property
+    def stops_at_goal(self) -> bool:
+        """Whether the evaluation ends when X reaches the goal."""
+        return self.name in ("goal", "obstacle")
+
+    @property
+    def stops_at_collision(self) -> bool:
+        """Whether the evaluation ends when the torso hits an obstacle."""
+        return self.name == "obstacle"
+
+
+def as_fitness(f: str | FitnessSpec) -> FitnessSpec:
+    """A FitnessSpec from a name or a spec."""
+    return f if isinstance(f, FitnessSpec) else FitnessSpec(name=f)
+
+
+def _forward(rec: Recording) -> float:
+    if rec.cycles == 0:
+        return 0.0
+    return float(np.dot(rec.com[-1, :2] - rec.com0[:2], rec.heading0))
+
+
+def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
+    """f = x(T) + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
+
+    x is the CoM displacement along the initial heading. Terms: ``x``, ``motion``.
+    """
+    th = np.vstack([rec.theta0, rec.theta])
+    h = np.vstack([rec.h0, rec.h])
+    motion = float(np.abs(np.diff(th, axis=0)).sum() + np.abs(np.diff(h, axis=0)).sum())
+    x = _forward(rec)
+    return {"x": x, "motion": motion}, x + f.epsilon * motion
+
+
+def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
+    """f = integral r dt, r = k s(t) - |v(t)| while command.0 is True, else 0.
+
+    Terms: ``reward`` (= total), ``stable_on`` (s-time while True), ``moved_on`` (path
+    length while True), ``x`` (forward displacement, for information).
+    """
+    on = rec.commands[:, 0] > f.command_threshold
+    stable_on = float(rec.stable[on].sum() * rec.dt)
+    moved_on = float(rec.speed[on].sum() * rec.dt)
+    reward = f.k * stable_on - moved_on
+    return {"reward": reward, "stable_on": stable_on, "moved_on": moved_on,
+            "x": _forward(rec)}, reward
+
+
+def goal_seeking(rec: Recording, f: FitnessSpec, source: np.ndarray | None
+                 ) -> tuple[dict[str, float], float]:
+    """f = t_end * min_t d(X(t), S), minimised; total = -f.
+
+    ``t_end`` is the time the evaluation stopped (goal reached or t_max). Terms:
+    ``t_end``, ``d_min``, ``reached`` (0/1), ``cost`` (= f).
+    """
+    if source is None:
+        raise ValueError("goal-seeking fitness needs an environment with an odour source")
+    d = _goal_dist(rec, source)
+    d_min = float(d.min())
+    t_end = rec.cycles * rec.dt
+    cost = t_end * d_min
+    return {"t_end": t_end, "d_min": d_min, "reached": float(d_min <= f.goal_radius),
+            "cost": cost}, -cost
+
+
+def obstacle_avoidance(rec: Recording, f: FitnessSpec, source: np.ndarray | None
+                       ) -> tuple[dict[str, float], float]:
+    """Paper §5.5: f = (d(X0, S) - d(X_end, S) + S_int) / t_end + w_s * S_int.
+
+    ``S_int`` = integral of s(t) dt; when the goal is reached, the remaining time to
+    t_max counts as stable (reaching the goal early is not penalised); a collision ends
+    the integral. Terms: ``approach`` (distance gained), ``t_end``, ``stable_time``,
+    ``reached``, ``collided``.
+    """
+    if source is None:
+        raise ValueError("obstacle-avoidance fitness needs an environment with an odour source")
+    d = _goal_dist(rec, source)
+    d0 = float(np.hypot(*(rec.goal_point0 - source)))
+    d_end = float(d[-1]) if d.size else d0
+    reached = bool(d.size and d_end <= f.goal_radius)
+    collided = bool(rec.collision.any())
+    stable_time = float(rec.stable.sum() * rec.dt)
+    if reached:
+        stable_time += (rec.duration - rec.cycles) * rec.dt
+    t_end = max(rec.cycles * rec.dt, rec.dt)
+    approach = d0 - d_end
+    total = (approach + stable_time) / t_end + f.stable_weight * stable_time
+    return {"approach": approach, "t_end": t_end, "stable_time": stable_time,
+            "reached": float(reached), "collided": float(collided)}, total
+
+
+def _goal_dist(rec: Recording, source: np.ndarray) -> np.ndarray:
+    g = np.vstack([rec.goal_point0[None], rec.goal_point])
+    return np.hypot(g[:, 0] - source[0], g[:, 1] - source[1])
+
+
+def score(rec: Recording, f: FitnessSpec, source: np.ndarray | None
+          ) -> tuple[dict[str, float], float]:
+    """Terms and total of fitness ``f`` for a trimmed recording."""
+    if f.name == "locomotion":
+        return locomotion(rec, f)
+    if f.name == "speed":
+        return speed_control(rec, f)
+    if f.name == "goal":
+        return goal_seeking(rec, f, source)
+    return obstacle_avoidance(rec, f, source)

@@ -1,0 +1,140 @@
+"""Sensory channels, stability and contact geometry, vectorised over a batch of animats.
+
+Everything here reads a ``(B, nsensordata)`` stack of ``MjData.sensordata`` rows and
+works row by row (element-wise operations and fixed-size reductions only), so a row's
+result does not depend on the other rows: an animat gives bit-identical values alone or
+in a batch.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.model import LEGS, BodyConfig, SensorLayout
+
+CHANNELS: tuple[str, ...] = (
+    *(f"angle.{leg}" for leg in LEGS), *(f"contact.{leg}" for leg in LEGS),
+    "odour.left", "odour.right", "antenna.left", "antenna.right", "command.0", "command.1",
+)
+"""Every sensory input a network may name, in the column order of :func:`channels`."""
+CHANNEL_INDEX = {name: i for i, name in enumerate(CHANNELS)}
+_TRIANGLES = np.array(list(itertools.combinations(range(len(LEGS)), 3)), dtype=np.int64)
+ANTENNA_SAMPLES = np.array([0.25, 0.5, 0.75, 1.0])
+"""Fractions along each antenna (base to tip) tested for obstacle overlap."""
+_TORSO_OUTLINE = np.array([(a, b) for a in (-1.0, -0.5, 0.0, 0.5, 1.0) for b in (-1.0, 1.0)]
+                          + [(1.0, 0.0), (-1.0, 0.0)])
+
+
+class Frame:
+    """Named views of one control step's sensordata stack ``sd`` (B, nsensordata)."""
+
+    def __init__(self, sd: np.ndarray, lay: SensorLayout, body: BodyConfig,
+                 contact_threshold: float) -> None:
+        # Views into ``sd``: the frame always reflects the stack's current contents.
+        self.theta = sd[:, lay.theta]
+        self.h = sd[:, lay.h]
+        self.touch = sd[:, lay.touch]
+        self.torso_force = sd[:, lay.torso_touch]
+        self.feet = sd[:, lay.footpos].reshape(-1, 6, 3)
+        self.tips = sd[:, lay.tippos].reshape(-1, 2, 3)
+        self.com = sd[:, lay.com]
+        self.comvel = sd[:, lay.comvel]
+        self.torso = sd[:, lay.torsopos]
+        self.xaxis = sd[:, lay.torsoxaxis]
+        self.body = body
+        self.threshold = contact_threshold
+
+    @property
+    def contact(self) -> np.ndarray:
+        """(B, 6) foot in contact (touch force above the threshold)."""
+        return self.touch > self.threshold
+
+    @property
+    def torso_touch(self) -> np.ndarray:
+        """(B,) torso touching anything."""
+        return self.torso_force > self.threshold
+
+    @property
+    def heading(self) -> np.ndarray:
+        """(B, 2) unit forward direction of the torso in the ground plane."""
+        x = self.xaxis[:, :2]
+        norm = np.sqrt(x[:, 0] ** 2 + x[:, 1] ** 2)[:, None]
+        return x / np.maximum(norm, 1e-9)
+
+    def speed(self) -> np.ndarray:
+        """(B,) horizontal speed of the centre of mass, m/s."""
+        return np.sqrt(self.comvel[:, 0] ** 2 + self.comvel[:, 1] ** 2)
+
+    def goal_point(self) -> np.ndarray:
+        """(B, 2) the point X midway between the antenna tips."""
+        return 0.5 * (self.tips[:, 0, :2] + self.tips[:, 1, :2])
+
+    def antenna_points(self) -> np.ndarray:
+        """(B, 2, S, 2) ground-plane sample points along the left and right antennae."""
+        base = self.torso[:, :2] + self.heading * (self.body.torso_size[0] / 2)
+        tip = self.tips[:, :, :2]
+        f = ANTENNA_SAMPLES[None, None, :, None]
+        return base[:, None, None, :] + f * (tip[:, :, None, :] - base[:, None, None, :])
+
+    def torso_points(self) -> np.ndarray:
+        """(B, 12, 2) points on the torso outline in the ground plane."""
+        hx, hy = self.body.torso_size[0] / 2, self.body.torso_size[1] / 2
+        fwd = self.heading
+        side = np.stack([-fwd[:, 1], fwd[:, 0]], axis=1)
+        a = _TORSO_OUTLINE[None, :, 0:1] * hx
+        b = _TORSO_OUTLINE[None, :, 1:2] * hy
+        return self.torso[:, None, :2] + a * fwd[:, None, :] + b * side[:, None, :]
+
+    def stable(self) -> np.ndarray:
+        """(B,) s(t): torso not touching anything and CoM over the support polygon.
+
+        The support polygon is the convex hull of the feet in contact; a point lies in the
+        hull of a planar set iff it lies in a triangle of three of its points
+        (Caratheodory), so the test is "in some triangle of three contacting feet"
+        (closed triangles, fewer than three feet in contact -> unstable).
+        """
+        p = self.feet[:, :, :2]
+        a, b, c = (p[:, _TRIANGLES[:, i]] for i in range(3))
+        q = self.com[:, None, :2]
+
+        def cross(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (
+                v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+        c1, c2, c3 = cross(a, b, q), cross(b, c, q), cross(c, a, q)
+        inside = ((c1 >= 0) & (c2 >= 0) & (c3 >= 0)) | ((c1 <= 0) & (c2 <= 0) & (c3 <= 0))
+        on = self.contact[:, _TRIANGLES].all(axis=2)
+        return (inside & on).any(axis=1) & ~self.torso_touch
+
+
+def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: float,
+             out: np.ndarray) -> np.ndarray:
+    """Fill ``out`` (B, len(CHANNELS)) with the normalised sensory channels.
+
+    Args:
+        frame: the current sensor frame.
+        env: the environment (odour sources, obstacles).
+        commands: (2,) command values of this cycle.
+        odour_ref: reference distance d0 of the odour law min(1, s (d0/d)^2), m.
+        out: output array, returned.
+    """
+    rng = frame.body.swing_range
+    np.clip((frame.theta + rng) / (2 * rng), 0.0, 1.0, out=out[:, 0:6])
+    out[:, 6:12] = frame.contact
+    out[:, 12:14] = env.odour(frame.tips[:, :, :2], odour_ref)
+    if env.obstacles:
+        out[:, 14:16] = env.inside_obstacle(frame.antenna_points()).any(axis=2)
+    else:
+        out[:, 14:16] = 0.0
+    out[:, 16:18] = commands
+    return out
+
+
+def collided(frame: Frame, env: Environment) -> np.ndarray:
+    """(B,) whether the torso outline overlaps an obstacle footprint."""
+    if not env.obstacles:
+        return np.zeros(frame.com.shape[0], bool)
+    return env.inside_obstacle(frame.torso_points()).any(axis=1)
