@@ -197,8 +197,13 @@ def canonical_packb(obj: Any) -> bytes:
 
 
 def config_hash(experiment: dict) -> str:
-    """Content hash of an experiment dict (sha256 of canonical msgpack)."""
-    return hashlib.sha256(canonical_packb(experiment)).hexdigest()
+    """Content hash of an experiment dict (sha256 of canonical msgpack): the experiment's
+    own ``core.experiment.experiment_hash`` when available."""
+    try:
+        from .core.experiment import experiment_hash
+    except ImportError:  # pragma: no cover
+        return hashlib.sha256(canonical_packb(experiment)).hexdigest()
+    return experiment_hash(experiment)
 
 
 def pack(msg: dict) -> bytes:
@@ -419,7 +424,7 @@ def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
         if n > limit:
             return Rejection("oversized", f"{n} bytes > limit {limit} for {'/'.join(expected)}")
         msg = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True,
-                              use_list=True, max_buffer_size=limit)
+                              use_list=True)
     except Exception as e:  # msgpack raises many types (ExtraData, ValueError, ...)
         return Rejection("malformed", f"not a msgpack message: {type(e).__name__}: {e}"[:300])
     try:

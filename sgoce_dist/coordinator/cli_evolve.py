@@ -1,0 +1,215 @@
+"""``sgoce evolve EXPERIMENT.toml``: run an experiment on this machine (embedded default).
+
+Starts the coordinator and ``--workers N`` local worker processes (default: one per core,
+``sgoce worker`` subprocesses) connected over loopback Zenoh (``tcp/127.0.0.1:<free
+port>``, no router, no multicast scouting), prints a progress line, writes the MCAP log
+(``run.mcap``) and the champion (``champion.json``) into ``--out``, and stops its workers
+on exit or Ctrl-C. ``--listen`` / ``--connect`` open it to remote workers or coordinators
+(see docs/runtime.md and docs/security.md before listening on anything but loopback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+log = logging.getLogger("sgoce.evolve")
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def load_experiment_file(path: str) -> dict:
+    try:
+        from ..config import load_experiment
+    except ImportError:  # pragma: no cover - before core.experiment landed
+        import tomllib
+
+        with open(path, "rb") as f:
+            return tomllib.load(f)
+    return load_experiment(path)
+
+
+def add_runtime_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: one per core; 0: none)")
+    p.add_argument("--slots", type=int, default=1, help="slots per local worker")
+    p.add_argument("--listen", action="append", default=None,
+                   help="Zenoh endpoint to listen on (default tcp/127.0.0.1:<free port>)")
+    p.add_argument("--connect", action="append", default=None,
+                   help="Zenoh endpoint to connect to (router, other coordinators)")
+    p.add_argument("--run", default=None, help="run namespace (default from experiment name)")
+    p.add_argument("--id", dest="cid", default="c0", help="coordinator id")
+    p.add_argument("--deadline", type=float, default=60.0,
+                   help="seconds before an attempt is re-issued")
+    p.add_argument("--max-attempts", type=int, default=3)
+    p.add_argument("--depth", type=int, default=2, help="evaluations in flight per slot")
+    p.add_argument("--batch", type=int, default=64, help="max evaluations per request message")
+    p.add_argument("--lease-ms", type=int, default=None,
+                   help="Zenoh transport lease (hung peers are detected after it)")
+    p.add_argument("--zenoh-config", default=None, help="json5 Zenoh config (auth, TLS, ACL)")
+    p.add_argument("--worker-zenoh-config", default=None,
+                   help="json5 Zenoh config for the local workers")
+    p.add_argument("--snapshot-s", type=float, default=10.0, help="population snapshot period")
+    p.add_argument("--flush-s", type=float, default=0.5, help="log flush period")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--log-level", default="WARNING")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sgoce evolve", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("experiment", help="experiment TOML file")
+    p.add_argument("--budget", type=int, default=None, help="offspring events (overrides file)")
+    p.add_argument("--seed", type=int, default=None, help="run seed (overrides file)")
+    p.add_argument("--out", default=None, help="output directory (default runs/<run>)")
+    p.add_argument("--unordered", action="store_true",
+                   help="integrate results as they arrive (not reproducible)")
+    p.add_argument("--window", type=int, default=None,
+                   help="ordered-mode window W (default [evolution].window or 64)")
+    add_runtime_args(p)
+    return p
+
+
+def progress_printer(stream: Any = sys.stderr):
+    tty = hasattr(stream, "isatty") and stream.isatty()
+
+    def show(d: dict) -> None:
+        pct = 100.0 * d["integrated"] / d["budget"] if d["budget"] else 0.0
+        eta = "?" if math.isinf(d["eta_s"]) else f"{d['eta_s']:.0f}s"
+        best = "-" if math.isinf(d["best"]) else f"{d['best']:.4g}"
+        lead = "\r" if tty else ""
+        stream.write(f"{lead}[sgoce] {d['integrated']}/{d['budget']} events ({pct:.1f}%) "
+                     f"{d['rate']:.1f} evals/s best {best} ETA {eta} | workers {d['workers']} "
+                     f"in flight {d['in_flight']} failed {d['failures']} "
+                     f"rejected {d['rejected']} reissued {d['reissued']}   " + ("" if tty else "\n"))
+        stream.flush()
+    return show
+
+
+def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | None,
+                  zenoh_config: str | None, log_level: str) -> list[subprocess.Popen]:
+    procs = []
+    for i in range(n):
+        cmd = [sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", endpoint,
+               "--run", run, "--slots", str(slots), "--id", f"{run[:40]}-w{i}-{os.getpid()}",
+               "--parent-pid", str(os.getpid()), "--log-level", log_level]
+        if lease_ms:
+            cmd += ["--lease-ms", str(lease_ms)]
+        if zenoh_config:
+            cmd += ["--zenoh-config", zenoh_config]
+        procs.append(subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True))
+    return procs
+
+
+def stop_workers(procs: list[subprocess.Popen], grace: float = 3.0) -> None:
+    for p in procs:
+        if p.poll() is None:
+            try:
+                p.send_signal(signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+    t_end = time.monotonic() + grace
+    for p in procs:
+        try:
+            p.wait(timeout=max(0.05, t_end - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def sanitize(name: str) -> str:
+    s = "".join(c if c.isalnum() or c in "-_." else "-" for c in name)[:64]
+    return s or "run"
+
+
+def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int, mode: str,
+           window: int, out: Path, run: str, replay: Any = None,
+           header_extra: dict | None = None, log_name: str = "run.mcap") -> int:
+    """Start local workers + coordinator; shared by ``evolve`` and ``resume``."""
+    from .evolver import make_evolver
+    from .log import RunLog
+    from .node import Coordinator
+
+    logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    out.mkdir(parents=True, exist_ok=True)
+    listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
+    n_workers = (os.cpu_count() or 1) if args.workers is None else args.workers
+    evolver, result_cls = make_evolver(experiment, seed=seed, budget=budget, mode=mode,
+                                       window=window)
+    log_path = out / log_name
+    runlog = RunLog(log_path, flush_s=args.flush_s)
+    coord = Coordinator(
+        experiment, evolver, run=run, cid=args.cid, seed=seed, budget=budget, mode=mode,
+        window=window, runlog=runlog, listen=listen, connect=args.connect,
+        lease_ms=args.lease_ms, deadline_s=args.deadline, max_attempts=args.max_attempts,
+        depth=args.depth, batch_max=args.batch, zenoh_config_file=args.zenoh_config,
+        snapshot_s=args.snapshot_s, progress=None if args.quiet else progress_printer(),
+        result_cls=result_cls, header_extra=header_extra)
+    # spawn the workers before the coordinator opens its Zenoh session (never fork after
+    # a session is open); they retry connecting until it listens
+    endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")
+    procs = spawn_workers(n_workers, endpoint, run, args.slots, args.lease_ms,
+                          args.worker_zenoh_config, args.log_level)
+    interrupted = False
+    summary: dict = {}
+    try:
+        summary = coord.serve(replay=replay)
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        stop_workers(procs)
+        runlog.close()
+    if not args.quiet:
+        sys.stderr.write("\n")
+    if interrupted:
+        print(f"interrupted; log in {log_path} (continue with: sgoce resume {log_path})",
+              file=sys.stderr)
+        return 130
+    try:
+        genome, fitness = evolver.champion()
+        champ = {"fitness": float(fitness), "genome": genome.to_wire(),
+                 "text": genome.to_text() if hasattr(genome, "to_text") else None,
+                 "run": run, "seed": seed, "budget": budget}
+        (out / "champion.json").write_text(json.dumps(champ, indent=1, default=str))
+    except Exception as e:
+        log.warning("no champion written: %s", e)
+    summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+               for k, v in summary.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(f"done: {summary.get('integrated')} evaluations, best {summary.get('best')}, "
+          f"log {log_path}", file=sys.stderr)
+    return 0 if summary.get("done") else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    experiment = load_experiment_file(args.experiment)
+    evo = experiment.get("evolution", {})
+    seed = args.seed if args.seed is not None else int(evo.get("seed", 0))
+    budget = args.budget if args.budget is not None else int(evo.get("budget", 1000))
+    window = args.window if args.window is not None else int(evo.get("window", 64))
+    mode = "unordered" if args.unordered else "ordered"
+    name = experiment.get("experiment", {}).get("name", Path(args.experiment).stem)
+    run = sanitize(args.run or f"{name}-s{seed}")
+    out = Path(args.out or f"runs/{run}-{time.strftime('%Y%m%d-%H%M%S')}")
+    return launch(args, experiment, seed=seed, budget=budget, mode=mode, window=window,
+                  out=out, run=run)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

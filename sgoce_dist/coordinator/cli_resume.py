@@ -1,0 +1,72 @@
+"""``sgoce resume RUN.mcap``: continue a run whose coordinator stopped or was killed.
+
+Reads the log with a streaming reader (a killed coordinator leaves no footer), re-creates
+the Evolver from the logged header (experiment, seed, budget, mode, window) and feeds it
+the logged ask/tell sequence without re-evaluating anything; evaluations that were asked
+but have no logged result are dispatched again. The continued run writes a new, complete
+log (``<stem>.r<k>.mcap`` next to the old one unless ``--out``/``--log-name``): the replayed
+records are copied into it, so it can itself be resumed. In ordered mode the final state
+equals that of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from .cli_evolve import add_runtime_args, launch
+from .log import read_log
+
+REPLAYED = ("/request", "/result", "/failure", "/migration")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sgoce resume", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", help="MCAP log of the interrupted run")
+    p.add_argument("--out", default=None, help="output directory (default: the log's)")
+    p.add_argument("--log-name", default=None, help="name of the continued log")
+    add_runtime_args(p)
+    return p
+
+
+def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict]]]:
+    header = None
+    records = []
+    for topic, m, _t in read_log(path):
+        if topic == "/run" and header is None:
+            header = m
+        elif topic in REPLAYED:
+            records.append((topic, m))
+    if header is None:
+        raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
+    return header, records
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    src = Path(args.log)
+    header, records = load_for_resume(str(src))
+    out = Path(args.out) if args.out else src.parent
+    name = args.log_name
+    if name is None:
+        stem = src.stem.split(".r")[0]
+        k = 1
+        while (out / f"{stem}.r{k}.mcap").exists():
+            k += 1
+        name = f"{stem}.r{k}.mcap"
+    if args.cid == "c0":  # a fresh coordinator id: stale results to the old one are not ours
+        args.cid = f"{str(header.get('coordinator', 'c0'))[:40]}-r{int(time.time()) % 1000000}"
+    n_res = sum(1 for t, _ in records if t in ("/result", "/failure"))
+    print(f"resuming run {header['run']} from {src}: {n_res} results logged of "
+          f"{header['budget']} budget; continuing into {out / name}", file=sys.stderr)
+    return launch(args, header["experiment"], seed=int(header["seed"]),
+                  budget=int(header["budget"]), mode=header.get("mode", "ordered"),
+                  window=int(header.get("window", 0)), out=out, run=header["run"],
+                  replay=records, header_extra={"continues": str(src)}, log_name=name)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

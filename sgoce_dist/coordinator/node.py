@@ -1,0 +1,596 @@
+"""The coordinator: owns the Evolver, schedules evaluations on workers over Zenoh, logs.
+
+Threading: Zenoh callbacks only put raw bytes / liveliness events into ``inbox``; the
+single main loop owns all state (Evolver, scheduler, log), so the order of ``ask`` and
+``tell`` calls is exactly the order of the log records.
+
+Scheduling (credit based): a worker with ``slots`` slots gets ``slots * depth`` credits
+(``depth`` evaluations in flight per slot, so workers never wait for the next request).
+Each loop fills free credits, re-issues first, then fresh tasks from ``Evolver.ask()``,
+batched: one request message per worker per loop (up to ``batch_max`` evaluations),
+addressed to that worker's own key (``sgoce/<run>/worker/<wid>/eval``).
+
+Faults: an attempt whose worker's liveliness token vanishes, whose deadline passes, that
+the worker nacks, or whose result is invalid is re-issued to another worker (attempt + 1)
+up to ``max_attempts``; then the evaluation is recorded as failed (told to the Evolver as
+a failed result, fitness -inf). The first valid result for an eval id wins (a late result
+of an earlier attempt is accepted while the evaluation is still open); later ones are
+dropped and counted. Results claiming an attempt that was not assigned to the sending
+worker are rejected.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from .. import protocol as P
+from .log import RunLog
+
+log = logging.getLogger("sgoce.coordinator")
+
+
+@dataclass
+class _Eval:
+    task: Any
+    wire: Any
+    attempt: int = 0                       # last attempt issued
+    assigned: dict[int, str] = field(default_factory=dict)   # attempt -> worker id
+    first_sent: float = 0.0
+
+
+@dataclass
+class _Worker:
+    wid: str
+    kind: str
+    slots: int
+    credits: int
+    outstanding: dict[tuple[int, int], float] = field(default_factory=dict)  # -> deadline
+    penalty_until: float = 0.0
+    n_results: int = 0
+    alive: bool = True
+
+    def free(self, now: float) -> int:
+        if not self.alive or now < self.penalty_until:
+            return 0
+        return self.credits - len(self.outstanding)
+
+
+@dataclass
+class Stats:
+    integrated: int = 0
+    failures: int = 0
+    reissued: int = 0
+    duplicates: int = 0
+    late_accepted: int = 0
+    expired: int = 0
+    nacks: int = 0
+    requests: int = 0
+    messages_out: int = 0
+
+
+def _result_obj(result_cls: Any, fitness: float, terms: dict, failed: bool, reason: str) -> Any:
+    return result_cls(fitness=fitness, terms=terms, failed=failed, reason=reason)
+
+
+class Coordinator:
+    def __init__(self, experiment: dict, evolver: Any, *, run: str, cid: str = "c0",
+                 seed: int = 0, budget: int = 0, mode: str = "ordered", window: int = 0,
+                 runlog: RunLog | None = None, listen: list[str] | None = None,
+                 connect: list[str] | None = None, lease_ms: int | None = None,
+                 deadline_s: float = 60.0, max_attempts: int = 3, depth: int = 2,
+                 batch_max: int = 64, zenoh_config_file: str | None = None,
+                 zenoh_extra: dict | None = None, snapshot_s: float = 10.0,
+                 progress: Callable[[dict], None] | None = None, progress_s: float = 1.0,
+                 result_cls: Any = None, accept_kinds: Iterable[str] | None = None,
+                 header_extra: dict | None = None, migrant_islands: Iterable[int] = ()):
+        self.experiment = experiment
+        self.config_hash = P.config_hash(experiment)
+        self.evolver = evolver
+        self.run, self.cid = P.check_id(run, "run"), P.check_id(cid, "coordinator id")
+        self.seed, self.budget, self.mode, self.window = seed, budget, mode, window
+        self.log = runlog
+        self.listen, self.connect, self.lease_ms = listen, connect, lease_ms
+        self.deadline_s, self.max_attempts = deadline_s, max_attempts
+        self.depth, self.batch_max = depth, batch_max
+        self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
+        self.snapshot_s = snapshot_s
+        self.progress, self.progress_s = progress, progress_s
+        if result_cls is None:
+            from ..core.evolve import EvalResult as result_cls
+        self.result_cls = result_cls
+        self.accept_kinds = set(accept_kinds) if accept_kinds else None
+        self.header_extra = header_extra or {}
+        self.migrant_islands = list(migrant_islands)
+
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()
+        self.rejections = P.RejectionCounter(log, f"coordinator {cid}: ")
+        self.workers: dict[str, _Worker] = {}
+        self.open: dict[int, _Eval] = {}
+        self.done_ids: set[int] = set()
+        self.ready: deque[int] = deque()       # eval ids waiting for a worker
+        self.stats = Stats()
+        self.stop_event = threading.Event()
+        self.best = -math.inf
+        self._session = None
+        self._t0 = time.monotonic()
+        self._integrated_at_start = 0
+
+    # ============================================================ replay (resume)
+    def replay(self, records: Iterable[tuple[str, dict]]) -> int:
+        """Feed a previous log's ask/tell sequence to the Evolver (no re-evaluation).
+
+        ``/request`` with ``new=True`` → ``ask()`` (checked to give the same eval id);
+        ``/result`` and ``/failure`` → ``tell()``; ``/migration`` ``in`` → immigrate.
+        The records are copied to this run's log so that it is complete by itself.
+        Tasks asked but never told become open evaluations to dispatch.
+        Returns the number of results replayed.
+        """
+        asked: dict[int, Any] = {}
+        n = 0
+        for topic, m in records:
+            if topic == "/request" and m.get("new"):
+                t = self.evolver.ask()
+                if t is None or t.eval_id != m["eval_id"]:
+                    raise RuntimeError(f"resume diverged: log asked eval {m['eval_id']}, "
+                                       f"the Evolver gave {getattr(t, 'eval_id', None)}")
+                asked[t.eval_id] = t
+                if self.log:
+                    self.log.write("/request", m)
+            elif topic in ("/result", "/failure"):
+                eid = m["eval_id"]
+                if eid not in asked or eid in self.done_ids:
+                    continue
+                if topic == "/result":
+                    r = _result_obj(self.result_cls, m["fitness"], m.get("terms", {}),
+                                    m["failed"], m.get("reason", ""))
+                else:
+                    r = _result_obj(self.result_cls, -math.inf, {}, True, m["reason"])
+                self._tell(eid, r, replaying=True)
+                if self.log:
+                    self.log.write(topic, m)
+                del asked[eid]
+                n += 1
+            elif topic == "/migration" and m.get("direction") == "in":
+                self._immigrate(m, replaying=True)
+        for eid, t in sorted(asked.items()):
+            self._open_task(t, log_request=False)
+        self._integrated_at_start = self.stats.integrated
+        log.info("coordinator %s: replayed %d results, %d evaluations to redo", self.cid, n,
+                 len(asked))
+        return n
+
+    # ============================================================ zenoh callbacks
+    def _on_result(self, sample: Any) -> None:
+        try:
+            self.inbox.put(("res", bytes(sample.payload.to_bytes())))
+        except Exception as e:
+            self.rejections.add(P.Rejection("malformed", f"unreadable sample: {e}"))
+
+    def _on_alive(self, sample: Any) -> None:
+        try:
+            self.inbox.put(("alive", str(sample.key_expr), str(sample.kind)))
+        except Exception as e:
+            self.rejections.add(P.Rejection("malformed", f"liveliness sample: {e}"))
+
+    def _on_migrants(self, sample: Any) -> None:
+        try:
+            self.inbox.put(("mig", bytes(sample.payload.to_bytes())))
+        except Exception as e:
+            self.rejections.add(P.Rejection("malformed", f"unreadable sample: {e}"))
+
+    def _on_config_query(self, query: Any) -> None:
+        try:
+            key = str(query.key_expr)
+            if key == P.key_config(self.run, self.config_hash):
+                query.reply(key, self._config_payload)
+        except Exception as e:
+            log.warning("config query failed: %s", e)
+
+    # ============================================================ state changes
+    def _reject(self, rej: P.Rejection, source: str) -> None:
+        self.rejections.add(rej, source)
+        if self.log:
+            self.log.write("/rejection", {"source": source, "reason": rej.reason,
+                                          "detail": rej.detail})
+
+    def _open_task(self, task: Any, log_request: bool = True) -> None:
+        eid = task.eval_id
+        self.open[eid] = _Eval(task=task, wire=task.genome.to_wire())
+        self.ready.append(eid)
+
+    def _tell(self, eid: int, result: Any, replaying: bool = False) -> None:
+        events = self.evolver.tell(eid, result)
+        self.done_ids.add(eid)
+        self.stats.integrated += 1
+        if result.failed:
+            self.stats.failures += 1
+        elif result.fitness > self.best:
+            self.best = result.fitness
+        if events and not replaying:
+            self._handle_events(eid, events)
+
+    def _handle_events(self, eid: int, events: list) -> None:
+        out = []
+        for ev in events:
+            if isinstance(ev, dict) and ev.get("type") == "emigrate" and self._session:
+                self._emigrate(ev)
+            out.append(ev)
+        if self.log and out:
+            self.log.write("/event", {"eval_id": eid, "events": out})
+
+    def _emigrate(self, ev: dict) -> None:
+        dst = int(ev["dst_island"])
+        msg = P.make_migrants(self.run, self.cid, int(ev["src_island"]), dst,
+                              [{"genome": g.to_wire() if hasattr(g, "to_wire") else g,
+                                "fitness": float(f)} for g, f in ev["migrants"]])
+        self._session.put(P.key_migrants(self.run, dst), P.pack(msg))
+        if self.log:
+            self.log.write("/migration", {"direction": "out", "src_island": msg["src_island"],
+                                          "dst_island": dst, "coordinator": self.cid,
+                                          "migrants": msg["migrants"]})
+
+    def _immigrate(self, m: dict, replaying: bool = False) -> None:
+        fn = getattr(self.evolver, "immigrate", None)
+        if fn is None:
+            return
+        from ..core.tree import Genome
+
+        migrants = [(Genome.from_wire(x["genome"]), float(x["fitness"])) for x in m["migrants"]]
+        fn(int(m["dst_island"]), migrants)
+        if self.log:
+            self.log.write("/migration", {"direction": "in", "src_island": m["src_island"],
+                                          "dst_island": m["dst_island"],
+                                          "coordinator": m["coordinator"],
+                                          "migrants": m["migrants"]})
+
+    def _reissue(self, eid: int, why: str) -> None:
+        ev = self.open.get(eid)
+        if ev is None:
+            return
+        if ev.attempt >= self.max_attempts:
+            reason = f"gave up after {ev.attempt} attempts; last: {why}"
+            log.warning("coordinator %s: eval %d failed: %s", self.cid, eid, reason)
+            del self.open[eid]
+            if self.log:
+                self.log.write("/failure", {"eval_id": eid, "attempts": ev.attempt,
+                                            "reason": reason})
+            self._tell(eid, _result_obj(self.result_cls, -math.inf, {}, True, reason))
+            return
+        self.stats.reissued += 1
+        self.ready.appendleft(eid)
+
+    def _worker_joined(self, tok: P.WorkerToken) -> None:
+        w = self.workers.get(tok.wid)
+        if w is not None and w.alive:
+            return
+        if self.accept_kinds is not None and tok.kind not in self.accept_kinds:
+            self._reject(P.Rejection("kind", f"worker {tok.wid} of kind {tok.kind} not used"),
+                         tok.wid)
+            return
+        self.workers[tok.wid] = _Worker(tok.wid, tok.kind, tok.slots, tok.slots * self.depth)
+        log.info("coordinator %s: worker %s joined (%s, %d slots)", self.cid, tok.wid, tok.kind,
+                 tok.slots)
+        if self.log:
+            self.log.write("/worker", {"worker": tok.wid, "event": "joined", "kind": tok.kind,
+                                       "slots": tok.slots})
+
+    def _worker_left(self, wid: str) -> None:
+        w = self.workers.pop(wid, None)
+        if w is None:
+            return
+        w.alive = False
+        lost = sorted(w.outstanding)
+        log.warning("coordinator %s: worker %s left with %d evaluations in flight", self.cid,
+                    wid, len(lost))
+        if self.log:
+            self.log.write("/worker", {"worker": wid, "event": "left", "in_flight": len(lost)})
+        for eid, att in lost:
+            ev = self.open.get(eid)
+            if ev is not None and ev.attempt == att:
+                self._reissue(eid, f"worker {wid} vanished")
+
+    def _release(self, wid: str, eid: int, att: int) -> bool:
+        w = self.workers.get(wid)
+        return w is not None and w.outstanding.pop((eid, att), None) is not None
+
+    # ============================================================ inbox handling
+    def _handle_alive(self, key: str, kind: str) -> None:
+        if "DELETE" in kind.upper():
+            prefix = f"sgoce/{self.run}/alive/worker/"
+            wid = key[len(prefix):].split("/")[0] if key.startswith(prefix) else ""
+            self._worker_left(wid)
+            return
+        tok = P.parse_worker_token(self.run, key)
+        if not isinstance(tok, P.WorkerToken):
+            self._reject(tok, key)
+            return
+        self._worker_joined(tok)
+
+    def _handle_results(self, data: bytes, now: float) -> None:
+        msg = P.decode(data, ("eval_res", "eval_nack"), run=self.run)
+        if not msg:
+            self._reject(msg, "results")
+            return
+        wid = msg["worker"]
+        if msg["coord"] != self.cid:
+            self._reject(P.Rejection("wrong_coordinator", f"for {msg['coord']}"), wid)
+            return
+        if msg["t"] == "eval_nack":
+            for it in msg["items"]:
+                eid, att = it["eval_id"], it["attempt"]
+                ev = self.open.get(eid)
+                if ev is None or ev.assigned.get(att) != wid:
+                    continue
+                self.stats.nacks += 1
+                if self._release(wid, eid, att) and ev.attempt == att:
+                    self._reissue(eid, f"nack from {wid}: {it['reason']}")
+            return
+        w = self.workers.get(wid)
+        for it in msg["items"]:
+            bad = P.check_result_item(it)
+            eid, att = it.get("eval_id"), it.get("attempt")
+            if not isinstance(eid, int) or not isinstance(att, int):
+                self._reject(bad or P.Rejection("wrong_type", "ids"), wid)
+                continue
+            ev = self.open.get(eid)
+            if ev is None:
+                if eid in self.done_ids:
+                    self.stats.duplicates += 1
+                    self._release(wid, eid, att)
+                    if self.log:
+                        self.log.write("/dropped", {"eval_id": eid, "attempt": att,
+                                                    "worker": wid, "why": "duplicate"})
+                else:
+                    self._reject(P.Rejection("unknown_id", f"eval {eid} was never issued"), wid)
+                continue
+            if ev.assigned.get(att) != wid:
+                self._reject(P.Rejection("unassigned", f"eval {eid} attempt {att} was not "
+                                         f"assigned to {wid}"), wid)
+                continue
+            if bad is not None:
+                self._reject(bad, wid)
+                if self._release(wid, eid, att) and ev.attempt == att:
+                    self._reissue(eid, f"invalid result from {wid}: {bad.reason}")
+                continue
+            # ---- accepted: the first valid result wins
+            for a, aw in ev.assigned.items():
+                self._release(aw, eid, a)
+            if att < ev.attempt:
+                self.stats.late_accepted += 1
+            del self.open[eid]
+            if w is not None:
+                w.n_results += 1
+            rec = {"eval_id": eid, "attempt": att, "worker": wid, "fitness": float(it["fitness"]),
+                   "terms": it["terms"], "failed": it["failed"], "reason": it["reason"],
+                   "t_recv": it["t_recv"], "t_start": it["t_start"], "t_end": it["t_end"],
+                   "latency": now - ev.first_sent, "island": int(getattr(ev.task, "island", 0))}
+            if self.log:
+                self.log.write("/result", rec)
+            self._tell(eid, _result_obj(self.result_cls, rec["fitness"], dict(it["terms"]),
+                                        it["failed"], it["reason"]))
+
+    def _handle_migrants(self, data: bytes) -> None:
+        msg = P.decode(data, "migrants", run=self.run)
+        if not msg:
+            self._reject(msg, "migrants")
+            return
+        if msg["coord"] == self.cid:
+            return
+        if msg["dst_island"] not in self.migrant_islands:
+            return
+        try:
+            self._immigrate(msg)
+        except Exception as e:
+            self._reject(P.Rejection("bad_genome", f"migrants: {e}"[:300]), msg["coord"])
+
+    def _check_deadlines(self, now: float) -> None:
+        for w in list(self.workers.values()):
+            expired = [k for k, dl in w.outstanding.items() if dl < now]
+            for eid, att in expired:
+                del w.outstanding[(eid, att)]
+                self.stats.expired += 1
+                w.penalty_until = now + min(self.deadline_s, 5.0)
+                if self.log:
+                    self.log.write("/worker", {"worker": w.wid, "event": "deadline",
+                                               "eval_id": eid, "attempt": att})
+                ev = self.open.get(eid)
+                if ev is not None and ev.attempt == att:
+                    self._reissue(eid, f"deadline passed on {w.wid}")
+
+    # ============================================================ dispatch
+    def _dispatch(self, now: float) -> None:
+        live = [w for w in self.workers.values() if w.free(now) > 0]
+        if not live:
+            return
+        free_total = sum(w.free(now) for w in live)
+        while len(self.ready) < free_total:
+            t = self.evolver.ask()
+            if t is None:
+                break
+            self._open_task(t)
+            if self.log:
+                self.log.write("/request", {"eval_id": t.eval_id, "attempt": 0,
+                                            "island": int(t.island), "seed": int(t.seed),
+                                            "worker": "", "genome": self.open[t.eval_id].wire,
+                                            "new": True})
+        if not self.ready:
+            return
+        live.sort(key=lambda w: -w.free(now))
+        batches: dict[str, list[dict]] = {}
+        deadline_wall = time.time() + self.deadline_s
+        progressed = True
+        while self.ready and progressed:
+            progressed = False
+            for w in live:
+                n = min(w.free(now), self.batch_max - len(batches.get(w.wid, ())))
+                if n <= 0:
+                    continue
+                # give a fair share per round so that many workers all get work
+                share = max(1, min(n, math.ceil(len(self.ready) / len(live))))
+                for _ in range(share):
+                    if not self.ready:
+                        break
+                    eid = self.ready.popleft()
+                    ev = self.open.get(eid)
+                    if ev is None:
+                        continue
+                    ev.attempt += 1
+                    ev.assigned[ev.attempt] = w.wid
+                    if not ev.first_sent:
+                        ev.first_sent = now
+                    w.outstanding[(eid, ev.attempt)] = now + self.deadline_s
+                    item = {"eval_id": eid, "attempt": ev.attempt, "seed": int(ev.task.seed),
+                            "genome": ev.wire, "deadline": deadline_wall}
+                    batches.setdefault(w.wid, []).append(item)
+                    if self.log and ev.attempt > 1:
+                        self.log.write("/request", {"eval_id": eid, "attempt": ev.attempt,
+                                                    "island": int(ev.task.island),
+                                                    "seed": int(ev.task.seed), "worker": w.wid,
+                                                    "deadline": deadline_wall, "new": False})
+                    progressed = True
+        for wid, items in batches.items():
+            msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
+            self._session.put(P.key_worker_eval(self.run, wid), P.pack(msg))
+            self.stats.requests += len(items)
+            self.stats.messages_out += 1
+            if self.log:
+                # first attempts: one compact record per evaluation, naming the worker
+                for it in items:
+                    if it["attempt"] == 1:
+                        self.log.write("/request", {"eval_id": it["eval_id"], "attempt": 1,
+                                                    "worker": wid, "deadline": it["deadline"],
+                                                    "new": False})
+
+    # ============================================================ main loop
+    def _progress_dict(self) -> dict:
+        el = max(1e-9, time.monotonic() - self._t0)
+        done = self.stats.integrated
+        rate = (done - self._integrated_at_start) / el
+        left = max(0, self.budget - done) if self.budget else 0
+        return {"integrated": done, "budget": self.budget, "rate": rate, "best": self.best,
+                "eta_s": (left / rate) if rate > 0 else math.inf,
+                "workers": sum(1 for w in self.workers.values() if w.alive),
+                "in_flight": sum(len(w.outstanding) for w in self.workers.values()),
+                "failures": self.stats.failures, "rejected": self.rejections.total,
+                "duplicates": self.stats.duplicates, "reissued": self.stats.reissued}
+
+    def _write_header(self) -> None:
+        if not self.log:
+            return
+        self.log.write("/run", {"run": self.run, "coordinator": self.cid,
+                                "experiment": self.experiment, "config_hash": self.config_hash,
+                                "seed": self.seed, "budget": self.budget, "mode": self.mode,
+                                "window": self.window, "protocol": list(P.VERSION),
+                                "deadline_s": self.deadline_s, "max_attempts": self.max_attempts,
+                                **self.header_extra})
+
+    def snapshot(self) -> None:
+        if self.log and hasattr(self.evolver, "snapshot"):
+            try:
+                self.log.write("/snapshot", {"integrated": self.stats.integrated,
+                                             "state": self.evolver.snapshot()})
+            except Exception as e:
+                log.warning("snapshot failed: %s", e)
+
+    def serve(self, ready_cb: Callable[[], None] | None = None,
+              replay: Iterable[tuple[str, dict]] | None = None) -> dict:
+        """Run until the Evolver is done (or ``stop_event``); returns the summary."""
+        import zenoh
+
+        self._config_payload = P.pack(P.make_config(self.config_hash, self.experiment))
+        self._write_header()
+        if replay is not None:
+            self.replay(replay)
+        cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
+                             config_file=self.zcfg_file, extra=self.zextra)
+        interrupted = False
+        with zenoh.open(cfg) as session:
+            self._session = session
+            decls = [
+                session.declare_queryable(P.key_config_all(self.run), self._on_config_query),
+                session.declare_subscriber(P.key_results(self.run, self.cid), self._on_result),
+                session.liveliness().declare_subscriber(P.key_alive_workers(self.run),
+                                                        self._on_alive, history=True),
+                session.liveliness().declare_token(P.key_alive_coordinator(self.run, self.cid)),
+            ]
+            for isl in self.migrant_islands:
+                decls.append(session.declare_subscriber(P.key_migrants(self.run, isl),
+                                                        self._on_migrants))
+            log.info("coordinator %s: run %s, config %s, listening %s", self.cid, self.run,
+                     self.config_hash[:12], self.listen)
+            if ready_cb:
+                ready_cb()
+            self._t0 = time.monotonic()
+            last_dl = last_snap = last_prog = time.monotonic()
+            try:
+                while not self.evolver.done and not self.stop_event.is_set():
+                    now = time.monotonic()
+                    self._dispatch(now)
+                    try:
+                        item = self.inbox.get(timeout=0.01)
+                    except queue.Empty:
+                        item = None
+                    n = 0
+                    while item is not None:
+                        now = time.monotonic()
+                        if item[0] == "res":
+                            self._handle_results(item[1], now)
+                        elif item[0] == "alive":
+                            self._handle_alive(item[1], item[2])
+                        elif item[0] == "mig":
+                            self._handle_migrants(item[1])
+                        n += 1
+                        if n >= 512:
+                            break
+                        try:
+                            item = self.inbox.get_nowait()
+                        except queue.Empty:
+                            item = None
+                    if now - last_dl > 0.05:
+                        self._check_deadlines(now)
+                        last_dl = now
+                    if self.log:
+                        self.log.maybe_flush()
+                    if now - last_snap > self.snapshot_s:
+                        self.snapshot()
+                        last_snap = now
+                    if self.progress and now - last_prog > self.progress_s:
+                        self.progress(self._progress_dict())
+                        last_prog = now
+            except KeyboardInterrupt:
+                interrupted = True
+            finally:
+                for d in reversed(decls):
+                    try:
+                        d.undeclare()
+                    except Exception:
+                        pass
+                self._session = None
+        summary = {**self._progress_dict(), "rejections": self.rejections.as_dict(),
+                   "late_accepted": self.stats.late_accepted, "expired": self.stats.expired,
+                   "nacks": self.stats.nacks, "requests": self.stats.requests,
+                   "messages_out": self.stats.messages_out,
+                   "done": bool(self.evolver.done), "interrupted": interrupted}
+        self.snapshot()
+        if self.log:
+            champ_f = None
+            try:
+                champ_f = float(self.evolver.champion()[1])
+            except Exception:
+                pass
+            self.log.write("/summary", {**summary, "dropped": self.stats.duplicates,
+                                        "champion_fitness": champ_f,
+                                        "eta_s": 0.0 if math.isinf(summary["eta_s"])
+                                        else summary["eta_s"]})
+            self.log.flush()
+        if interrupted:
+            raise KeyboardInterrupt
+        return summary
