@@ -65,6 +65,12 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="json5 Zenoh config for the local workers")
     p.add_argument("--snapshot-s", type=float, default=10.0, help="population snapshot period")
     p.add_argument("--flush-s", type=float, default=0.5, help="log flush period")
+    p.add_argument("--island-base", type=int, default=0,
+                   help="global number of this coordinator's first island (multi-coordinator)")
+    p.add_argument("--migrate-to", type=int, default=None,
+                   help="global island that receives this coordinator's emigrants")
+    p.add_argument("--migrate-every", type=int, default=0,
+                   help="offspring events between two emigrations to --migrate-to")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--log-level", default="WARNING")
 
@@ -159,7 +165,8 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         lease_ms=args.lease_ms, deadline_s=args.deadline, max_attempts=args.max_attempts,
         depth=args.depth, batch_max=args.batch, zenoh_config_file=args.zenoh_config,
         snapshot_s=args.snapshot_s, progress=None if args.quiet else progress_printer(),
-        result_cls=result_cls, header_extra=header_extra)
+        result_cls=result_cls, header_extra=header_extra, island_base=args.island_base,
+        migrate_to=args.migrate_to, migrate_every=args.migrate_every)
     # spawn the workers before the coordinator opens its Zenoh session (never fork after
     # a session is open); they retry connecting until it listens
     endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")

@@ -90,7 +90,8 @@ class Coordinator:
                  zenoh_extra: dict | None = None, snapshot_s: float = 10.0,
                  progress: Callable[[dict], None] | None = None, progress_s: float = 1.0,
                  result_cls: Any = None, accept_kinds: Iterable[str] | None = None,
-                 header_extra: dict | None = None, migrant_islands: Iterable[int] = ()):
+                 header_extra: dict | None = None, island_base: int = 0,
+                 migrate_to: int | None = None, migrate_every: int = 0):
         self.experiment = experiment
         self.config_hash = P.config_hash(experiment)
         self.evolver = evolver
@@ -108,7 +109,13 @@ class Coordinator:
         self.result_cls = result_cls
         self.accept_kinds = set(accept_kinds) if accept_kinds else None
         self.header_extra = header_extra or {}
-        self.migrant_islands = list(migrant_islands)
+        # islands across coordinators: local island i is global island island_base + i;
+        # every migrate_every offspring integrated here, the last local island sends
+        # Evolver.emigrants() to global island migrate_to (over sgoce/<run>/migrants/<g>)
+        self.island_base = int(island_base)
+        self.n_islands = int(getattr(getattr(evolver, "config", None), "n_islands", 1))
+        self.migrate_to, self.migrate_every = migrate_to, int(migrate_every)
+        self._next_emigration = self.migrate_every
 
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.rejections = P.RejectionCounter(log, f"coordinator {cid}: ")
@@ -160,9 +167,16 @@ class Coordinator:
                 n += 1
             elif topic == "/migration" and m.get("direction") == "in":
                 self._immigrate(m, replaying=True)
+            elif topic == "/migration" and m.get("direction") == "out":
+                self.evolver.emigrants(int(m["local_island"]))  # advances its stream
+                if self.log:
+                    self.log.write(topic, m)
         for eid, t in sorted(asked.items()):
             self._open_task(t, log_request=False)
         self._integrated_at_start = self.stats.integrated
+        if self.migrate_every:
+            done = self._offspring_integrated()
+            self._next_emigration = (done // self.migrate_every + 1) * self.migrate_every
         log.info("coordinator %s: replayed %d results, %d evaluations to redo", self.cid, n,
                  len(asked))
         return n
@@ -214,42 +228,48 @@ class Coordinator:
             self.stats.failures += 1
         elif result.fitness > self.best:
             self.best = result.fitness
-        if events and not replaying:
-            self._handle_events(eid, events)
+        if not replaying:
+            if events:
+                self._handle_events(eid, events)
+            self._maybe_emigrate()
 
     def _handle_events(self, eid: int, events: list) -> None:
-        out = []
-        for ev in events:
-            if isinstance(ev, dict) and ev.get("type") == "emigrate" and self._session:
-                self._emigrate(ev)
-            out.append(ev)
-        if self.log and out:
-            self.log.write("/event", {"eval_id": eid, "events": out})
+        if self.log and events:
+            self.log.write("/event", {"eval_id": eid, "events": events})
 
-    def _emigrate(self, ev: dict) -> None:
-        dst = int(ev["dst_island"])
-        msg = P.make_migrants(self.run, self.cid, int(ev["src_island"]), dst,
-                              [{"genome": g.to_wire() if hasattr(g, "to_wire") else g,
-                                "fitness": float(f)} for g, f in ev["migrants"]])
-        self._session.put(P.key_migrants(self.run, dst), P.pack(msg))
+    def _offspring_integrated(self) -> int:
+        n = getattr(self.evolver, "offspring_integrated", None)
+        return int(n) if n is not None else self.stats.integrated
+
+    def _maybe_emigrate(self) -> None:
+        if self.migrate_to is None or not self.migrate_every or self._session is None:
+            return
+        if self._offspring_integrated() < self._next_emigration:
+            return
+        self._next_emigration += self.migrate_every
+        src = self.n_islands - 1
+        migrants = self.evolver.emigrants(src)
+        msg = P.make_migrants(self.run, self.cid, self.island_base + src, int(self.migrate_to),
+                              [{"genome": m["genome"], "fitness": float(m["fitness"])}
+                               for m in migrants])
+        self._session.put(P.key_migrants(self.run, int(self.migrate_to)), P.pack(msg))
         if self.log:
             self.log.write("/migration", {"direction": "out", "src_island": msg["src_island"],
-                                          "dst_island": dst, "coordinator": self.cid,
+                                          "dst_island": msg["dst_island"],
+                                          "coordinator": self.cid, "local_island": src,
                                           "migrants": msg["migrants"]})
 
     def _immigrate(self, m: dict, replaying: bool = False) -> None:
-        fn = getattr(self.evolver, "immigrate", None)
-        if fn is None:
-            return
-        from ..core.tree import Genome
-
-        migrants = [(Genome.from_wire(x["genome"]), float(x["fitness"])) for x in m["migrants"]]
-        fn(int(m["dst_island"]), migrants)
+        local = int(m["dst_island"]) - self.island_base
+        events = self.evolver.immigrate(local, [{"genome": x["genome"],
+                                                 "fitness": float(x["fitness"]),
+                                                 "island": m["src_island"]}
+                                                for x in m["migrants"]])
         if self.log:
             self.log.write("/migration", {"direction": "in", "src_island": m["src_island"],
                                           "dst_island": m["dst_island"],
                                           "coordinator": m["coordinator"],
-                                          "migrants": m["migrants"]})
+                                          "migrants": m["migrants"], "events": events or []})
 
     def _reissue(self, eid: int, why: str) -> None:
         ev = self.open.get(eid)
@@ -384,7 +404,7 @@ class Coordinator:
             return
         if msg["coord"] == self.cid:
             return
-        if msg["dst_island"] not in self.migrant_islands:
+        if not 0 <= msg["dst_island"] - self.island_base < self.n_islands:
             return
         try:
             self._immigrate(msg)
@@ -474,8 +494,9 @@ class Coordinator:
         el = max(1e-9, time.monotonic() - self._t0)
         done = self.stats.integrated
         rate = (done - self._integrated_at_start) / el
-        left = max(0, self.budget - done) if self.budget else 0
-        return {"integrated": done, "budget": self.budget, "rate": rate, "best": self.best,
+        total = int(getattr(self.evolver, "total", self.budget))
+        left = max(0, total - done)
+        return {"integrated": done, "budget": total, "rate": rate, "best": self.best,
                 "eta_s": (left / rate) if rate > 0 else math.inf,
                 "workers": sum(1 for w in self.workers.values() if w.alive),
                 "in_flight": sum(len(w.outstanding) for w in self.workers.values()),
@@ -521,9 +542,9 @@ class Coordinator:
                                                         self._on_alive, history=True),
                 session.liveliness().declare_token(P.key_alive_coordinator(self.run, self.cid)),
             ]
-            for isl in self.migrant_islands:
-                decls.append(session.declare_subscriber(P.key_migrants(self.run, isl),
-                                                        self._on_migrants))
+            for isl in range(self.n_islands):
+                decls.append(session.declare_subscriber(
+                    P.key_migrants(self.run, self.island_base + isl), self._on_migrants))
             log.info("coordinator %s: run %s, config %s, listening %s", self.cid, self.run,
                      self.config_hash[:12], self.listen)
             if ready_cb:
