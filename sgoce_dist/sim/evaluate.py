@@ -136,7 +136,7 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
     in_idx, dest, src = _wiring(specs, model, net.max_inputs, net.max_motors)
     datas = [_start(model, env, cfg.body) for _ in specs]
     sd = np.stack([d.sensordata for d in datas])
-    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold)
+    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
     ch, inp = np.zeros((B, len(CHANNELS))), np.zeros((B, net.max_inputs))
     mot, ctrl = np.zeros((B, net.max_motors)), np.zeros((B, nu))
     commands = schedule.table(T)

@@ -32,7 +32,7 @@ class Frame:
     """Named views of one control step's sensordata stack ``sd`` (B, nsensordata)."""
 
     def __init__(self, sd: np.ndarray, lay: SensorLayout, body: BodyConfig,
-                 contact_threshold: float) -> None:
+                 contact_threshold: float, leg_up_height: float) -> None:
         # Views into ``sd``: the frame always reflects the stack's current contents.
         self.theta = sd[:, lay.theta]
         self.h = sd[:, lay.h]
@@ -46,6 +46,7 @@ class Frame:
         self.xaxis = sd[:, lay.torsoxaxis]
         self.body = body
         self.threshold = contact_threshold
+        self.leg_up_height = leg_up_height
 
     @property
     def contact(self) -> np.ndarray:
@@ -91,7 +92,10 @@ class Frame:
     def stable(self) -> np.ndarray:
         """(B,) s(t): torso not touching anything and CoM over the support polygon.
 
-        The support polygon is the convex hull of the feet in contact; a point lies in the
+        A foot supports when it touches the ground *and* is not raised (foot slide below
+        ``leg_up_height``): as in Beer's SWAN, a raised foot never supports, even when the
+        torso has sunk onto it. The support polygon is the convex hull of the supporting
+        feet; a point lies in the
         hull of a planar set iff it lies in a triangle of three of its points
         (Caratheodory), so the test is "in some triangle of three contacting feet"
         (closed triangles, fewer than three feet in contact -> unstable).
@@ -106,7 +110,8 @@ class Frame:
 
         c1, c2, c3 = cross(a, b, q), cross(b, c, q), cross(c, a, q)
         inside = ((c1 >= 0) & (c2 >= 0) & (c3 >= 0)) | ((c1 <= 0) & (c2 <= 0) & (c3 <= 0))
-        on = self.contact[:, _TRIANGLES].all(axis=2)
+        support = self.contact & (self.h < self.leg_up_height)
+        on = support[:, _TRIANGLES].all(axis=2)
         return (inside & on).any(axis=1) & ~self.torso_touch
 
 

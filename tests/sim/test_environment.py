@@ -1,0 +1,80 @@
+import mujoco
+import numpy as np
+import pytest
+
+from sgoce_dist.sim.environment import (
+    Circle,
+    Environment,
+    OdourSource,
+    Polygon,
+    RoughTerrain,
+    box,
+    triangle,
+    walls,
+)
+from sgoce_dist.sim.evaluate import SimConfig, _start, compiled
+from sgoce_dist.sim.sensing import CHANNEL_INDEX, CHANNELS, Frame, channels, collided
+
+
+def test_odour_inverse_square():
+    env = Environment(sources=(OdourSource(0.0, 0.0, 1.0),))
+    d = np.array([1.0, 2.0, 4.0])
+    pts = np.stack([d, np.zeros(3)], axis=1)
+    val = env.odour(pts, ref_distance=0.3)
+    np.testing.assert_allclose(val, 0.09 / d**2)
+    assert env.odour(np.array([[0.01, 0.0]]), 0.3)[0] == 1.0  # clamped near the source
+
+
+def test_rough_terrain_seeded():
+    a, b, c = RoughTerrain(1).heights(), RoughTerrain(1).heights(), RoughTerrain(2).heights()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert a.min() == 0.0 and a.max() == 1.0
+    m1 = compiled(Environment(terrain=RoughTerrain(1)), SimConfig().body)[0]
+    m1b = compiled(Environment(terrain=RoughTerrain(1), name="again"), SimConfig().body)[0]
+    m2 = compiled(Environment(terrain=RoughTerrain(2)), SimConfig().body)[0]
+    np.testing.assert_array_equal(m1.hfield_data, m1b.hfield_data)
+    assert not np.array_equal(m1.hfield_data, m2.hfield_data)
+
+
+def test_shapes_inside():
+    env = Environment(obstacles=(Circle(1, 0, 0.2), box(0, 2, 1.0, 0.2), triangle(-2, 0, 0.3),
+                                 *walls(3, 3)))
+    pts = np.array([[1.1, 0], [0.4, 2.05], [-2, 0], [0, 0], [0, 3.02], [1.3, 0]])
+    np.testing.assert_array_equal(env.inside_obstacle(pts), [1, 1, 1, 0, 1, 0])
+    with pytest.raises(ValueError):
+        Polygon(((0, 0), (0, 1), (1, 0)))  # clockwise
+    m = compiled(env, SimConfig().body)[0]
+    assert m.ngeom > 10
+
+
+def _frame(env: Environment):
+    cfg = SimConfig()
+    model, lay = compiled(env, cfg.body)
+    d = _start(model, env, cfg.body)
+    sd = d.sensordata[None].copy()
+    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    out = np.zeros((1, len(CHANNELS)))
+    channels(fr, env, np.array([0.25, 0.75]), cfg.odour_ref, out)
+    return fr, out[0]
+
+
+def test_antenna_contact():
+    # The left antenna tip is at about (0.36, 0.05): a post there touches it only.
+    _, free = _frame(Environment(obstacles=(Circle(3.0, 3.0, 0.1),)))
+    assert free[CHANNEL_INDEX["antenna.left"]] == 0 and free[CHANNEL_INDEX["antenna.right"]] == 0
+    fr, ch = _frame(Environment(obstacles=(Circle(0.37, 0.07, 0.03),)))
+    assert ch[CHANNEL_INDEX["antenna.left"]] == 1 and ch[CHANNEL_INDEX["antenna.right"]] == 0
+    assert not collided(fr, Environment(obstacles=(Circle(0.37, 0.07, 0.03),)))[0]
+    fr, ch = _frame(Environment(obstacles=(box(0.4, 0.0, 0.2, 1.0),)))
+    assert ch[CHANNEL_INDEX["antenna.left"]] == 1 and ch[CHANNEL_INDEX["antenna.right"]] == 1
+    assert collided(fr, Environment(obstacles=(box(0.25, 0.0, 0.1, 0.1),)))[0]
+
+
+def test_channels_normalised():
+    _, ch = _frame(Environment(sources=(OdourSource(2.0, 1.0),)))
+    assert np.all((ch >= 0) & (ch <= 1))
+    np.testing.assert_allclose(ch[CHANNEL_INDEX["angle.L1"]], 0.5, atol=1e-6)
+    assert ch[CHANNEL_INDEX["odour.left"]] > ch[CHANNEL_INDEX["odour.right"]] > 0
+    assert ch[CHANNEL_INDEX["command.0"]] == 0.25 and ch[CHANNEL_INDEX["command.1"]] == 0.75
+    assert mujoco.mj_version() > 0

@@ -1,0 +1,128 @@
+import math
+
+import msgpack
+import numpy as np
+import pytest
+
+from sgoce_dist.sim import gait
+from sgoce_dist.sim.environment import Circle, Environment, OdourSource, RoughTerrain
+from sgoce_dist.sim.evaluate import SimConfig, evaluate, evaluate_batch
+from sgoce_dist.sim.fitness import FitnessSpec
+from sgoce_dist.sim.model import BodyConfig
+from sgoce_dist.sim.reference import sized_network, tripod_cpg
+from sgoce_dist.sim.schedule import InputSchedule
+from sgoce_dist.sim.trace import Trace
+from tests.sim.helpers import constant_net
+
+FLAT = Environment()
+NONE = InputSchedule()
+
+
+@pytest.fixture(scope="module")
+def tripod_result():
+    return evaluate(tripod_cpg(), FLAT, NONE, 1000, 0)
+
+
+def test_reference_tripod_walks(tripod_result):
+    r = tripod_result
+    assert not r.failed, r.reason
+    stats = gait.analyse(r.trace, skip=50)
+    assert r.terms["x"] >= 1.0          # 10 s; measured 1.30 m
+    assert stats.stable_fraction >= 0.9  # measured 0.989
+    assert stats.tripod >= 0.7           # measured 0.78
+    assert stats.falls == 0
+    assert abs(r.trace.com[-1, 1]) < 0.3  # roughly straight
+
+
+def test_tipping_pattern_is_a_fall():
+    """All three left feet raised on command at cycle 100: the animat tips over."""
+    motors = {f"UP.{leg}": -6.0 for leg in ("L1", "L2", "L3")}
+    links = tuple(("command.0", m, 12.0) for m in motors)
+    net = constant_net(motors, inputs=("command.0",), links=links)
+    r = evaluate(net, FLAT, InputSchedule(((100, (1.0, 0.0)),)), 300, 0)
+    assert not r.failed
+    assert r.trace.stable[60:100].all()
+    assert not r.trace.stable[150:].any()
+    assert gait.falls(r.trace) == 1
+    assert r.trace.leg_up[:3, 150:].all() and not r.trace.leg_up[3:, 150:].any()
+
+
+def test_determinism_alone_and_batched():
+    specs = [tripod_cpg(), sized_network(30, 1), sized_network(50, 2)]
+    cfg = SimConfig(noise=0.1)
+    alone = [evaluate(s, FLAT, NONE, 150, 7 + i, cfg) for i, s in enumerate(specs)]
+    again = evaluate(specs[1], FLAT, NONE, 150, 8, cfg)
+    batch = evaluate_batch(specs, FLAT, NONE, 150, [7, 8, 9], cfg)
+    threaded = evaluate_batch(specs, FLAT, NONE, 150, [7, 8, 9], SimConfig(noise=0.1, threads=2))
+    for a, b, c in zip(alone, batch, threaded, strict=True):
+        assert a.terms == b.terms == c.terms and a.total == b.total == c.total
+        np.testing.assert_array_equal(a.trace.com, b.trace.com)
+        np.testing.assert_array_equal(a.trace.com, c.trace.com)
+        np.testing.assert_array_equal(a.trace.leg_up, b.trace.leg_up)
+    assert again.terms == alone[1].terms
+    assert evaluate(specs[1], FLAT, NONE, 150, 99, cfg).terms != alone[1].terms  # seed matters
+
+
+def test_golden_values():
+    """Hard-coded: these change whenever the model, sensors or CTRNN change."""
+    r = evaluate(tripod_cpg(), FLAT, NONE, 200, 0)
+    assert r.terms == pytest.approx(GOLDEN, rel=1e-9, abs=1e-12)
+
+
+GOLDEN = {'x': 0.2548756379229555, 'motion': 21.963922262486005}  # mujoco 4.0.1
+
+
+def test_divergence_is_a_failed_result():
+    nan_in = constant_net({"PS.L1": 0.0}, ("command.0",), (("command.0", "PS.L1", 1.0),))
+    r = evaluate(nan_in, FLAT, InputSchedule.constant(float("nan")), 50, 0)
+    assert r.failed and "non-finite motor" in r.reason and r.total == -math.inf
+    stiff = SimConfig(body=BodyConfig(muscle_k=1e9, swing_damping=0.0))
+    r = evaluate(tripod_cpg(), FLAT, NONE, 100, 0, stiff)
+    assert r.failed and r.reason.startswith("diverged"), r.reason
+    assert r.trace.cycles < 100
+
+
+def test_bad_names_raise():
+    with pytest.raises(ValueError, match="unknown input 'eye.left'"):
+        evaluate(constant_net({"PS.L1": 0.0}, ("eye.left",)), FLAT, NONE, 10, 0)
+    with pytest.raises(ValueError, match="unknown motor 'WING.L1'"):
+        evaluate(constant_net({"WING.L1": 0.0}), FLAT, NONE, 10, 0)
+    with pytest.raises(ValueError, match="unknown fitness"):
+        evaluate(tripod_cpg(), FLAT, NONE, 10, 0, fitness="dance")
+    with pytest.raises(ValueError, match="odour source"):
+        evaluate(tripod_cpg(), FLAT, NONE, 10, 0, fitness="goal")
+
+
+def test_trace_wire_round_trip(tripod_result):
+    wire = msgpack.unpackb(msgpack.packb(tripod_result.to_wire()))
+    t = Trace.from_wire(wire["trace"])
+    np.testing.assert_array_equal(t.com, tripod_result.trace.com)
+    np.testing.assert_array_equal(t.leg_up, tripod_result.trace.leg_up)
+    np.testing.assert_array_equal(t.stable, tripod_result.trace.stable)
+    assert len(wire["trace"]["leg_up"]) == math.ceil(6 * 1000 / 8)
+
+
+def test_speed_control_rewards_standing():
+    sched = InputSchedule.boolean((100, 200))
+    stand = evaluate(constant_net({"PS.L1": 0.0}), FLAT, sched, 250, 0, fitness="speed")
+    walk = evaluate(tripod_cpg(), FLAT, sched, 250, 0, fitness="speed")
+    assert stand.terms["stable_on"] == pytest.approx(1.0, abs=0.02)
+    assert stand.total > walk.total
+    assert stand.total == pytest.approx(0.01 * stand.terms["stable_on"] - stand.terms["moved_on"])
+
+
+def test_goal_and_obstacle_fitness():
+    goal = Environment(sources=(OdourSource(0.8, 0.0),))
+    r = evaluate(tripod_cpg(), goal, NONE, 1000, 0, fitness=FitnessSpec("goal", goal_radius=0.1))
+    assert r.reason == "goal" and r.terms["reached"] == 1.0
+    assert r.total == pytest.approx(-r.terms["t_end"] * r.terms["d_min"])
+    assert r.trace.cycles < 1000
+    wall = Environment(sources=(OdourSource(2.0, 0.0),), obstacles=(Circle(0.9, 0.0, 0.2),))
+    r = evaluate(tripod_cpg(), wall, NONE, 1000, 0, fitness="obstacle")
+    assert r.reason == "collision" and r.terms["collided"] == 1.0
+
+
+def test_rough_terrain_runs():
+    env = Environment(terrain=RoughTerrain(3, amplitude=0.02))
+    r = evaluate(tripod_cpg(), env, NONE, 300, 0)
+    assert not r.failed and r.terms["x"] > 0.1

@@ -1,0 +1,55 @@
+import mujoco
+import numpy as np
+import pytest
+
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.evaluate import MOTORS, compiled
+from sgoce_dist.sim.model import LEGS, BodyConfig
+
+
+@pytest.fixture(scope="module")
+def model():
+    return compiled(Environment(), BodyConfig())[0]
+
+
+def test_structure(model):
+    names = {model.joint(i).name for i in range(model.njnt)}
+    for leg in LEGS:
+        assert {f"swing.{leg}", f"lateral.{leg}", f"foot.{leg}"} <= names
+        assert model.jnt_type[model.joint(f"foot.{leg}").id] == mujoco.mjtJoint.mjJNT_SLIDE
+        assert model.jnt_stiffness[model.joint(f"lateral.{leg}").id] > 0  # return spring
+        assert model.jnt_stiffness[model.joint(f"foot.{leg}").id] > 0     # DOWN muscle
+        np.testing.assert_allclose(model.jnt_range[model.joint(f"swing.{leg}").id], [-0.7, 0.7])
+    assert model.nu == 18
+    assert {model.actuator(i).name for i in range(model.nu)} == set(MOTORS)
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert model.opt.timestep == pytest.approx(0.002)
+    body = BodyConfig()
+    total = body.torso_mass + 6 * (body.leg_mass + body.foot_mass)
+    assert model.body_subtreemass[model.body("torso").id] == pytest.approx(total)
+    assert model.body_mass[model.body("torso").id] == pytest.approx(body.torso_mass)
+    for side in ("left", "right"):  # antennae sense but never collide
+        g = model.geom(f"antenna.{side}").id
+        assert model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0
+
+
+def test_muscles_only_pull(model):
+    """PS never pushes theta forward, RS never backward, UP never pushes the foot down."""
+    d = mujoco.MjData(model)
+    rng = np.random.Generator(np.random.PCG64(0))
+    sign = {"PS": -1, "RS": 1, "UP": 1}
+    for _ in range(50):
+        d.qpos[7:] = rng.uniform(-0.7, 0.7, model.nq - 7)
+        d.ctrl[:] = rng.uniform(0, 1, model.nu)
+        mujoco.mj_forward(model, d)
+        for i in range(model.nu):
+            kind = model.actuator(i).name.split(".")[0]
+            assert sign[kind] * d.actuator_force[i] >= 0.0
+    # a fully activated PS at the forward limit pulls back with k * range
+    d.qpos[7:] = 0
+    leg_q = model.jnt_qposadr[model.joint("swing.L1").id]
+    d.qpos[leg_q] = 0.7
+    d.ctrl[:] = 0
+    d.ctrl[model.actuator("PS.L1").id] = 1.0
+    mujoco.mj_forward(model, d)
+    assert d.actuator_force[model.actuator("PS.L1").id] == pytest.approx(-8.0 * 1.4)
