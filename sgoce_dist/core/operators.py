@@ -64,6 +64,45 @@ def _subtree_size(tree: Tree, i: int) -> int:
     return tree.ends[i] - i
 
 
+_TREE_FIELDS = ("ops", "arities", "params", "variables")
+_FAST = tuple(Tree.__dataclass_fields__) == _TREE_FIELDS and "ends" not in getattr(
+    Tree, "__slots__", ())
+
+
+def _make_tree(ops: tuple, arities: tuple, params: tuple, variables: tuple,
+               ends: tuple[int, ...] | None) -> Tree:
+    """Build a tree known to be well formed (assembled from valid trees' slices).
+
+    Skips ``Tree.__post_init__``'s re-check and pre-fills the ``ends`` cache; falls
+    back to the checked constructor if ``Tree``'s layout is not the one expected. The
+    property tests validate every offspring, so a wrong assembly cannot go unnoticed.
+    """
+    if not _FAST:
+        return Tree(ops, arities, params, variables)
+    t = object.__new__(Tree)
+    object.__setattr__(t, "ops", ops)
+    object.__setattr__(t, "arities", arities)
+    object.__setattr__(t, "params", params)
+    object.__setattr__(t, "variables", variables)
+    if ends is not None:
+        t.__dict__["ends"] = ends
+    return t
+
+
+def _replace(a: Tree, i: int, b: Tree, j: int) -> Tree:
+    """``a`` with its subtree at ``i`` replaced by ``b``'s subtree at ``j``."""
+    ea, eb = a.ends[i], b.ends[j]
+    old, sub = a.ends, b.ends
+    delta = (eb - j) - (ea - i)
+    shift = i - j
+    ends = tuple([x + delta if x > i else x for x in old[:i]]
+                 + [x + shift for x in sub[j:eb]] + [x + delta for x in old[ea:]])
+    return _make_tree(a.ops[:i] + b.ops[j:eb] + a.ops[ea:],
+                      a.arities[:i] + b.arities[j:eb] + a.arities[ea:],
+                      a.params[:i] + b.params[j:eb] + a.params[ea:],
+                      a.variables[:i] + b.variables[j:eb] + a.variables[ea:], ends)
+
+
 # ------------------------------------------------------------------------- crossover
 @dataclass(frozen=True)
 class CrossoverInfo:
@@ -106,7 +145,7 @@ def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
             if not cand_b:
                 continue
         j = cand_b[int(rng.integers(len(cand_b)))]
-        return a.replace(i, b.subtree(j)), CrossoverInfo(i, j, var)
+        return _replace(a, i, b, j), CrossoverInfo(i, j, var)
     return a, CrossoverInfo(None, None, None)
 
 
@@ -136,24 +175,29 @@ def subtree_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator) -> 
     budget = None
     if grammar.max_nodes is not None:
         budget = grammar.max_nodes - (len(tree) - _subtree_size(tree, i))
-    return tree.replace(i, grammar.generate(rng, var, budget))
+    return _replace(tree, i, grammar.generate(rng, var, budget), 0)
+
+
+_TABLES: dict[int, tuple[Grammar, dict[str, tuple[tuple[int, float, float], ...]]]] = {}
+
+
+def _param_table(grammar: Grammar) -> dict[str, tuple[tuple[int, float, float], ...]]:
+    """op -> ``(parameter index, lo, hi)`` of its real-valued parameters (cached)."""
+    hit = _TABLES.get(id(grammar))
+    if hit is not None and hit[0] is grammar:
+        return hit[1]
+    from .instructions import INSTRUCTIONS
+    table = {op: tuple((k, float(p.lo), float(p.hi))
+                       for k, p in enumerate(grammar.param_specs(op)) if not p.integer)
+             for op in INSTRUCTIONS}
+    _TABLES[id(grammar)] = (grammar, table)
+    return table
 
 
 def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, float]]:
     """``(node, parameter index, lo, hi)`` of every real-valued parameter of ``tree``."""
-    out: list[tuple[int, int, float, float]] = []
-    cache: dict[str, tuple[tuple[int, float, float], ...]] = {}
-    for i, op in enumerate(tree.ops):
-        if not tree.params[i]:
-            continue
-        specs = cache.get(op)
-        if specs is None:
-            specs = tuple((k, p.lo, p.hi) for k, p in enumerate(grammar.param_specs(op))
-                          if not p.integer)
-            cache[op] = specs
-        for k, lo, hi in specs:
-            out.append((i, k, lo, hi))
-    return out
+    table = _param_table(grammar)
+    return [(i, k, lo, hi) for i, op in enumerate(tree.ops) for k, lo, hi in table[op]]
 
 
 def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Generator,
@@ -161,31 +205,51 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
                   ) -> tuple[list[Tree], int]:
     """Parameter mutation over the real-valued parameters of several trees jointly.
 
-    Returns the new trees (unchanged ones are the same objects) and the number of
-    parameters modified. Draw order: ``binomial``, then ``choice`` (if any), then one
-    ``normal`` per chosen parameter in increasing slot order.
+    Slots are numbered tree by tree, node by node (prefix order), parameter by
+    parameter. Returns the new trees (unchanged ones are the same objects) and the
+    number of parameters modified. Draw order: ``binomial``; if the count ``c > 0``,
+    ``choice(m, c, replace=False)`` and ``normal(size=c)`` (the normals are applied to
+    the chosen slots in increasing slot order).
     """
-    slots: list[tuple[int, int, int, float, float]] = []
-    for t_idx, (tree, g) in enumerate(zip(trees, grammars, strict=True)):
-        slots.extend((t_idx, i, k, lo, hi) for i, k, lo, hi in param_slots(tree, g))
-    count = min(int(rng.binomial(binom_n, binom_p)), len(slots))
+    count = int(rng.binomial(binom_n, binom_p))
     if count == 0:
         return list(trees), 0
-    chosen = np.sort(rng.choice(len(slots), size=count, replace=False))
-    noise = rng.normal(0.0, 1.0, size=count)
-    new_params: dict[int, list[tuple[float, ...]]] = {}
-    for c, z in zip(chosen.tolist(), noise.tolist(), strict=True):
-        t_idx, i, k, lo, hi = slots[c]
-        plist = new_params.get(t_idx)
-        if plist is None:
-            plist = new_params[t_idx] = list(trees[t_idx].params)
-        vals = list(plist[i])
-        vals[k] = reflect(vals[k] + z * sigma * (hi - lo), lo, hi)
-        plist[i] = tuple(vals)
+    tables = [_param_table(g) for g in grammars]
+    sizes = [[len(tab[op]) for op in t.ops] for t, tab in zip(trees, tables, strict=True)]
+    m = sum(sum(sz) for sz in sizes)
+    count = min(count, m)
+    if count == 0:
+        return list(trees), 0
+    chosen = sorted(rng.choice(m, size=count, replace=False).tolist())
+    noise = rng.normal(0.0, 1.0, size=count).tolist()
     out = list(trees)
-    for t_idx, plist in new_params.items():
-        t = trees[t_idx]
-        out[t_idx] = Tree(t.ops, t.arities, tuple(plist), t.variables)
+    c = 0          # next chosen slot
+    base = 0       # slot number of the current node's first parameter
+    for t_idx, (tree, tab, sz) in enumerate(zip(trees, tables, sizes, strict=True)):
+        if c >= count:
+            break
+        plist: list[tuple[float, ...]] | None = None
+        for i, n_i in enumerate(sz):
+            if not n_i:
+                continue
+            if chosen[c] >= base + n_i:
+                base += n_i
+                continue
+            if plist is None:
+                plist = list(tree.params)
+            vals = list(plist[i])
+            specs = tab[tree.ops[i]]
+            while c < count and chosen[c] < base + n_i:
+                k, lo, hi = specs[chosen[c] - base]
+                vals[k] = reflect(vals[k] + noise[c] * sigma * (hi - lo), lo, hi)
+                c += 1
+            plist[i] = tuple(vals)
+            base += n_i
+            if c >= count:
+                break
+        if plist is not None:
+            out[t_idx] = _make_tree(tree.ops, tree.arities, tuple(plist), tree.variables,
+                                    getattr(tree, "__dict__", {}).get("ends"))
     return out, count
 
 
