@@ -9,11 +9,28 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sgoce_dist.core.grammar import (GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar, Production,
-                                     unconstrained)
-from sgoce_dist.core.operators import (DefaultVariation, GenomeError, GenomeSpec, crossover,
-                                       crossover_info, mutate_params, param_slots,
-                                       parameter_mutation, reflect, subtree_mutation)
+from sgoce_dist.core.grammar import (
+    GRAM1,
+    GRAM2,
+    GRAM3,
+    GRAMP,
+    GRAMT,
+    Grammar,
+    Production,
+    unconstrained,
+)
+from sgoce_dist.core.operators import (
+    DefaultVariation,
+    GenomeError,
+    GenomeSpec,
+    crossover,
+    crossover_info,
+    mutate_params,
+    param_slots,
+    parameter_mutation,
+    reflect,
+    subtree_mutation,
+)
 from sgoce_dist.core.tree import Genome, Tree, parse_tree
 
 FREE64 = unconstrained(64)
