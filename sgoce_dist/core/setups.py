@@ -1,0 +1,368 @@
+"""The paper's developmental setups (Figures 1, 12, 16, 19, 22) as builders.
+
+Each builder returns ``(setup, template)``: the :class:`~sgoce_dist.core.substrate.Setup`
+and a :class:`GenomeTemplate` that holds the fixed subprograms (``JP``, default ``DRAW``
+and ``WAIT`` programs, frozen modules of earlier stages) and says which subprogram
+evolves under which grammar. ``template.genome(tree)`` makes the full genome.
+
+Coordinates (substrate units; see docs/core.md for a drawing). ``x`` is lateral
+(left < 0), ``y`` along the body axis (front > 0); the body's mirror is ``x -> -x``.
+
+* Module 0, locomotion (paper's Module 1): rectangle ``[-4, 4] x [-4.5, 4.5]``. Leg
+  precursors at ``x = -1`` (left legs) / ``+1`` (right legs), ``y = 1.5, 0, -1.5``
+  (front, middle, hind). Every local frame has ``phi = pi/2`` (local angle 0 points to
+  the front); left legs ``h = +1``, right legs ``h = -1``, so a positive local angle turns
+  *outwards* on both sides and the two sides are exact mirror images. In local
+  coordinates ``(u, v)`` (``u`` to the front, ``v`` outwards): ``PS`` at ``(0.5, 1)``,
+  ``RS`` at ``(-0.5, 1)``, ``UP`` at ``(0, 1.5)``, the angle sensor at ``(0, -0.5)``.
+* Further modules (paper's Modules 2, 3) have the same size, centred at ``y = 10`` and
+  ``y = 20``: their projection into module 0 is a translation by ``-10`` / ``-20`` in ``y``.
+  Their precursors use the same kind of frames (``phi = pi/2``, left ``h = +1``).
+
+The scale matches the instruction ranges of :mod:`sgoce_dist.core.instructions`:
+three DIVIDEs of ``r <= 1`` keep a leg's cells within 3 units of its precursor, and links
+of ``r <= 2`` reach the leg's motoneurons and sensor (about 1.1 away) and the neighbouring
+legs' cells (precursors 1.5 to 2 apart).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar
+from .substrate import Module, Motoneuron, Precursor, SensorCell, Setup
+from .tree import Genome, Tree, TreeError, parse_tree
+
+LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
+"""Legs in setup order: front, middle, hind on the left, then on the right."""
+MUSCLES = ("PS", "RS", "UP")
+"""Tunable muscles per leg, in setup order (motoneuron ``<muscle>.<leg>``)."""
+
+MODULE_SIZE = (8.0, 9.0)
+"""Width and height of every module's rectangle."""
+MODULE_SPACING = 10.0
+"""Distance along y between the centres of consecutive modules."""
+LEG_X = 1.0
+LEG_Y = {"1": 1.5, "2": 0.0, "3": -1.5}
+MOTOR_LOCAL = {"PS": (0.5, 1.0), "RS": (-0.5, 1.0), "UP": (0.0, 1.5)}
+SENSOR_LOCAL = (0.0, -0.5)
+PHI = math.pi / 2
+
+DEFAULT_COMMAND_BIAS = -4.0
+"""Default bias of the speed-control precursors (off while the command is False)."""
+DEFAULT_DRAW_WEIGHT = 8.0
+"""Weight of the default DRAW connections from a control unit / sensor to a precursor."""
+
+
+# -- genome templates ---------------------------------------------------------------------
+@dataclass(frozen=True)
+class GenomeTemplate:
+    """The structure of a stage's genomes.
+
+    Attributes:
+        fixed: one entry per subprogram: the fixed tree, or ``None`` for an evolved slot or
+            an unfilled frozen slot.
+        evolved: ``(index, grammar)`` of every evolved subprogram, in index order.
+        frozen: indices of the subprograms frozen from earlier stages (filled or not).
+        names: a human-readable role per subprogram.
+    """
+
+    fixed: tuple[Tree | None, ...]
+    evolved: tuple[tuple[int, Grammar], ...]
+    frozen: tuple[int, ...] = ()
+    names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.fixed)
+        ev = [i for i, _ in self.evolved]
+        for i in ev + list(self.frozen):
+            if not 0 <= i < n:
+                raise ValueError(f"template slot {i} outside 0..{n - 1}")
+        for i in ev:
+            if self.fixed[i] is not None:
+                raise ValueError(f"template slot {i} is both evolved and fixed")
+        for i in range(n):
+            if self.fixed[i] is None and i not in ev and i not in self.frozen:
+                raise ValueError(f"template slot {i} is neither fixed, evolved nor frozen")
+
+    @property
+    def n_subprograms(self) -> int:
+        return len(self.fixed)
+
+    @property
+    def evolved_indices(self) -> tuple[int, ...]:
+        return tuple(i for i, _ in self.evolved)
+
+    def grammar(self, index: int | None = None) -> Grammar:
+        """The grammar of evolved slot ``index`` (default: the only/first one)."""
+        if index is None:
+            return self.evolved[0][1]
+        for i, g in self.evolved:
+            if i == index:
+                return g
+        raise KeyError(f"subprogram {index} does not evolve")
+
+    def with_frozen(self, index: int, tree: Tree) -> GenomeTemplate:
+        """A copy with frozen slot ``index`` filled by ``tree``."""
+        if index not in self.frozen:
+            raise ValueError(f"subprogram {index} is not a frozen slot (frozen: {self.frozen})")
+        fixed = list(self.fixed)
+        fixed[index] = tree
+        return GenomeTemplate(tuple(fixed), self.evolved, self.frozen, self.names)
+
+    def genome(self, evolved: Tree | Sequence[Tree] | Mapping[int, Tree],
+               frozen: Mapping[int, Tree] | None = None) -> Genome:
+        """The full genome from the evolved tree(s) (one tree, a sequence in slot order, or
+        ``{index: tree}``); ``frozen`` fills frozen slots that the template left empty.
+
+        Raises:
+            TreeError: wrong number of evolved trees, or an unfilled frozen slot.
+        """
+        if isinstance(evolved, Tree):
+            evolved = [evolved]
+        if not isinstance(evolved, Mapping):
+            evolved = list(evolved)
+            if len(evolved) != len(self.evolved):
+                raise TreeError(f"template evolves {len(self.evolved)} subprogram(s), "
+                                f"got {len(evolved)} tree(s)")
+            evolved = dict(zip(self.evolved_indices, evolved, strict=True))
+        if sorted(evolved) != sorted(self.evolved_indices):
+            raise TreeError(f"evolved trees for slots {sorted(evolved)}, template evolves "
+                            f"{list(self.evolved_indices)}")
+        subs: list[Tree] = []
+        for i, t in enumerate(self.fixed):
+            if i in evolved:
+                t = evolved[i]
+            elif t is None:
+                t = (frozen or {}).get(i)
+                if t is None:
+                    raise TreeError(f"frozen subprogram {i} ({self.role(i)}) is not filled")
+            subs.append(t)
+        return Genome(tuple(subs))
+
+    def random_genome(self, rng: np.random.Generator,
+                      frozen: Mapping[int, Tree] | None = None) -> Genome:
+        """A genome whose evolved slots are fresh random trees of their grammars."""
+        return self.genome({i: g.generate(rng) for i, g in self.evolved}, frozen)
+
+    def evolved_trees(self, genome: Genome) -> tuple[Tree, ...]:
+        """The evolved subprograms of ``genome``, in slot order."""
+        return tuple(genome.subprograms[i] for i in self.evolved_indices)
+
+    def validate(self, genome: Genome) -> None:
+        """Raise TreeError unless ``genome`` fits the template (fixed slots equal, evolved
+        slots derive from their grammars)."""
+        if len(genome.subprograms) != self.n_subprograms:
+            raise TreeError(f"genome has {len(genome.subprograms)} subprograms, template "
+                            f"{self.n_subprograms}")
+        ev = dict(self.evolved)
+        for i, t in enumerate(genome.subprograms):
+            if i in ev:
+                ev[i].validate(t)
+            elif self.fixed[i] is not None and self.fixed[i] != t:
+                raise TreeError(f"subprogram {i} ({self.role(i)}) differs from the template")
+
+    def role(self, i: int) -> str:
+        return self.names[i] if i < len(self.names) else f"subprogram {i}"
+
+
+# -- geometry helpers ---------------------------------------------------------------------
+def module_bounds(index: int) -> tuple[float, float, float, float]:
+    """Rectangle of module ``index`` (equal sizes, centres at y = index * MODULE_SPACING)."""
+    w, h = MODULE_SIZE
+    cy = index * MODULE_SPACING
+    return (-w / 2, cy - h / 2, w / 2, cy + h / 2)
+
+
+def aim(precursor: Precursor, point: tuple[float, float]) -> tuple[float, float]:
+    """``(a, r)`` in ``precursor``'s local frame so that the target point is ``point``."""
+    (e1x, e1y), (e2x, e2y) = precursor.basis()
+    dx, dy = point[0] - precursor.pos[0], point[1] - precursor.pos[1]
+    u, v = dx * e1x + dy * e1y, dx * e2x + dy * e2y
+    return math.atan2(v, u), math.hypot(u, v)
+
+
+def _side(name: str) -> int:
+    """+1 for left (x < 0, h = +1), -1 for right."""
+    return 1 if name.startswith("L") or name == "left" else -1
+
+
+def _jp(k: int) -> Tree:
+    return parse_tree(f"JP(k={k})")
+
+
+def _draw_then(precursor: Precursor, point: tuple[float, float], weight: float, waits: int,
+               k: int) -> Tree:
+    a, r = aim(precursor, point)
+    text = f"DRAW(a={a!r},r={r!r},w={float(weight)!r})"
+    tail = f"JP(k={k})"
+    for _ in range(waits):
+        tail = f"WAIT[{tail}]"
+    return parse_tree(f"{text}[{tail}]")
+
+
+def _waits_then(waits: int, k: int) -> Tree:
+    text = f"JP(k={k})"
+    for _ in range(waits):
+        text = f"WAIT[{text}]"
+    return parse_tree(text)
+
+
+def _locomotion_cells(program: int | Sequence[int]):
+    """Module 0's sensors, motoneurons and leg precursors (Figure 1)."""
+    sensors, motors, precs = [], [], []
+    for j, leg in enumerate(LEGS):
+        s = _side(leg)
+        p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s,
+                      program if isinstance(program, int) else program[j])
+        precs.append(p)
+        sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
+        for m in MUSCLES:
+            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*MOTOR_LOCAL[m])))
+    return sensors, motors, precs
+
+
+def _module(index: int, name: str) -> Module:
+    return Module(index, name, module_bounds(index))
+
+
+# -- the setups ---------------------------------------------------------------------------
+def locomotion_setup(grammar: Grammar = GRAM1) -> tuple[Setup, GenomeTemplate]:
+    """Figure 1: six leg precursors; subprograms 0-5 are ``JP(k=6)``, 6 evolves (GRAM1)."""
+    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    setup = Setup("locomotion", (_module(0, "locomotion"),), tuple(sensors), tuple(motors),
+                  tuple(precs), description="Figure 1: straight locomotion (GRAM1)")
+    fixed = tuple([_jp(6)] * 6) + (None,)
+    names = tuple(f"precursor {leg}: JP 6" for leg in LEGS) + ("locomotion (evolved)",)
+    return setup, GenomeTemplate(fixed, ((6, grammar),), (), names)
+
+
+def speed_control_setup(locomotion: Tree | None = None, *, waits: int = 2,
+                        bias: float = DEFAULT_COMMAND_BIAS,
+                        draw_weight: float = DEFAULT_DRAW_WEIGHT
+                        ) -> tuple[Setup, GenomeTemplate]:
+    """Figure 12: control unit ``command.0`` and precursors 6-11 in module 1 (one per leg,
+    at the leg precursors' positions + 10 in y, same frames, initial bias ``bias``);
+    subprograms 0-5 ``JP(k=12)``, 6-11 ``DRAW(to command.0)[WAIT[WAIT[JP(k=13)]]]``,
+    12 the frozen locomotion tree, 13 evolves under GRAMT (GROW2 into module 0)."""
+    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    dy = MODULE_SPACING
+    unit = SensorCell("command.0", 1, (0.0, dy))
+    precs2 = [Precursor(f"precursor.speed.{leg}", 1, (p.pos[0], p.pos[1] + dy), p.phi, p.h,
+                        6 + j, bias=bias) for j, (leg, p) in enumerate(zip(LEGS, precs,
+                                                                             strict=True))]
+    setup = Setup("speed_control", (_module(0, "locomotion"), _module(1, "speed")),
+                  (*sensors, unit), tuple(motors), (*precs, *precs2),
+                  description="Figure 12: boolean speed command (GRAMT, GROW2)")
+    fixed = ([_jp(12)] * 6 + [_draw_then(p, unit.pos, draw_weight, waits, 13) for p in precs2]
+             + [locomotion, None])
+    names = (tuple(f"precursor {leg}: JP 12" for leg in LEGS)
+             + tuple(f"speed precursor {leg}: DRAW command.0; WAIT x{waits}; JP 13"
+                     for leg in LEGS) + ("locomotion (frozen)", "speed command (evolved)"))
+    return setup, GenomeTemplate(tuple(fixed), ((13, GRAMT),), (12,), names)
+
+
+def switch_setup(locomotion: Tree | None = None, *, waits: int = 2
+                 ) -> tuple[Setup, GenomeTemplate]:
+    """Figure 16: control units ``command.S1`` (at (0, 11)) and ``command.S2`` (at (0, 9))
+    and two precursors 6, 7 in module 1 at (-1, 10) / (1, 10); subprograms 0-5
+    ``JP(k=8)``, 6-7 ``WAIT[WAIT[JP(k=9)]]``, 8 frozen locomotion, 9 evolves (GRAMP)."""
+    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    dy = MODULE_SPACING
+    units = (SensorCell("command.S1", 1, (0.0, dy + 1.0)),
+             SensorCell("command.S2", 1, (0.0, dy - 1.0)))
+    precs2 = [Precursor(f"precursor.switch.{side}", 1, (-s * LEG_X, dy), PHI, s, 6 + j)
+              for j, (side, s) in enumerate((("left", 1), ("right", -1)))]
+    setup = Setup("switch", (_module(0, "locomotion"), _module(1, "switch")),
+                  (*sensors, *units), tuple(motors), (*precs, *precs2),
+                  description="Figure 16: transient stimuli S1/S2 (GRAMP, DRAW2)")
+    fixed = [_jp(8)] * 6 + [_waits_then(waits, 9)] * 2 + [locomotion, None]
+    names = (tuple(f"precursor {leg}: JP 8" for leg in LEGS)
+             + (f"switch precursor left: WAIT x{waits}; JP 9",
+                f"switch precursor right: WAIT x{waits}; JP 9",
+                "locomotion (frozen)", "switch (evolved)"))
+    return setup, GenomeTemplate(tuple(fixed), ((9, GRAMP),), (8,), names)
+
+
+def _sensor_module(index: int, kind: str, k_next: int, draw_weight: float, waits: int,
+                   first_program: int):
+    """Two mirrored precursors at (-+1, cy) with sensors ``<kind>.left/right`` at (-+2, cy)
+    (local (0, 1), outwards) and their ``DRAW(sensor)[WAIT..[JP k_next]]`` subprograms."""
+    cy = index * MODULE_SPACING
+    precs, sensors, progs = [], [], []
+    for j, (side, s) in enumerate((("left", 1), ("right", -1))):
+        p = Precursor(f"precursor.{kind}.{side}", index, (-s * LEG_X, cy), PHI, s,
+                      first_program + j)
+        sen = SensorCell(f"{kind}.{side}", index, p.to_global(0.0, 1.0))
+        precs.append(p)
+        sensors.append(sen)
+        progs.append(_draw_then(p, sen.pos, draw_weight, waits, k_next))
+    return precs, sensors, progs
+
+
+def goal_seeking_setup(locomotion: Tree | None = None, *, waits: int = 1,
+                       draw_weight: float = DEFAULT_DRAW_WEIGHT
+                       ) -> tuple[Setup, GenomeTemplate]:
+    """Figure 19: odour sensors ``odour.left/right`` and precursors 6, 7 in module 1;
+    subprograms 0-5 ``JP(k=8)``, 6-7 ``DRAW(to the odour sensor)[WAIT[JP(k=9)]]``,
+    8 frozen locomotion, 9 evolves under GRAM2."""
+    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    p2, s2, progs = _sensor_module(1, "odour", 9, draw_weight, waits, 6)
+    setup = Setup("goal_seeking", (_module(0, "locomotion"), _module(1, "goal")),
+                  (*sensors, *s2), tuple(motors), (*precs, *p2),
+                  description="Figure 19: goal seeking (GRAM2)")
+    fixed = [_jp(8)] * 6 + progs + [locomotion, None]
+    names = (tuple(f"precursor {leg}: JP 8" for leg in LEGS)
+             + (f"goal precursor left: DRAW odour.left; WAIT x{waits}; JP 9",
+                f"goal precursor right: DRAW odour.right; WAIT x{waits}; JP 9",
+                "locomotion (frozen)", "goal seeking (evolved)"))
+    return setup, GenomeTemplate(tuple(fixed), ((9, GRAM2),), (8,), names)
+
+
+def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree | None = None,
+                             *, waits: tuple[int, int] = (1, 3),
+                             draw_weight: float = DEFAULT_DRAW_WEIGHT
+                             ) -> tuple[Setup, GenomeTemplate]:
+    """Figure 22: module 1 (goal seeking: ``odour.left/right``, precursors 6, 7) and
+    module 2 (obstacle avoidance: ``antenna.left/right``, precursors 8, 9); GROW2/DRAW2
+    allowed from modules 1 and 2 into module 0 only (Module 3 -> Module 2 forbidden);
+    subprograms 0-5 ``JP(k=10)``, 6-7 ``DRAW[WAIT[JP(k=11)]]``,
+    8-9 ``DRAW[WAIT[WAIT[WAIT[JP(k=12)]]]]``, 10 frozen locomotion, 11 frozen goal
+    seeking, 12 evolves under GRAM3."""
+    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
+    p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8)
+    setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
+                                         _module(2, "avoidance")),
+                  (*sensors, *s2, *s3), tuple(motors), (*precs, *p2, *p3),
+                  inter=((1, 0), (2, 0)),
+                  description="Figure 22: obstacle avoidance (GRAM3); 2 -> 1 forbidden")
+    fixed = [_jp(10)] * 6 + progs2 + progs3 + [locomotion, goal_seeking, None]
+    names = (tuple(f"precursor {leg}: JP 10" for leg in LEGS)
+             + tuple(f"goal precursor {s}: DRAW odour.{s}; WAIT x{waits[0]}; JP 11"
+                     for s in ("left", "right"))
+             + tuple(f"avoidance precursor {s}: DRAW antenna.{s}; WAIT x{waits[1]}; JP 12"
+                     for s in ("left", "right"))
+             + ("locomotion (frozen)", "goal seeking (frozen)", "obstacle avoidance (evolved)"))
+    return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3),), (10, 11), names)
+
+
+SETUPS = {"locomotion": locomotion_setup, "speed_control": speed_control_setup,
+          "switch": switch_setup, "goal_seeking": goal_seeking_setup,
+          "obstacle_avoidance": obstacle_avoidance_setup}
+"""Builders by name (the frozen trees are keyword arguments of the later stages)."""
+
+
+def make_genome(template: GenomeTemplate, evolved: Tree | Sequence[Tree] | Mapping[int, Tree],
+                frozen: Mapping[int, Tree] | None = None) -> Genome:
+    """The full genome of ``template`` from its evolved tree(s) (see GenomeTemplate.genome)."""
+    return template.genome(evolved, frozen)
+
+
+__all__ = ["LEGS", "MUSCLES", "SETUPS", "GenomeTemplate", "aim", "goal_seeking_setup",
+           "locomotion_setup", "make_genome", "module_bounds", "obstacle_avoidance_setup",
+           "speed_control_setup", "switch_setup"]
