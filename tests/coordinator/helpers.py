@@ -1,0 +1,122 @@
+"""Helpers for runtime tests with real processes and real Zenoh."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+from sgoce_dist.coordinator.log import read_log
+
+REPO = Path(__file__).resolve().parents[2]
+PY = sys.executable
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def write_experiment(path: Path, *, kind: str = "null", pop: int = 8, seconds: float = 0.01,
+                     name: str = "t", extra_eval: str = "", islands: int = 1) -> Path:
+    path.write_text(f"""
+[experiment]
+name = "{name}"
+[setup]
+builder = "none"
+[evolution]
+pop_size = {pop}
+n_islands = {islands}
+n_migrants = 2
+migration_interval = 20
+[evaluator]
+kind = "{kind}"
+seconds = {seconds}
+{extra_eval}
+""")
+    return path
+
+
+def env() -> dict:
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
+    e.pop("SGOCE_EVOLVER_FACTORY", None)
+    e["RERUN_ANALYTICS"] = "0"
+    return e
+
+
+class Procs:
+    """Tracks the subprocesses a test starts; kills them all (by pid) at teardown."""
+
+    def __init__(self):
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, args: list[str], log: Path | None = None, prefix: list[str] | None = None,
+              **kw) -> subprocess.Popen:
+        out = open(log, "wb") if log else subprocess.DEVNULL  # noqa: SIM115
+        p = subprocess.Popen([*(prefix or []), PY, "-m", "sgoce_dist.cli", *args], env=env(),
+                             stdout=out, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                             start_new_session=True, cwd=REPO, **kw)
+        p.log_path = log  # type: ignore[attr-defined]
+        self.procs.append(p)
+        return p
+
+    def worker(self, endpoint: str, run: str, wid: str, log: Path, *extra: str,
+               prefix: list[str] | None = None) -> subprocess.Popen:
+        return self.start(["worker", "--connect", endpoint, "--run", run, "--id", wid,
+                           "--log-level", "INFO", *extra], log, prefix=prefix)
+
+    def cleanup(self) -> None:
+        for p in self.procs:
+            if p.poll() is None:
+                try:
+                    os.kill(p.pid, signal.SIGCONT)
+                    os.killpg(p.pid, signal.SIGKILL)  # its own session: only its group
+                except (ProcessLookupError, PermissionError):
+                    pass
+        for p in self.procs:
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                pass
+
+
+def wait_for(pred, timeout: float, what: str = "condition", step: float = 0.05):
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    raise AssertionError(f"timed out after {timeout}s waiting for {what}")
+
+
+def records(path: Path) -> list[tuple[str, dict]]:
+    return [(t, m) for t, m, _ in read_log(path)]
+
+
+def count_results(path: Path) -> int:
+    return sum(1 for t, _m in records(path) if t in ("/result", "/failure"))
+
+
+def check_complete(path: Path, total: int | None = None) -> dict:
+    """Every eval id integrated exactly once; returns facts from the log."""
+    recs = records(path)
+    header = next(m for t, m in recs if t == "/run")
+    told = [m["eval_id"] for t, m in recs if t in ("/result", "/failure")]
+    c = Counter(told)
+    dup = [k for k, n in c.items() if n > 1]
+    assert not dup, f"eval ids told twice: {dup[:10]}"
+    summary = [m for t, m in recs if t == "/summary"]
+    assert summary, "no /summary in the log"
+    assert summary[-1]["done"], summary[-1]
+    n = total if total is not None else summary[-1]["budget"]
+    assert sorted(told) == list(range(n)), f"told {len(told)} ids, expected 0..{n - 1}"
+    topics = Counter(t for t, _ in recs)
+    return {"header": header, "summary": summary[-1], "topics": topics, "records": recs}

@@ -1,0 +1,149 @@
+"""Fault tests with real processes and real Zenoh on loopback (docs/runtime.md, fault model).
+
+In every case: the run completes, every eval id is integrated exactly once
+(``check_complete``), and the log says what happened.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+
+import pytest
+
+from .helpers import (PY, check_complete, count_results, env, free_port, records, wait_for,
+                      write_experiment)
+
+pytestmark = pytest.mark.timeout(60)
+
+
+def start_coord(procs, tmp_path, exp, run, budget, *extra, port=None, out="out"):
+    port = port or free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    coord = procs.start(["evolve", str(exp), "--budget", str(budget), "--workers", "0",
+                         "--listen", ep, "--out", str(tmp_path / out), "--run", run,
+                         "--quiet", "--log-level", "INFO", "--flush-s", "0.1", *extra],
+                        tmp_path / f"{out}-coord.log")
+    return coord, ep, tmp_path / out / "run.mcap"
+
+
+def log_text(p) -> str:
+    return p.log_path.read_text(errors="replace")
+
+
+def test_worker_sigkill_mid_run(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "kill", 150, "--deadline", "20")
+    wa = procs.worker(ep, "kill", "wa", tmp_path / "wa.log")
+    procs.worker(ep, "kill", "wb", tmp_path / "wb.log")
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 30, 20, "first results")
+    os.kill(wa.pid, signal.SIGKILL)
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 158)
+    left = [m for t, m in f["records"] if t == "/worker" and m["event"] == "left"]
+    assert [m["worker"] for m in left] == ["wa"]
+    reissued = [m for t, m in f["records"] if t == "/request" and m["attempt"] >= 2]
+    assert len(reissued) == left[0]["in_flight"] > 0   # what wa held was re-issued
+    assert all(m["worker"] == "wb" for m in reissued)
+    assert "worker wa left" in log_text(coord)
+
+
+def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "stop", 250, "--deadline", "30",
+                                  "--lease-ms", "1000")
+    wa = procs.worker(ep, "stop", "wa", tmp_path / "wa.log", "--lease-ms", "1000")
+    procs.worker(ep, "stop", "wb", tmp_path / "wb.log", "--lease-ms", "1000")
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 30, 20, "first results")
+    os.kill(wa.pid, signal.SIGSTOP)
+    # the hung worker is seen at lease expiry (1 s), long before the 30 s deadline
+    wait_for(lambda: any(t == "/worker" and m["event"] == "left" for t, m in records(mcap)),
+             10, "lease expiry of the stopped worker")
+    os.kill(wa.pid, signal.SIGCONT)
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 258)
+    ev = [(m["worker"], m["event"]) for t, m in f["records"] if t == "/worker"]
+    assert ("wa", "left") in ev
+    assert any(m["attempt"] >= 2 for t, m in f["records"] if t == "/request")
+    assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
+
+
+def test_worker_hung_deadline_reissue(procs, tmp_path):
+    """Long lease: a SIGSTOPped worker is only caught by the evaluation deadline."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "dl", 150, "--deadline", "1.0")
+    wa = procs.worker(ep, "dl", "wa", tmp_path / "wa.log")
+    procs.worker(ep, "dl", "wb", tmp_path / "wb.log")
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 30, 20, "first results")
+    os.kill(wa.pid, signal.SIGSTOP)
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 158)
+    dl = [m for t, m in f["records"] if t == "/worker" and m["event"] == "deadline"]
+    assert dl and all(m["worker"] == "wa" for m in dl)
+    assert f["summary"]["expired"] == len(dl)
+    os.kill(wa.pid, signal.SIGCONT)
+
+
+def test_attempts_bounded_then_recorded_failure(procs, tmp_path):
+    """The only worker hangs: every attempt expires; after max attempts the evaluations
+    are recorded as failed (told to the Evolver as failed) and the run still completes."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.05)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "fail", 12, "--deadline", "0.3",
+                                  "--max-attempts", "2", "--depth", "4")
+    wa = procs.worker(ep, "fail", "wa", tmp_path / "wa.log")
+    wait_for(lambda: mcap.exists() and count_results(mcap) >= 8, 20, "initial population")
+    os.kill(wa.pid, signal.SIGSTOP)
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 20)
+    fails = [m for t, m in f["records"] if t == "/failure"]
+    assert fails and all("gave up after 2 attempts" in m["reason"] for m in fails)
+    assert f["summary"]["failures"] == len(fails)
+    os.kill(wa.pid, signal.SIGCONT)
+
+
+def test_nan_and_failing_evaluations_are_recorded(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null",
+                           extra_eval="nan_fraction = 0.2\nfail_fraction = 0.1")
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "nan", 200)
+    procs.worker(ep, "nan", "wa", tmp_path / "wa.log")
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 208)
+    res = [m for t, m in f["records"] if t == "/result"]
+    reasons = {m["reason"] for m in res if m["failed"]}
+    assert "non-finite fitness" in reasons
+    assert any("injected failure" in r for r in reasons)
+    assert f["summary"]["rejections"] == {}
+
+
+@pytest.mark.timeout(90)
+def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
+    common = ["--budget", "400", "--window", "4", "--quiet", "--flush-s", "0.1",
+              "--workers", "2", "--seed", "5"]
+    ref = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), *common,
+                          "--out", str(tmp_path / "ref")], env=env(), capture_output=True,
+                         timeout=60)
+    assert ref.returncode == 0, ref.stderr.decode()
+    run = procs.start(["evolve", str(exp), *common, "--out", str(tmp_path / "cut")],
+                      tmp_path / "cut.log")
+    mcap = tmp_path / "cut" / "run.mcap"
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 100, 30, "results before kill")
+    os.kill(run.pid, signal.SIGKILL)
+    run.wait()
+    n_before = count_results(mcap)
+    # the embedded workers notice their parent is gone and exit
+    res = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
+                          "--quiet"], env=env(), capture_output=True, timeout=60)
+    assert res.returncode == 0, res.stderr.decode()
+    resumed = tmp_path / "cut" / "run.r1.mcap"
+    f = check_complete(resumed, 408)
+    assert f["header"]["continues"] == str(mcap)
+    assert n_before < 408
+
+    def final_state(p):
+        return [m for t, m in records(p) if t == "/snapshot"][-1]["state"]
+
+    a, b = final_state(tmp_path / "ref" / "run.mcap"), final_state(resumed)
+    assert a["digest"] == b["digest"]
+    assert a == b
