@@ -152,13 +152,18 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
     pool = ThreadPoolExecutor(cfg.threads) if cfg.threads > 1 and B > 1 else None
     chunks = [list(range(i, B, cfg.threads)) for i in range(cfg.threads)] if pool else []
 
+    # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
+    ctrl_views = [d.ctrl for d in datas]
+    sd_views = [d.sensordata for d in datas]
+    ctrl_rows, sd_rows = list(ctrl), list(sd)
+    step, nstep = mujoco.mj_step, cfg.substeps
+
     def physics(idx: Sequence[int]) -> None:
         for i in idx:
             if active[i]:
-                d = datas[i]
-                d.ctrl[:] = ctrl[i]
-                mujoco.mj_step(model, d, nstep=cfg.substeps)
-                sd[i] = d.sensordata
+                np.copyto(ctrl_views[i], ctrl_rows[i])
+                step(model, datas[i], nstep=nstep)
+                np.copyto(sd_rows[i], sd_views[i])
 
     def stop(i: int, t: int, why: str, fail: bool) -> None:
         active[i], cycles[i], reasons[i], failed[i] = False, t, why, fail
