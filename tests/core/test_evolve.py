@@ -312,7 +312,12 @@ def test_budget_zero() -> None:
 def test_toy_problem_improves_under_gram1() -> None:
     cfg = EAConfig(pop_size=30)
     seen = []
-    res = evolve(SPEC1, bias_sum, 600, 3, cfg, progress=seen.append)
+
+    def checked(task: EvalTask) -> EvalResult:
+        SPEC1.validate(task.genome)   # every offspring derives from GRAM1
+        return bias_sum(task)
+
+    res = evolve(SPEC1, checked, 600, 3, cfg, progress=seen.append)
     assert res.evaluations == 630
     assert [h["events"] for h in res.history] == list(range(0, 601, 30))
     assert seen == res.history
