@@ -22,6 +22,8 @@ CHANNELS: tuple[str, ...] = (
 """Every sensory input a network may name, in the column order of :func:`channels`."""
 CHANNEL_INDEX = {name: i for i, name in enumerate(CHANNELS)}
 _TRIANGLES = np.array(list(itertools.combinations(range(len(LEGS)), 3)), dtype=np.int64)
+_EDGE_FROM = _TRIANGLES
+_EDGE_TO = _TRIANGLES[:, [1, 2, 0]]
 ANTENNA_SAMPLES = np.array([0.25, 0.5, 0.75, 1.0])
 """Fractions along each antenna (base to tip) tested for obstacle overlap."""
 _TORSO_OUTLINE = np.array([(a, b) for a in (-1.0, -0.5, 0.0, 0.5, 1.0) for b in (-1.0, 1.0)]
@@ -95,21 +97,16 @@ class Frame:
         A foot supports when it touches the ground *and* is not raised (foot slide below
         ``leg_up_height``): as in Beer's SWAN, a raised foot never supports, even when the
         torso has sunk onto it. The support polygon is the convex hull of the supporting
-        feet; a point lies in the
-        hull of a planar set iff it lies in a triangle of three of its points
-        (Caratheodory), so the test is "in some triangle of three contacting feet"
-        (closed triangles, fewer than three feet in contact -> unstable).
+        feet; a point lies in the hull of a planar set iff it lies in a triangle of three
+        of its points (Caratheodory), so the test is "in some closed triangle of three
+        supporting feet" (fewer than three -> unstable).
         """
         p = self.feet[:, :, :2]
-        a, b, c = (p[:, _TRIANGLES[:, i]] for i in range(3))
-        q = self.com[:, None, :2]
-
-        def cross(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (
-                v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
-
-        c1, c2, c3 = cross(a, b, q), cross(b, c, q), cross(c, a, q)
-        inside = ((c1 >= 0) & (c2 >= 0) & (c3 >= 0)) | ((c1 <= 0) & (c2 <= 0) & (c3 <= 0))
+        u, v = p[:, _EDGE_FROM], p[:, _EDGE_TO]          # (B, 20, 3, 2) triangle edges
+        q = self.com[:, None, None, :2]
+        c = (v[..., 0] - u[..., 0]) * (q[..., 1] - u[..., 1]) - (
+            v[..., 1] - u[..., 1]) * (q[..., 0] - u[..., 0])
+        inside = (c >= 0).all(axis=2) | (c <= 0).all(axis=2)
         support = self.contact & (self.h < self.leg_up_height)
         on = support[:, _TRIANGLES].all(axis=2)
         return (inside & on).any(axis=1) & ~self.torso_touch
