@@ -1,0 +1,147 @@
+"""The wire protocol: validation turns any malformed message into a Rejection, never a crash."""
+
+from __future__ import annotations
+
+import math
+
+import msgpack
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sgoce_dist import protocol as P
+
+
+def req(**over):
+    items = [{"eval_id": 3, "attempt": 1, "seed": 7, "genome": {"subprograms": []},
+              "deadline": 1e9}]
+    m = P.make_eval_request("run1", "c0", "w1", "ab" * 16, items)
+    m.update(over)
+    return m
+
+
+DEEP: list = [1]
+for _ in range(20):
+    DEEP = [DEEP]
+
+
+def res_item(**over):
+    it = {"eval_id": 3, "attempt": 1, "fitness": 0.5, "terms": {"x": 0.5}, "failed": False,
+          "reason": "", "t_recv": 1.0, "t_start": 1.0, "t_end": 2.0}
+    it.update(over)
+    return it
+
+
+def test_roundtrip_request_and_result():
+    m = P.decode(P.pack(req()), "eval_req", run="run1")
+    assert m and m["items"][0]["eval_id"] == 3
+    r = P.decode(P.pack(P.make_eval_result("run1", "c0", "w1", [res_item()])), "eval_res")
+    assert r and P.check_result_item(r["items"][0]) is None
+
+
+@pytest.mark.parametrize("data,reason", [
+    (b"\xc1\xc1garbage", "malformed"),
+    (msgpack.packb([1, 2, 3]), "malformed"),
+    (msgpack.packb({"t": "eval_req"}), "malformed"),                    # no version
+    (P.pack({**req(), "v": [2, 0]}), "version"),                        # other major
+    (P.pack({**req(), "t": "eval_res"}), "wrong_type"),                 # wrong message type
+    (P.pack(req(worker="bad/id")), "bad_id"),
+    (P.pack(req(config="nothex")), "bad_id"),
+    (P.pack(req(items=[])), "empty"),
+    (P.pack(req(items=[{"eval_id": "3"}])), "wrong_type"),
+    (P.pack(req(items=[{"eval_id": True, "attempt": 1, "seed": 1, "genome": {},
+                        "deadline": 1.0}])), "wrong_type"),             # bool is not an int
+    (P.pack(req(items=[{"eval_id": -1, "attempt": 1, "seed": 1, "genome": {},
+                        "deadline": 1.0}])), "out_of_range"),
+    (P.pack(req(items=[{"eval_id": 1, "attempt": 1, "seed": 1, "genome": {},
+                        "deadline": math.nan}])), "non_finite"),
+    (P.pack(req(items=[{"eval_id": 1, "attempt": 1, "seed": 1, "genome": DEEP,
+                        "deadline": 1.0}])), "bad_genome"),
+    (b"\x00" * (P.MAX_REQUEST_BYTES + 1), "oversized"),
+])
+def test_request_rejections(data, reason):
+    r = P.decode(data, "eval_req")
+    assert isinstance(r, P.Rejection) and not r
+    assert r.reason == reason, r
+
+
+def test_wrong_run_and_minor_version():
+    assert P.decode(P.pack(req()), "eval_req", run="other").reason == "wrong_run"
+    assert P.decode(P.pack({**req(), "v": [1, 99]}), "eval_req")  # newer minor: accepted
+
+
+@pytest.mark.parametrize("over,reason", [
+    ({"fitness": math.nan}, "non_finite"),
+    ({"fitness": math.inf}, "non_finite"),
+    ({"fitness": -math.inf}, "non_finite"),          # only a failed result may be -inf
+    ({"terms": {"x": math.nan}}, "non_finite"),
+    ({"terms": {"x": "1"}}, "wrong_type"),
+    ({"failed": 0}, "wrong_type"),
+    ({"attempt": 0}, "out_of_range"),
+    ({"reason": "x" * 5000}, "too_long"),
+    ({"terms": {f"t{i}": 1.0 for i in range(100)}}, "too_many"),
+])
+def test_result_item_rejections(over, reason):
+    r = P.check_result_item(res_item(**over))
+    assert r is not None and r.reason == reason
+
+
+def test_failed_result_may_be_minus_inf():
+    assert P.check_result_item(res_item(fitness=-math.inf, failed=True, reason="x")) is None
+
+
+def test_config_hash_checked():
+    exp = {"experiment": {"name": "x"}, "setup": {}, "evaluator": {"kind": "null"}}
+    h = P.config_hash(exp)
+    assert P.decode(P.pack(P.make_config(h, exp)), "config")
+    bad = P.make_config(h, {**exp, "setup": {"k": 1}})
+    assert P.decode(P.pack(bad), "config").reason == "hash_mismatch"
+
+
+def test_worker_token_keys():
+    k = P.key_alive_worker("r", "w1", "sim", 4)
+    assert k == "sgoce/r/alive/worker/w1/sim/4/1.0"
+    assert P.parse_worker_token("r", k) == P.WorkerToken("w1", "sim", 4, (1, 0))
+    assert P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/4/2.0").reason == "version"
+    assert P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/x/1.0").reason == "bad_key"
+    assert P.parse_worker_token("r", "sgoce/q/alive/worker/w1/sim/1/1.0").reason == "bad_key"
+    with pytest.raises(ValueError):
+        P.check_id("a/b")
+    assert P.key_worker_eval("r", "w") == "sgoce/r/worker/w/eval"
+    assert P.key_results("r", "c") == "sgoce/r/results/c"
+    assert P.key_config("r", "ab") == "sgoce/r/config/ab"
+    assert P.key_migrants("r", 3) == "sgoce/r/migrants/3"
+
+
+def test_rejection_counter_counts():
+    c = P.RejectionCounter()
+    c.add(P.Rejection("x", "d"))
+    c.add(P.Rejection("x", "d"))
+    c.add(P.Rejection("y", "d"))
+    assert c.as_dict() == {"x": 2, "y": 1} and c.total == 3
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=200))
+def test_decode_never_raises_on_bytes(data):
+    for t in ("eval_req", ("eval_res", "eval_nack"), "config", "migrants"):
+        P.decode(data, t)
+
+
+_json = st.recursive(st.none() | st.booleans() | st.integers(-2**63, 2**64 - 1) | st.floats() | st.text(max_size=5),
+                     lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c,
+                                                                         max_size=4),
+                     max_leaves=20)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(st.sampled_from(["v", "t", "run", "coord", "worker", "config", "items",
+                                        "hash", "experiment", "migrants"]), _json))
+def test_decode_never_raises_on_maps(d):
+    d.setdefault("v", [1, 0])
+    for t in ("eval_req", "eval_res", "eval_nack", "config", "migrants"):
+        d["t"] = t
+        r = P.decode(P.pack(d), t)
+        if r and t == "eval_res":
+            for it in r["items"]:
+                P.check_result_item(it)
