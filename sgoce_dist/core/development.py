@@ -39,7 +39,7 @@ INTERNEURON, MOTONEURON, SENSOR = 0, 1, 2
 
 OUTCOMES = ("complete", "max_steps", "max_cells")
 
-_GROW, _DRAW, _GROW2, _DRAW2 = 0, 1, 2, 3
+_GROW, _DRAW, _GROW2, _DRAW2 = 0.0, 1.0, 2.0, 3.0
 _LINK_CODE = {"GROW": _GROW, "DRAW": _DRAW, "GROW2": _GROW2, "DRAW2": _DRAW2}
 _NOOPS = frozenset({"WAIT", "NOLINK", "DEFBIAS", "DEFTAU"})
 _SHIFT = 32
@@ -86,118 +86,157 @@ class Development:
 
 
 class _Block:
-    """What a thread at one program position does in one step."""
+    """What the threads at one program state (a tuple of positions) do in one step.
 
-    __slots__ = ("codes", "ca", "sa", "r", "w", "n_links", "bias", "tau", "divides", "die",
-                 "conts", "overflow")
+    ``links`` is a ``(K, 5)`` array of link instructions (code, cos a, sin a, r, w) or None;
+    ``divides`` a list of ``(cos a, sin a, r, daughter position)``; ``conts`` the state of
+    the cell at the next step (its continuation positions, in tree order).
+    """
+
+    __slots__ = ("bias", "conts", "die", "divides", "links", "overflow", "tau")
 
     def __init__(self) -> None:
-        self.n_links = 0
+        self.links: np.ndarray | None = None
         self.bias: float | None = None
         self.tau: float | None = None
         self.divides: list[tuple[float, float, float, int]] = []
         self.die = False
-        self.conts: list[int] = []
+        self.conts: tuple[int, ...] = ()
         self.overflow = False
 
 
-def _check_genome(genome: Genome, setup: Setup) -> None:
+def _tree_info(t) -> tuple[list[tuple[int, ...]], tuple[tuple[int, float], ...]]:
+    """Per-node child indices and the (node, k) of every JP of a tree (cached on the tree)."""
+    info = t.__dict__.get("_dev_info")
+    if info is None:
+        ends, ar, ops = t.ends, t.arities, t.ops
+        kids: list[tuple[int, ...]] = []
+        jps = []
+        for i in range(len(ar)):
+            a = ar[i]
+            if a == 0:
+                kids.append(())
+                if ops[i] == "JP":
+                    jps.append((i, t.params[i][0]))
+            elif a == 1:
+                kids.append((i + 1,))
+            else:
+                ks, j = [], i + 1
+                for _ in range(a):
+                    ks.append(j)
+                    j = ends[j]
+                kids.append(tuple(ks))
+        info = (kids, tuple(jps))
+        t.__dict__["_dev_info"] = info
+    return info
+
+
+def _check_genome(genome: Genome, setup: Setup) -> list[list[tuple[int, ...]]]:
+    """Validate JP targets and start subprograms; return every subprogram's child lists."""
     n = len(genome.subprograms)
     try:
         setup.check_genome(n)
     except SetupError as exc:
         raise DevelopmentError(str(exc)) from None
+    out = []
     for k, t in enumerate(genome.subprograms):
-        if "JP" in t.ops:
-            for i, op in enumerate(t.ops):
-                if op == "JP":
-                    j = t.params[i][0]
-                    if not (float(j).is_integer() and 0 <= j < n):
-                        raise DevelopmentError(f"subprogram {k} node {i}: JP k={j} but the "
-                                               f"genome has subprograms 0..{n - 1}")
+        kids, jps = _tree_info(t)
+        for i, j in jps:
+            if not (j == int(j) and 0 <= j < n):
+                raise DevelopmentError(f"subprogram {k} node {i}: JP k={j} but the genome "
+                                       f"has subprograms 0..{n - 1}")
+        out.append(kids)
+    return out
 
 
 class _Compiler:
-    """Compiles program positions ``(sub << 32) | node`` into :class:`_Block`s (memoised)."""
+    """Compiles program states (tuples of positions ``(sub << 32) | node``) into blocks."""
 
-    def __init__(self, genome: Genome, max_actions: int) -> None:
+    def __init__(self, genome: Genome, kids: list[list[tuple[int, ...]]],
+                 max_actions: int) -> None:
         self.trees = genome.subprograms
         self.max_actions = max_actions
-        self.blocks: dict[int, _Block] = {}
-        self.children = [self._children(t) for t in self.trees]
+        self.blocks: dict[tuple[int, ...], _Block] = {}
+        self.kids = kids
 
-    @staticmethod
-    def _children(t) -> list[tuple[int, ...]]:
-        ends, ar = t.ends, t.arities
-        out: list[tuple[int, ...]] = []
-        for i in range(len(ar)):
-            if ar[i] == 0:
-                out.append(())
-            elif ar[i] == 1:
-                out.append((i + 1,))
-            else:
-                kids, j = [], i + 1
-                for _ in range(ar[i]):
-                    kids.append(j)
-                    j = ends[j]
-                out.append(tuple(kids))
-        return out
+    def canon(self, key: int) -> int:
+        """Follow JP chains from position ``key`` (bounded) to the first other node."""
+        mask = (1 << _SHIFT) - 1
+        for _ in range(len(self.trees) + 1):
+            sub, i = key >> _SHIFT, key & mask
+            t = self.trees[sub]
+            if t.ops[i] != "JP":
+                return key
+            key = int(t.params[i][0]) << _SHIFT
+        return key
 
-    def get(self, key: int) -> _Block:
-        b = self.blocks.get(key)
+    def get(self, state: tuple[int, ...]) -> _Block:
+        b = self.blocks.get(state)
         if b is None:
-            b = self.blocks[key] = self._compile(key)
+            b = self.blocks[state] = self._compile(state)
         return b
 
-    def _compile(self, key: int) -> _Block:
+    def _compile(self, state: tuple[int, ...]) -> _Block:
         blk = _Block()
-        codes: list[int] = []
-        lp: list[tuple[float, float, float]] = []
-        stack = [(key >> _SHIFT, key & ((1 << _SHIFT) - 1))]
-        count = 0
-        while stack:
-            sub, i = stack.pop()
-            count += 1
-            if count > self.max_actions:
-                out = _Block()
-                out.overflow = True
-                return out
-            t = self.trees[sub]
-            op = t.ops[i]
-            kids = self.children[sub][i]
-            if op == "JP":
-                stack.append((int(t.params[i][0]), 0))
-                continue
-            if op.startswith("SIMULT"):
-                stack.extend((sub, c) for c in reversed(kids))
-                continue
-            base = sub << _SHIFT
-            if op == "DIVIDE":
-                a, r = t.params[i]
-                blk.divides.append((math.cos(a), math.sin(a), r, base | kids[1]))
-                blk.conts.append(base | kids[0])
-                continue
-            code = _LINK_CODE.get(op)
-            if code is not None:
-                codes.append(code)
-                lp.append(t.params[i])
-            elif op == "SETBIAS":
-                blk.bias = t.params[i][0]
-            elif op == "SETTAU":
-                blk.tau = t.params[i][0]
-            elif op == "DIE":
-                blk.die = True
-            elif op not in _NOOPS:  # pragma: no cover - instruction set and compiler agree
-                raise DevelopmentError(f"instruction {op} has no development semantics")
-            if kids:
-                blk.conts.append(base | kids[0])
-        if codes:
-            arr = np.array(lp, dtype=np.float64)
-            blk.codes = np.array(codes, dtype=np.int8)
-            blk.ca, blk.sa, blk.r, blk.w = np.cos(arr[:, 0]), np.sin(arr[:, 0]), arr[:, 1], \
-                arr[:, 2]
-            blk.n_links = len(codes)
+        rows: list[tuple[float, float, float, float, float]] = []
+        conts: list[int] = []
+        mask = (1 << _SHIFT) - 1
+        trees, allkids = self.trees, self.kids
+        for key in state:
+            stack = [(key >> _SHIFT, key & mask)]
+            count = 0
+            start_rows, start_conts, start_div = len(rows), len(conts), len(blk.divides)
+            saved = (blk.bias, blk.tau, blk.die)
+            while stack:
+                sub, i = stack.pop()
+                count += 1
+                if count > self.max_actions:  # this thread's step never ends: drop it
+                    del rows[start_rows:], conts[start_conts:], blk.divides[start_div:]
+                    blk.bias, blk.tau, blk.die = saved
+                    blk.overflow = True
+                    break
+                t = trees[sub]
+                op = t.ops[i]
+                kids = allkids[sub][i]
+                if op == "JP":
+                    stack.append((int(t.params[i][0]), 0))
+                    continue
+                if op.startswith("SIMULT"):
+                    stack.extend((sub, c) for c in reversed(kids))
+                    continue
+                base = sub << _SHIFT
+                if op == "DIVIDE":
+                    a, r = t.params[i]
+                    blk.divides.append((math.cos(a), math.sin(a), r, base | kids[1]))
+                    conts.append(base | kids[0])
+                    continue
+                code = _LINK_CODE.get(op)
+                if code is not None:
+                    a, r, w = t.params[i]
+                    rows.append((code, math.cos(a), math.sin(a), r, w))
+                elif op == "SETBIAS":
+                    blk.bias = t.params[i][0]
+                elif op == "SETTAU":
+                    blk.tau = t.params[i][0]
+                elif op == "DIE":
+                    blk.die = True
+                elif op not in _NOOPS:  # pragma: no cover - instruction set and compiler agree
+                    raise DevelopmentError(f"instruction {op} has no development semantics")
+                if kids:
+                    conts.append(base | kids[0])
+        canon = self.canon
+        conts = [c if trees[c >> _SHIFT].ops[c & mask] != "JP" else canon(c) for c in conts]
+        blk.divides = [(a, b, r, d if trees[d >> _SHIFT].ops[d & mask] != "JP" else canon(d))
+                       for a, b, r, d in blk.divides]
+        if rows:
+            blk.links = np.array(rows, dtype=np.float64)
+        blk.conts = tuple(conts)
         return blk
+
+
+# columns of the per-cell float array F and int array I
+_X, _Y, _E1X, _E1Y, _E2X, _E2Y, _BIAS, _TAU = range(8)
+_MOD, _KIND, _LIN = range(3)
 
 
 class _SetupCache:
@@ -205,25 +244,30 @@ class _SetupCache:
 
     def __init__(self, setup: Setup) -> None:
         nm, ns, npr = len(setup.motors), len(setup.sensors), len(setup.precursors)
-        self.n_fixed = nm + ns
+        self.n_fixed = nf = nm + ns
         cells = [*setup.motors, *setup.sensors, *setup.precursors]
         n = len(cells)
-        self.pos = np.array([c.pos for c in cells], dtype=np.float64).reshape(n, 2)
-        self.module = np.array([c.module for c in cells], dtype=np.int64)
-        self.kind = np.array([MOTONEURON] * nm + [SENSOR] * ns + [INTERNEURON] * npr,
-                             dtype=np.int8)
-        e1 = np.zeros((n, 2))
-        e2 = np.zeros((n, 2))
+        F = np.zeros((n, 8))
+        F[:, :2] = np.array([c.pos for c in cells], dtype=np.float64).reshape(n, 2)
         for j, p in enumerate(setup.precursors):
-            a, b = p.basis()
-            e1[nm + ns + j], e2[nm + ns + j] = a, b
-        self.e1, self.e2 = e1, e2
-        self.bias_fixed = np.array([m.bias for m in setup.motors] + [0.0] * ns)
-        self.tau_fixed = np.array([m.tau for m in setup.motors] + [1.0] * ns)
+            (F[nf + j, _E1X], F[nf + j, _E1Y]), (F[nf + j, _E2X], F[nf + j, _E2Y]) = p.basis()
+        F[:nm, _BIAS] = [m.bias for m in setup.motors]
+        F[:nm, _TAU] = [m.tau for m in setup.motors]
+        F[nm:nf, _TAU] = 1.0
+        self.F = F
+        self.pre_bias = [p.bias for p in setup.precursors]
+        self.pre_tau = [p.tau for p in setup.precursors]
+        I = np.zeros((n, 3), dtype=np.int64)
+        I[:, _MOD] = [c.module for c in cells]
+        I[:, _KIND] = [MOTONEURON] * nm + [SENSOR] * ns + [INTERNEURON] * npr
+        I[:, _LIN] = [-1] * nf + list(range(npr))
+        self.I = I
         b = np.array([m.bounds for m in setup.modules], dtype=np.float64)
         self.lo, self.hi = b[:, :2].copy(), b[:, 2:].copy()
         self.inter = [(s, d, *setup.projection(s, d)) for s, d in (setup.inter or ())]
-        self.lineage = np.array([-1] * (nm + ns) + list(range(npr)), dtype=np.int64)
+        self.input_names = tuple(s.name for s in setup.sensors)
+        self.motor_names = tuple(m.name for m in setup.motors)
+        self.starts = [p.program << _SHIFT for p in setup.precursors]
 
 
 def _cache(setup: Setup) -> _SetupCache:
@@ -235,50 +279,34 @@ def _cache(setup: Setup) -> _SetupCache:
 
 
 class _State:
-    """Growable cell arrays and dense connection matrices ``A[pre, post]``, ``E[pre, post]``."""
+    """Growable cell arrays and the dense weight matrix ``A[pre, post]`` (0 = no link)."""
 
-    def __init__(self, sc: _SetupCache, setup: Setup, config: DevConfig) -> None:
-        n = sc.pos.shape[0]
-        cap = max(n + 8 * len(setup.precursors), 16)
-        self.n = n
-        self.cap = cap
-        self.pos = np.zeros((cap, 2))
-        self.pos[:n] = sc.pos
-        self.e1 = np.zeros((cap, 2))
-        self.e1[:n] = sc.e1
-        self.e2 = np.zeros((cap, 2))
-        self.e2[:n] = sc.e2
-        self.module = np.zeros(cap, dtype=np.int64)
-        self.module[:n] = sc.module
-        self.kind = np.zeros(cap, dtype=np.int8)
-        self.kind[:n] = sc.kind
+    def __init__(self, sc: _SetupCache, config: DevConfig) -> None:
+        n = sc.F.shape[0]
+        cap = n + 8 * len(sc.starts) + 8
+        self.n, self.cap = n, cap
+        self.F = np.zeros((cap, 8))
+        self.F[:n] = sc.F
+        nf = sc.n_fixed
+        for j, (b, t) in enumerate(zip(sc.pre_bias, sc.pre_tau, strict=True)):
+            self.F[nf + j, _BIAS] = config.bias if b is None else b
+            self.F[nf + j, _TAU] = config.tau if t is None else t
+        self.I = np.zeros((cap, 3), dtype=np.int64)
+        self.I[:n] = sc.I
         self.alive = np.zeros(cap, dtype=bool)
         self.alive[:n] = True
-        self.lineage = np.full(cap, -1, dtype=np.int64)
-        self.lineage[:n] = sc.lineage
-        nf = sc.n_fixed
-        self.bias = np.zeros(cap)
-        self.tau = np.ones(cap)
-        self.bias[:nf], self.tau[:nf] = sc.bias_fixed, sc.tau_fixed
-        for j, p in enumerate(setup.precursors):
-            self.bias[nf + j] = config.bias if p.bias is None else p.bias
-            self.tau[nf + j] = config.tau if p.tau is None else p.tau
         self.A = np.zeros((cap, cap))
-        self.E = np.zeros((cap, cap), dtype=bool)
 
     def grow(self, need: int) -> None:
         cap = max(2 * self.cap, need)
-        for name in ("pos", "e1", "e2", "module", "kind", "alive", "lineage", "bias", "tau"):
+        for name in ("F", "I", "alive"):
             old = getattr(self, name)
             new = np.zeros((cap, *old.shape[1:]), dtype=old.dtype)
             new[: self.cap] = old
             setattr(self, name, new)
-        for name in ("A", "E"):
-            old = getattr(self, name)
-            new = np.zeros((cap, cap), dtype=old.dtype)
-            new[: self.cap, : self.cap] = old
-            setattr(self, name, new)
-        self.cap = cap
+        A = np.zeros((cap, cap))
+        A[: self.cap, : self.cap] = self.A
+        self.A, self.cap = A, cap
 
 
 def develop(genome: Genome, setup: Setup, config: DevConfig | None = None) -> Development:
@@ -289,126 +317,130 @@ def develop(genome: Genome, setup: Setup, config: DevConfig | None = None) -> De
             subprogram or a JP target is missing). A well-formed genome never raises:
             guard rails end development with outcome ``"max_steps"`` / ``"max_cells"``.
     """
-    config = config or DevConfig()
-    _check_genome(genome, setup)
+    config = config or _DEFAULT
+    kids = _check_genome(genome, setup)
     sc = _cache(setup)
-    st = _State(sc, setup, config)
-    comp = _Compiler(genome, config.max_actions_per_step)
+    st = _State(sc, config)
+    comp = _Compiler(genome, kids, config.max_actions_per_step)
     nf = sc.n_fixed
-    threads: dict[int, list[int]] = {nf + j: [p.program << _SHIFT]
-                                     for j, p in enumerate(setup.precursors)}
-    n_dev = len(setup.precursors)
+    groups: dict[tuple[int, ...], list[int]] = {}
+    for j, s in enumerate(sc.starts):
+        groups.setdefault((comp.canon(s),), []).append(nf + j)
+    n_dev = len(sc.starts)
     steps = 0
     outcome = "complete"
     notes: list[str] = []
     overflowed = False
     lo, hi = sc.lo, sc.hi
+    get = comp.get
 
-    while threads:
+    while groups:
         if steps >= config.max_steps:
             outcome = "max_steps"
-            notes.append(f"{len(threads)} cells still developing after {steps} steps")
+            notes.append(f"{sum(map(len, groups.values()))} cells still developing after "
+                         f"{steps} steps")
             break
         steps += 1
         n0 = st.n
-        groups: dict[int, list[int]] = {}
-        births: list[tuple[int, float, float, float, int]] = []
-        params: list[tuple[int, float | None, float | None]] = []
+        link_parts: list[tuple[list[int], np.ndarray]] = []
+        births: list[tuple[list[int], list[tuple[float, float, float, int]]]] = []
+        params: list[tuple[list[int], float | None, float | None]] = []
         deaths: list[int] = []
-        new_threads: dict[int, list[int]] = {}
-        get = comp.get
-        for c in sorted(threads):
-            nt: list[int] = []
-            for key in threads[c]:
-                blk = get(key)
-                if blk.overflow:
-                    overflowed = True
-                    continue
-                if blk.n_links:
-                    g = groups.get(key)
-                    if g is None:
-                        groups[key] = [c]
-                    else:
-                        g.append(c)
-                if blk.bias is not None or blk.tau is not None:
-                    params.append((c, blk.bias, blk.tau))
-                if blk.divides:
-                    for ca, sa, r, dk in blk.divides:
-                        births.append((c, ca, sa, r, dk))
-                if blk.die:
-                    deaths.append(c)
-                if blk.conts:
-                    nt.extend(blk.conts)
-            if nt:
-                new_threads[c] = nt
+        new_groups: dict[tuple[int, ...], list[int]] = {}
+        for state, cells in groups.items():
+            blk = get(state)
+            if blk.overflow:
+                overflowed = True
+            if blk.links is not None:
+                link_parts.append((cells, blk.links))
+            if blk.bias is not None or blk.tau is not None:
+                params.append((cells, blk.bias, blk.tau))
+            if blk.divides:
+                births.append((cells, blk.divides))
+            if blk.die:
+                deaths.extend(cells)
+            if blk.conts:
+                g = new_groups.get(blk.conts)
+                if g is None:
+                    new_groups[blk.conts] = list(cells)
+                else:
+                    g.extend(cells)
 
-        # -- resolve the link targets against the snapshot ---------------------------------
-        links = _resolve_links(st, sc, groups, comp.blocks, n0, lo, hi) if groups else None
+        # resolve every link target against the snapshot (nothing is written before this)
+        links = _resolve_links(st, sc, link_parts, n0, lo, hi) if link_parts else None
 
-        # -- (1) births ------------------------------------------------------------------
+        # (1) births: daughters copy their mother's snapshot state
         if births:
+            M, J, div = [], [], []
+            for cells, divides in births:
+                for j, d in enumerate(divides):
+                    M.extend(cells)
+                    J.extend([j] * len(cells))
+                    div.extend([d] * len(cells))
+            order = sorted(range(len(M)), key=lambda q: (M[q], J[q]))
             room = config.max_cells - n_dev
-            if len(births) > room:
-                births = births[: max(room, 0)]
+            if len(order) > room:
+                order = order[: max(room, 0)]
                 outcome = "max_cells"
                 notes.append(f"more than {config.max_cells} cells at step {steps}")
-            k = len(births)
+            k = len(order)
             if k:
                 if n0 + k > st.cap:
                     st.grow(n0 + k)
-                M = np.fromiter((b[0] for b in births), dtype=np.int64, count=k)
-                ca = np.fromiter((b[1] for b in births), dtype=np.float64, count=k)
-                sa = np.fromiter((b[2] for b in births), dtype=np.float64, count=k)
-                r = np.fromiter((b[3] for b in births), dtype=np.float64, count=k)
+                Mo = np.array([M[q] for q in order], dtype=np.int64)
+                dv = np.array([div[q][:3] for q in order], dtype=np.float64)
                 D = np.arange(n0, n0 + k)
-                d = ca[:, None] * st.e1[M] + sa[:, None] * st.e2[M]
-                p = st.pos[M] + r[:, None] * d
-                mod = st.module[M]
-                st.pos[D] = np.minimum(np.maximum(p, lo[mod]), hi[mod])
-                for name in ("e1", "e2", "module", "kind", "bias", "tau", "lineage"):
-                    arr = getattr(st, name)
-                    arr[D] = arr[M]
-                st.alive[D] = True
-                for X in (st.A, st.E):
-                    X[D, :n0] = X[M, :n0]
-                    X[:n0, D] = X[:n0, M]
-                    X[M, D] = 0
-                    X[D, M] = 0
-                    X[D, D] = X[M, M]
+                F = st.F
+                fm = F[Mo]
+                x = fm[:, _X] + dv[:, 2] * (dv[:, 0] * fm[:, _E1X] + dv[:, 1] * fm[:, _E2X])
+                y = fm[:, _Y] + dv[:, 2] * (dv[:, 0] * fm[:, _E1Y] + dv[:, 1] * fm[:, _E2Y])
+                mod = st.I[Mo, _MOD]
+                fm[:, _X] = np.minimum(np.maximum(x, lo[mod, 0]), hi[mod, 0])
+                fm[:, _Y] = np.minimum(np.maximum(y, lo[mod, 1]), hi[mod, 1])
+                F[n0:n0 + k] = fm
+                st.I[n0:n0 + k] = st.I[Mo]
+                st.alive[n0:n0 + k] = True
+                A = st.A
+                A[n0:n0 + k, :n0] = A[Mo, :n0]
+                A[:n0, n0:n0 + k] = A[:n0, Mo]
+                A[Mo, D] = 0.0
+                A[D, Mo] = 0.0
+                A[D, D] = A[Mo, Mo]
                 st.n = n0 + k
                 n_dev += k
-                for j, b in enumerate(births):
-                    new_threads[n0 + j] = [b[4]]
+                for j, q in enumerate(order):
+                    key = (div[q][3],)
+                    g = new_groups.get(key)
+                    if g is None:
+                        new_groups[key] = [n0 + j]
+                    else:
+                        g.append(n0 + j)
 
-        # -- (2) parameters --------------------------------------------------------------
-        for c, b, tau in params:
+        # (2) parameters (per cell, the last SETBIAS / SETTAU in tree order wins)
+        for cells, b, tau in params:
             if b is not None:
-                st.bias[c] = b
+                st.F[cells, _BIAS] = b
             if tau is not None:
-                st.tau[c] = tau
+                st.F[cells, _TAU] = tau
 
-        # -- (3) connections -------------------------------------------------------------
+        # (3) connections, summed into existing ones in canonical (pre, post, w) order
         if links is not None:
             pre, post, w = links
-            if pre.size:
-                o = np.lexsort((w, post, pre))
-                pre, post, w = pre[o], post[o], w[o]
-                np.add.at(st.A, (pre, post), w)
-                st.E[pre, post] = True
+            o = np.lexsort((w, post, pre))
+            np.add.at(st.A, (pre[o], post[o]), w[o])
 
-        # -- (4) deaths ------------------------------------------------------------------
+        # (4) deaths
         if deaths:
             dd = np.unique(np.array(deaths, dtype=np.int64))
             st.alive[dd] = False
-            st.A[dd, :] = 0
-            st.A[:, dd] = 0
-            st.E[dd, :] = False
-            st.E[:, dd] = False
+            st.A[dd, :] = 0.0
+            st.A[:, dd] = 0.0
             n_dev -= dd.size
-            for c in dd.tolist():
-                new_threads.pop(c, None)
+            dead = set(dd.tolist())
+            new_groups = {s: kept for s, c in new_groups.items()
+                          if (kept := [x for x in c if x not in dead])}
 
-        threads = new_threads
+        groups = new_groups
         if outcome == "max_cells":
             break
 
@@ -416,128 +448,132 @@ def develop(genome: Genome, setup: Setup, config: DevConfig | None = None) -> De
         if outcome == "complete":
             outcome = "max_steps"
         notes.append(f"a cell's step exceeded {config.max_actions_per_step} instructions "
-                     "(JP cycle?); its program was ended")
-    return _finish(st, sc, setup, config, steps, outcome, "; ".join(notes))
+                     "(JP cycle?); that program thread was ended")
+    return _finish(st, sc, config, steps, outcome, "; ".join(notes))
 
 
-def _resolve_links(st: _State, sc: _SetupCache, groups: dict[int, list[int]],
-                   blocks: dict[int, _Block], n0: int, lo: np.ndarray, hi: np.ndarray):
+_DEFAULT = DevConfig()
+
+
+def _resolve_links(st: _State, sc: _SetupCache, parts: list[tuple[list[int], np.ndarray]],
+                   n0: int, lo: np.ndarray, hi: np.ndarray):
     """Nearest-cell resolution of every link instruction of the step (vectorised)."""
-    srcs, codes, cas, sas, rs, ws = [], [], [], [], [], []
-    for key, cells in groups.items():
-        blk = blocks[key]
-        m = len(cells)
-        if m == 1:
-            srcs.append(np.full(blk.n_links, cells[0], dtype=np.int64))
-            codes.append(blk.codes)
-            cas.append(blk.ca)
-            sas.append(blk.sa)
-            rs.append(blk.r)
-            ws.append(blk.w)
-        else:
-            srcs.append(np.repeat(np.array(cells, dtype=np.int64), blk.n_links))
-            codes.append(np.tile(blk.codes, m))
-            cas.append(np.tile(blk.ca, m))
-            sas.append(np.tile(blk.sa, m))
-            rs.append(np.tile(blk.r, m))
-            ws.append(np.tile(blk.w, m))
-    if len(srcs) == 1:
-        src, code, ca, sa, r, w = srcs[0], codes[0], cas[0], sas[0], rs[0], ws[0]
+    if len(parts) == 1 and len(parts[0][0]) == 1:
+        src = np.full(parts[0][1].shape[0], parts[0][0][0], dtype=np.int64)
+        L = parts[0][1]
     else:
-        src, code, ca, sa = (np.concatenate(x) for x in (srcs, codes, cas, sas))
-        r, w = np.concatenate(rs), np.concatenate(ws)
-    d = ca[:, None] * st.e1[src] + sa[:, None] * st.e2[src]
-    p = st.pos[src] + r[:, None] * d
-    mod = st.module[src]
-    n_ev = src.size
+        srcl: list[int] = []
+        idx: list[int] = []
+        base = 0
+        for c, P in parts:
+            k = P.shape[0]
+            rows = list(range(base, base + k))
+            for x in c:
+                srcl.extend([x] * k)
+                idx.extend(rows)
+            base += k
+        src = np.array(srcl, dtype=np.int64)
+        L = (np.concatenate([P for _, P in parts]) if len(parts) > 1 else parts[0][1])[idx]
+    code, ca, sa, r, w = L[:, 0], L[:, 1], L[:, 2], L[:, 3], L[:, 4]
+    f = st.F[src]
+    px = f[:, _X] + r * (ca * f[:, _E1X] + sa * f[:, _E2X])
+    py = f[:, _Y] + r * (ca * f[:, _E1Y] + sa * f[:, _E2Y])
+    mod = st.I[src, _MOD]
     intra = code < _GROW2
     if intra.all():
-        ev = np.arange(n_ev)
-        q, qm, qgrow = p, mod, code == _GROW
+        ev = None
+        qx, qy, qm, qgrow = px, py, mod, code == _GROW
     else:
-        evs, qs, qms, qgs = [], [], [], []
-        ii = np.flatnonzero(intra)
-        evs.append(ii)
-        qs.append(p[ii])
-        qms.append(mod[ii])
-        qgs.append(code[ii] == _GROW)
+        evs, qxs, qys, qms = [np.flatnonzero(intra)], [], [], []
+        qxs.append(px[evs[0]])
+        qys.append(py[evs[0]])
+        qms.append(mod[evs[0]])
         for s, dmod, scale, offset in sc.inter:
             jj = np.flatnonzero(~intra & (mod == s))
             if jj.size:
                 evs.append(jj)
-                qs.append(p[jj] * scale + offset)
+                qxs.append(px[jj] * scale[0] + offset[0])
+                qys.append(py[jj] * scale[1] + offset[1])
                 qms.append(np.full(jj.size, dmod, dtype=np.int64))
-                qgs.append(code[jj] == _GROW2)
-        ev, q, qm, qgrow = (np.concatenate(x) for x in (evs, qs, qms, qgs))
-    if ev.size == 0:
-        return None
-    inside = np.all((q >= lo[qm]) & (q <= hi[qm]), axis=1)
-    cpos = st.pos[:n0]
-    ok = (st.module[:n0][None, :] == qm[:, None]) & st.alive[:n0][None, :]
-    ok &= ~(qgrow[:, None] & (st.kind[:n0] == SENSOR)[None, :])
-    dist = (q[:, 0:1] - cpos[None, :, 0]) ** 2 + (q[:, 1:2] - cpos[None, :, 1]) ** 2
+        ev = np.concatenate(evs)
+        qx, qy, qm = np.concatenate(qxs), np.concatenate(qys), np.concatenate(qms)
+        qgrow = (code[ev] == _GROW) | (code[ev] == _GROW2)
+        if ev.size == 0:
+            return None
+    inside = (qx >= lo[qm, 0]) & (qx <= hi[qm, 0]) & (qy >= lo[qm, 1]) & (qy <= hi[qm, 1])
+    F = st.F[:n0]
+    cmod = st.I[:n0, _MOD]
+    alive = st.alive[:n0]
+    ok_grow = alive & (st.I[:n0, _KIND] != SENSOR)
+    ok = cmod[None, :] == qm[:, None]
+    ok &= np.where(qgrow[:, None], ok_grow[None, :], alive[None, :])
+    dist = (qx[:, None] - F[None, :, _X]) ** 2 + (qy[:, None] - F[None, :, _Y]) ** 2
     dist[~ok] = np.inf
     tgt = np.argmin(dist, axis=1)
-    dmin = dist[np.arange(ev.size), tgt]
-    valid = inside & np.isfinite(dmin)
-    ev, tgt, dmin = ev[valid], tgt[valid], dmin[valid]
-    if ev.size > np.unique(ev).size:  # several target modules: keep the nearest per event
-        o = np.lexsort((dmin, ev))
-        ev, tgt = ev[o], tgt[o]
-        _, first = np.unique(ev, return_index=True)
-        ev, tgt = ev[first], tgt[first]
+    dmin = dist[np.arange(tgt.size), tgt]
+    valid = inside & (dmin < np.inf)
+    if ev is None:
+        ev = np.flatnonzero(valid)
+        tgt = tgt[valid]
+    else:
+        ev, tgt, dmin = ev[valid], tgt[valid], dmin[valid]
+        if ev.size > np.unique(ev).size:  # several target modules: the nearest cell wins
+            o = np.lexsort((dmin, ev))
+            ev, tgt = ev[o], tgt[o]
+            _, first = np.unique(ev, return_index=True)
+            ev, tgt = ev[first], tgt[first]
+    if ev.size == 0:
+        return None
     c = src[ev]
-    grow = (code[ev] == _GROW) | (code[ev] == _GROW2)
-    pre = np.where(grow, c, tgt)
-    post = np.where(grow, tgt, c)
-    return pre, post, w[ev]
+    ce = code[ev]
+    grow = (ce == _GROW) | (ce == _GROW2)
+    return np.where(grow, c, tgt), np.where(grow, tgt, c), w[ev]
 
 
-def _reaching_motors(E: np.ndarray, motor_rows: np.ndarray) -> np.ndarray:
-    """Boolean mask of the cells with a directed path to some motoneuron (motors included)."""
-    reach = np.zeros(E.shape[0], dtype=bool)
-    reach[motor_rows] = True
+def _finish(st: _State, sc: _SetupCache, config: DevConfig, steps: int, outcome: str,
+            note: str) -> Development:
+    n = st.n
+    nf = sc.n_fixed
+    nm = len(sc.motor_names)
+    inter = nf + np.flatnonzero(st.alive[nf:n])
+    ni = inter.size
+    order = np.concatenate([np.arange(nm), inter, np.arange(nm, nf)])  # neurons, inputs
+    Ac = st.A[np.ix_(order, order)]
+    Ec = Ac != 0.0
+    n_conn_before = int(np.count_nonzero(Ec))
+    # pruning: interneurons with no directed path to any motoneuron
+    reach = np.zeros(order.size, dtype=bool)
+    reach[:nm] = True
     frontier = reach.copy()
-    while frontier.any():
-        new = E[:, frontier].any(axis=1) & ~reach
+    while True:
+        new = Ec[:, frontier].any(axis=1) & ~reach
+        if not new.any():
+            break
         reach |= new
         frontier = new
-    return reach
-
-
-def _finish(st: _State, sc: _SetupCache, setup: Setup, config: DevConfig, steps: int,
-            outcome: str, note: str) -> Development:
-    n = st.n
-    nm = len(setup.motors)
-    nf = sc.n_fixed
-    motors = np.arange(nm)
-    sensors = np.arange(nm, nf)
-    inter = nf + np.flatnonzero(st.alive[nf:n])
-    alive_all = np.concatenate([motors, sensors, inter])
-    Ea = st.E[np.ix_(alive_all, alive_all)]
-    n_conn_before = int(Ea.sum())
-    # pruning: interneurons with no directed path to any motoneuron
-    E = st.E[:n, :n]
-    reach = _reaching_motors(E, motors)
-    kept = inter[reach[inter]]
-    n_conn_after = int(st.E[np.ix_(np.concatenate([motors, sensors, kept]),
-                                   np.concatenate([motors, sensors, kept]))].sum())
-    sizes = Sizes(int(inter.size), n_conn_before, int(kept.size), n_conn_after)
-    if config.prune:
-        inter = kept
-    neurons = np.concatenate([motors, inter])
-    order = np.concatenate([neurons, sensors])
-    sub = st.E[np.ix_(order, neurons)]
+    reach[nm + ni:] = True  # sensory cells are inputs: always kept
+    if reach.all():
+        keep = None
+        n_inter_after, n_conn_after = ni, n_conn_before
+    else:
+        keep = np.flatnonzero(reach)
+        n_inter_after = int(reach[nm:nm + ni].sum())
+        n_conn_after = int(np.count_nonzero(Ec[np.ix_(keep, keep)]))
+    sizes = Sizes(int(ni), n_conn_before, n_inter_after, n_conn_after)
+    if config.prune and keep is not None:
+        order = order[keep]
+        Ac = Ac[np.ix_(keep, keep)]
+        ni = n_inter_after
+    nn = nm + ni
+    sub = Ac[:, :nn]
     pre, post = np.nonzero(sub)
-    weight = st.A[order[pre], neurons[post]]
+    F, I = st.F[order], st.I[order]
     spec = NetworkSpec(
-        tau=st.tau[neurons], bias=st.bias[neurons], pre=pre, post=post, weight=weight,
-        input_names=tuple(s.name for s in setup.sensors),
-        motor_names=tuple(m.name for m in setup.motors), motor_index=motors,
-        positions=st.pos[order], module=st.module[order], kind=st.kind[order])
-    return Development(network=spec, positions=spec.positions,
-                       lineage=st.lineage[order].copy(), sizes=sizes, steps=steps,
-                       outcome=outcome, note=note)
+        tau=F[:nn, _TAU], bias=F[:nn, _BIAS], pre=pre, post=post, weight=sub[pre, post],
+        input_names=sc.input_names, motor_names=sc.motor_names, motor_index=np.arange(nm),
+        positions=F[:, :2], module=I[:, _MOD], kind=I[:, _KIND])
+    return Development(network=spec, positions=spec.positions, lineage=I[:, _LIN].copy(),
+                       sizes=sizes, steps=steps, outcome=outcome, note=note)
 
 
 __all__ = ["INTERNEURON", "MOTONEURON", "OUTCOMES", "SENSOR", "Development",
