@@ -1,0 +1,153 @@
+"""The worker as a real process over real Zenoh, driven by a test-side 'coordinator'."""
+
+from __future__ import annotations
+
+import math
+import queue
+import signal
+import subprocess
+import sys
+import time
+
+import msgpack
+import pytest
+import zenoh
+
+from sgoce_dist import protocol as P
+from sgoce_dist.worker.evaluators import make_evaluator
+
+from ..coordinator.helpers import env, free_port
+
+pytestmark = pytest.mark.timeout(60)
+
+EXP = {"experiment": {"name": "w"}, "setup": {"builder": "none"},
+       "evaluator": {"kind": "null", "nan_fraction": 0.0}}
+GENOME = {"subprograms": [{"o": ["DIE"], "a": [0], "p": [[]], "v": [None]}]}
+
+
+def test_null_evaluator_is_deterministic_and_safe():
+    ev = make_evaluator(EXP)
+    a, b = ev(GENOME, 1), ev(GENOME, 1)
+    assert a == b and 0 <= a["fitness"] < 1 and not a["failed"]
+    assert ev(GENOME, 2)["fitness"] != a["fitness"]
+    nan = make_evaluator({**EXP, "evaluator": {"kind": "null", "nan_fraction": 1.0}})
+    r = nan(GENOME, 1)
+    assert r["failed"] and r["reason"] == "non-finite fitness" and r["fitness"] == -math.inf
+    boom = make_evaluator({**EXP, "evaluator": {"kind": "null", "fail_fraction": 1.0}})
+    assert "injected failure" in boom(GENOME, 1)["reason"]
+    with pytest.raises(ValueError):
+        make_evaluator({**EXP, "evaluator": {"kind": "nope"}})
+
+
+def test_sleep_evaluator_takes_its_time():
+    ev = make_evaluator({**EXP, "evaluator": {"kind": "sleep", "seconds": 0.05}})
+    t = time.perf_counter()
+    ev(GENOME, 0)
+    assert time.perf_counter() - t >= 0.05
+
+
+@pytest.fixture
+def harness(tmp_path):
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    cfg = P.zenoh_config(listen=[ep])
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    tokens: queue.SimpleQueue = queue.SimpleQueue()
+    h = P.config_hash(EXP)
+    payload = P.pack(P.make_config(h, EXP))
+    queries = []
+    logf = open(tmp_path / "worker.log", "wb")  # noqa: SIM115
+    with zenoh.open(cfg) as s:
+        def on_q(q):
+            queries.append(str(q.key_expr))
+            if str(q.key_expr) == P.key_config("r", h):
+                q.reply(str(q.key_expr), payload)
+
+        decls = [s.declare_queryable(P.key_config_all("r"), on_q),
+                 s.declare_subscriber(P.key_results("r", "c0"),
+                                      lambda smp: results.put(bytes(smp.payload.to_bytes()))),
+                 s.liveliness().declare_subscriber(P.key_alive_workers("r"),
+                                                   lambda smp: tokens.put(str(smp.key_expr)),
+                                                   history=True)]
+        p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", ep,
+                              "--run", "r", "--id", "w1", "--slots", "2"], env=env(),
+                             stdout=logf, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            tok = tokens.get(timeout=15)
+            yield {"s": s, "results": results, "hash": h, "token": tok, "proc": p,
+                   "queries": queries, "log": tmp_path / "worker.log"}
+        finally:
+            p.send_signal(signal.SIGTERM)
+            try:
+                p.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+            for d in decls:
+                d.undeclare()
+            logf.close()
+
+
+def send(s, msg_or_bytes, wid="w1"):
+    data = msg_or_bytes if isinstance(msg_or_bytes, bytes) else P.pack(msg_or_bytes)
+    s.put(P.key_worker_eval("r", wid), data)
+
+
+def request(h, ids, attempt=1, **over):
+    items = [{"eval_id": i, "attempt": attempt, "seed": i, "genome": GENOME, "deadline": 1e12}
+             for i in ids]
+    m = P.make_eval_request("r", "c0", "w1", h, items)
+    m.update(over)
+    return m
+
+
+def get_results(q, n, timeout=10):
+    out, t_end = [], time.monotonic() + timeout
+    while len(out) < n and time.monotonic() < t_end:
+        try:
+            m = P.decode(q.get(timeout=0.2), ("eval_res", "eval_nack"))
+        except queue.Empty:
+            continue
+        assert m, m
+        out += [(m["t"], m["worker"], it) for it in m["items"]]
+    return out
+
+
+def test_worker_announces_fetches_config_once_and_evaluates(harness):
+    assert harness["token"] == "sgoce/r/alive/worker/w1/sim/2/1.0"
+    s, h = harness["s"], harness["hash"]
+    send(s, request(h, [0, 1, 2]))
+    send(s, request(h, [3, 4], attempt=2))
+    out = get_results(harness["results"], 5)
+    assert sorted(it["eval_id"] for _, _, it in out) == [0, 1, 2, 3, 4]
+    assert all(t == "eval_res" and w == "w1" for t, w, _ in out)
+    it = next(it for _, _, it in out if it["eval_id"] == 3)
+    assert it["attempt"] == 2 and it["t_recv"] <= it["t_start"] <= it["t_end"]
+    ref = make_evaluator(EXP)(GENOME, 3)
+    assert it["fitness"] == ref["fitness"]
+    assert harness["queries"] == [P.key_config("r", h)]   # fetched once, then cached
+
+
+def test_worker_survives_bad_messages(harness):
+    s, h = harness["s"], harness["hash"]
+    bad = [b"\xc1\xc1\xc1", msgpack.packb("hello"), P.pack({**request(h, [9]), "v": [7, 0]}),
+           P.pack({**request(h, [9]), "t": "eval_res"}), b"\x00" * (P.MAX_REQUEST_BYTES + 10),
+           P.pack(request(h, [9], worker="someone-else")),
+           P.pack(request(h, [9], items=[{"eval_id": "x"}])),
+           P.pack(request(h, [9], items=[{"eval_id": 9, "attempt": 1, "seed": 1,
+                                          "genome": GENOME, "deadline": math.nan}]))]
+    for b in bad:
+        send(s, b)
+    send(s, request("0" * 32, [10]))                 # a config nobody serves: nack
+    send(s, request(h, [11]))
+    out = get_results(harness["results"], 2)
+    kinds = {(t, it["eval_id"]) for t, _, it in out}
+    assert kinds == {("eval_nack", 10), ("eval_res", 11)}
+    assert harness["proc"].poll() is None
+    harness["proc"].send_signal(signal.SIGTERM)
+    harness["proc"].wait(timeout=5)
+    text = harness["log"].read_text()
+    for reason in ("malformed", "version", "wrong_type", "oversized", "wrong_worker",
+                   "non_finite"):
+        assert f"({reason}," in text, reason
+    assert "speaks protocol 7.0" in text
