@@ -128,7 +128,9 @@ def test_decode_never_raises_on_bytes(data):
         P.decode(data, t)
 
 
-_json = st.recursive(st.none() | st.booleans() | st.integers(-2**63, 2**64 - 1) | st.floats() | st.text(max_size=5),
+_scalars = (st.none() | st.booleans() | st.integers(-2**63, 2**64 - 1) | st.floats()
+            | st.text(max_size=5))
+_json = st.recursive(_scalars,
                      lambda c: st.lists(c, max_size=4) | st.dictionaries(st.text(max_size=6), c,
                                                                          max_size=4),
                      max_leaves=20)

@@ -11,6 +11,7 @@ on exit or Ctrl-C. ``--listen`` / ``--connect`` open it to remote workers or coo
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -101,7 +102,8 @@ def progress_printer(stream: Any = sys.stderr):
         stream.write(f"{lead}[sgoce] {d['integrated']}/{d['budget']} events ({pct:.1f}%) "
                      f"{d['rate']:.1f} evals/s best {best} ETA {eta} | workers {d['workers']} "
                      f"in flight {d['in_flight']} failed {d['failures']} "
-                     f"rejected {d['rejected']} reissued {d['reissued']}   " + ("" if tty else "\n"))
+                     f"rejected {d['rejected']} reissued {d['reissued']}   "
+                     + ("" if tty else "\n"))
         stream.flush()
     return show
 
@@ -124,10 +126,8 @@ def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | N
 def stop_workers(procs: list[subprocess.Popen], grace: float = 3.0) -> None:
     for p in procs:
         if p.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 p.send_signal(signal.SIGTERM)
-            except ProcessLookupError:
-                pass
     t_end = time.monotonic() + grace
     for p in procs:
         try:

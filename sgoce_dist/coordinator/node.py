@@ -21,6 +21,7 @@ worker are rejected.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import queue
@@ -171,7 +172,7 @@ class Coordinator:
                 self.evolver.emigrants(int(m["local_island"]))  # advances its stream
                 if self.log:
                     self.log.write(topic, m)
-        for eid, t in sorted(asked.items()):
+        for _eid, t in sorted(asked.items()):
             self._open_task(t, log_request=False)
         self._integrated_at_start = self.stats.integrated
         if self.migrate_every:
@@ -361,6 +362,14 @@ class Coordinator:
                 self._reject(bad or P.Rejection("wrong_type", "ids"), wid)
                 continue
             ev = self.open.get(eid)
+            if bad is not None:
+                # invalid (NaN, wrong types...): never reaches the population; if it was a
+                # live assignment of this worker, re-issue now rather than at the deadline
+                self._reject(bad, wid)
+                if (ev is not None and ev.assigned.get(att) == wid
+                        and self._release(wid, eid, att) and ev.attempt == att):
+                    self._reissue(eid, f"invalid result from {wid}: {bad.reason}")
+                continue
             if ev is None:
                 if eid in self.done_ids:
                     self.stats.duplicates += 1
@@ -374,11 +383,6 @@ class Coordinator:
             if ev.assigned.get(att) != wid:
                 self._reject(P.Rejection("unassigned", f"eval {eid} attempt {att} was not "
                                          f"assigned to {wid}"), wid)
-                continue
-            if bad is not None:
-                self._reject(bad, wid)
-                if self._release(wid, eid, att) and ev.attempt == att:
-                    self._reissue(eid, f"invalid result from {wid}: {bad.reason}")
                 continue
             # ---- accepted: the first valid result wins
             for a, aw in ev.assigned.items():
@@ -512,6 +516,7 @@ class Coordinator:
                                 "window": self.window, "protocol": list(P.VERSION),
                                 "deadline_s": self.deadline_s, "max_attempts": self.max_attempts,
                                 **self.header_extra})
+        self.log.flush()  # the header in its own chunk: a log cut anywhere keeps it
 
     def snapshot(self) -> None:
         if self.log and hasattr(self.evolver, "snapshot"):
@@ -586,14 +591,14 @@ class Coordinator:
                     if self.progress and now - last_prog > self.progress_s:
                         self.progress(self._progress_dict())
                         last_prog = now
+                if self.progress:
+                    self.progress(self._progress_dict())
             except KeyboardInterrupt:
                 interrupted = True
             finally:
                 for d in reversed(decls):
-                    try:
+                    with contextlib.suppress(Exception):
                         d.undeclare()
-                    except Exception:
-                        pass
                 self._session = None
         summary = {**self._progress_dict(), "rejections": self.rejections.as_dict(),
                    "late_accepted": self.stats.late_accepted, "expired": self.stats.expired,
@@ -603,10 +608,8 @@ class Coordinator:
         self.snapshot()
         if self.log:
             champ_f = None
-            try:
+            with contextlib.suppress(Exception):
                 champ_f = float(self.evolver.champion()[1])
-            except Exception:
-                pass
             self.log.write("/summary", {**summary, "dropped": self.stats.duplicates,
                                         "champion_fitness": champ_f,
                                         "eta_s": 0.0 if math.isinf(summary["eta_s"])

@@ -83,7 +83,8 @@ def _runner(module: str, experiment: dict) -> Evaluator:
         if isinstance(r, dict):
             return r
         return {"fitness": float(r.fitness), "terms": dict(r.terms),
-                "failed": bool(getattr(r, "failed", False)), "reason": str(getattr(r, "reason", ""))}
+                "failed": bool(getattr(r, "failed", False)),
+                "reason": str(getattr(r, "reason", ""))}
 
     return evaluate
 

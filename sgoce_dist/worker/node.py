@@ -81,7 +81,8 @@ class Worker:
                     self.rejections.add(msg, key)
                     continue
                 if msg["hash"] != h:
-                    self.rejections.add(P.Rejection("hash_mismatch", f"asked {h}, got {msg['hash']}"))
+                    self.rejections.add(P.Rejection("hash_mismatch",
+                                                    f"asked {h}, got {msg['hash']}"))
                     continue
                 return msg["experiment"]
         except Exception as e:
@@ -102,7 +103,8 @@ class Worker:
         ex = self.executors.get(key)
         if ex is None:
             if mode == "process":
-                ex = ProcessPoolExecutor(self.slots, mp_context=multiprocessing.get_context("spawn"))
+                ex = ProcessPoolExecutor(self.slots,
+                                         mp_context=multiprocessing.get_context("spawn"))
             else:
                 ex = ThreadPoolExecutor(self.slots, thread_name_prefix="eval")
             self.executors[key] = ex

@@ -12,8 +12,16 @@ import subprocess
 
 import pytest
 
-from .helpers import (PY, check_complete, count_results, env, free_port, records, wait_for,
-                      write_experiment)
+from .helpers import (
+    PY,
+    check_complete,
+    count_results,
+    env,
+    free_port,
+    records,
+    wait_for,
+    write_experiment,
+)
 
 pytestmark = pytest.mark.timeout(60)
 

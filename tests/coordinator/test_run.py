@@ -1,0 +1,130 @@
+"""End-to-end runs: the embedded default, the log format, injected garbage."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import time
+
+import msgpack
+import pytest
+import zenoh
+
+from sgoce_dist import protocol as P
+
+from .helpers import (
+    PY,
+    check_complete,
+    count_results,
+    env,
+    free_port,
+    records,
+    wait_for,
+    write_experiment,
+)
+
+pytestmark = pytest.mark.timeout(60)
+
+
+def test_embedded_evolve_writes_log_and_champion(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null", islands=2)
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "300",
+                        "--workers", "2", "--out", str(out), "--seed", "3"], env=env(),
+                       capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    err = r.stderr.decode()
+    assert "evals/s" in err and "best" in err and "ETA" in err and "done:" in err
+    f = check_complete(out / "run.mcap", 316)
+    h = f["header"]
+    assert h["seed"] == 3 and h["budget"] == 300 and h["mode"] == "ordered"
+    assert h["config_hash"] == P.config_hash(h["experiment"])
+    assert {"/request", "/result", "/snapshot", "/summary", "/worker", "/event"} <= set(f["topics"])
+    res = next(m for t, m in f["records"] if t == "/result")
+    assert {"worker", "attempt", "terms", "t_start", "t_end", "latency"} <= set(res)
+    champ = json.loads((out / "champion.json").read_text())
+    assert math.isfinite(champ["fitness"]) and champ["genome"]["subprograms"]
+    migr = [e for t, m in f["records"] if t == "/event" for e in m["events"]
+            if e["type"] == "migrate"]
+    assert migr  # islands inside one coordinator migrate (Evolver events are logged)
+    # no leaked workers: they were stopped by the coordinator
+    ps = subprocess.run(["pgrep", "-f", "--connect.*--run t-s3"], capture_output=True)
+    assert ps.stdout.strip() == b""
+
+
+def test_rerun_mcap_info_reads_our_logs(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    out = tmp_path / "out"
+    subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "50",
+                    "--workers", "1", "--out", str(out), "--quiet"], env=env(), check=True,
+                   timeout=60)
+    rerun = os.path.join(os.path.dirname(PY), "rerun")
+    r = subprocess.run([rerun, "mcap", "info", str(out / "run.mcap")], env=env(),
+                       capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    text = r.stdout.decode() + r.stderr.decode()
+    assert "/result" in text and "msgpack" in text
+    # a truncated log (killed coordinator: no footer) is still readable by our reader
+    data = (out / "run.mcap").read_bytes()
+    (tmp_path / "cut.mcap").write_bytes(data[: len(data) * 2 // 3])
+    assert records(tmp_path / "cut.mcap")[0][0] == "/run"
+
+
+def test_garbage_to_coordinator_and_workers(procs, tmp_path):
+    """Malformed, oversized, wrong-version, wrong-type, NaN, unknown-id and unassigned
+    results to the coordinator, and garbage to a worker, during a run."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    coord = procs.start(["evolve", str(exp), "--budget", "200", "--workers", "0", "--listen",
+                         ep, "--out", str(tmp_path / "out"), "--run", "inj", "--quiet",
+                         "--flush-s", "0.1", "--log-level", "INFO"], tmp_path / "coord.log")
+    # peers do not route between other peers: to reach worker wa the injector connects
+    # to it directly, so wa also listens (on loopback)
+    wa_ep = f"tcp/127.0.0.1:{free_port()}"
+    procs.worker(ep, "inj", "wa", tmp_path / "wa.log", "--listen", wa_ep)
+    procs.worker(ep, "inj", "wb", tmp_path / "wb.log")
+    mcap = tmp_path / "out" / "run.mcap"
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 20, 20, "first results")
+    item = {"eval_id": 0, "attempt": 1, "fitness": 0.5, "terms": {}, "failed": False,
+            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
+
+    def res(items, **over):
+        m = P.make_eval_result("inj", "c0", "wa", items)
+        m.update(over)
+        return P.pack(m)
+
+    open_id = max(m["eval_id"] for t, m in records(mcap) if t == "/request") + 1
+    garbage = [
+        b"\xc1 not msgpack", msgpack.packb([1, 2]), b"\x00" * (P.MAX_RESULT_BYTES + 1),
+        res([item], v=[9, 0]), res([item], t="eval_req"),
+        res([{**item, "eval_id": open_id, "fitness": math.nan}]),  # NaN (and unassigned)
+        res([{**item, "eval_id": 10**9}]),                           # unknown id
+        res([item]),                                                 # duplicate (0 is done)
+        res([{**item, "eval_id": open_id}], worker="intruder"),      # not assigned to it
+        res([item], coord="c9"),
+    ]
+    with zenoh.open(P.zenoh_config(connect=[ep, wa_ep])) as s:
+        time.sleep(0.3)
+        for g in garbage:
+            s.put(P.key_results("inj", "c0"), g)
+        for g in (b"\xc1", P.pack({"v": [1, 0], "t": "eval_req"}), b"\x00" * 100):
+            s.put(P.key_worker_eval("inj", "wa"), g)
+        s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants")
+        time.sleep(0.3)
+    assert coord.wait(timeout=40) == 0
+    f = check_complete(mcap, 208)
+    rej = f["summary"]["rejections"]
+    for reason in ("malformed", "oversized", "version", "wrong_type", "unknown_id",
+                   "non_finite", "wrong_coordinator"):
+        assert rej.get(reason, 0) >= 1, (reason, rej)
+    # the intruder's claim on a recent id: not assigned to it, not issued yet, or done
+    assert (rej.get("unassigned", 0) + rej["unknown_id"] - 1 + f["summary"]["duplicates"]
+            - 1) >= 1
+    assert f["summary"]["duplicates"] >= 1
+    logged = [m for t, m in f["records"] if t == "/rejection"]
+    assert len(logged) == sum(rej.values())
+    assert any("speaks protocol 9.0" in m["detail"] for m in logged)
+    assert "rejected message (malformed" in (tmp_path / "wa.log").read_text()
