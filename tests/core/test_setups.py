@@ -1,0 +1,173 @@
+"""The paper's setups (Figures 1, 12, 16, 19, 22): layout, templates, development timing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sgoce_dist.core.development import develop
+from sgoce_dist.core.grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT
+from sgoce_dist.core.setups import (
+    LEGS,
+    MUSCLES,
+    SETUPS,
+    goal_seeking_setup,
+    locomotion_setup,
+    make_genome,
+    obstacle_avoidance_setup,
+    speed_control_setup,
+    switch_setup,
+)
+from sgoce_dist.core.substrate import DevConfig
+from sgoce_dist.core.tree import TreeError, parse_tree
+
+NOPRUNE = DevConfig(prune=False)
+RNG = np.random.default_rng(1234)
+LOCO = GRAM1.generate(RNG)
+GOAL = GRAM2.generate(RNG)
+
+
+def build(name):
+    if name == "locomotion":
+        return locomotion_setup()
+    if name == "obstacle_avoidance":
+        return obstacle_avoidance_setup(LOCO, GOAL)
+    return SETUPS[name](LOCO)
+
+
+def test_locomotion_layout():
+    setup, tpl = locomotion_setup()
+    assert [p.name for p in setup.precursors] == [f"precursor.{leg}" for leg in LEGS]
+    assert [m.name for m in setup.motors] == [f"{m}.{leg}" for leg in LEGS for m in MUSCLES]
+    assert [s.name for s in setup.sensors] == [f"angle.{leg}" for leg in LEGS]
+    assert tpl.n_subprograms == 7 and tpl.evolved == ((6, GRAM1),)
+    assert all(tpl.fixed[k].to_text() == "JP(k=6)" for k in range(6))
+    for j, p in enumerate(setup.precursors):
+        assert p.program == j and p.h == (1 if p.name.endswith(("L1", "L2", "L3")) else -1)
+        # motoneurons and sensor of the leg within a link's reach (r <= 2)
+        leg = LEGS[j]
+        for c in (*setup.motors, *setup.sensors):
+            if c.name.endswith(leg):
+                assert math.dist(c.pos, p.pos) <= 2.0
+    # left and right precursors are mirror images (x -> -x), with opposite handedness
+    for a, b in zip(setup.precursors[:3], setup.precursors[3:], strict=True):
+        assert a.pos == (-b.pos[0], b.pos[1]) and a.h == -b.h
+        assert a.basis()[0] == b.basis()[0]
+        assert a.basis()[1] == (-b.basis()[1][0], b.basis()[1][1])
+
+
+@pytest.mark.parametrize("name", sorted(SETUPS))
+def test_every_setup_develops_random_genomes(name):
+    setup, tpl = build(name)
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        g = tpl.random_genome(rng)
+        tpl.validate(g)
+        d = develop(g, setup)
+        assert d.outcome == "complete"
+        assert d.network.motor_names == tuple(m.name for m in setup.motors)
+        assert d.network.input_names == tuple(s.name for s in setup.sensors)
+
+
+@pytest.mark.parametrize("name,n_subs,evolved,grammar,steps", [
+    ("locomotion", 7, 6, GRAM1, 4), ("speed_control", 14, 13, GRAMT, 4),
+    ("switch", 10, 9, GRAMP, 5), ("goal_seeking", 10, 9, GRAM2, 5),
+    ("obstacle_avoidance", 13, 12, GRAM3, 5)])
+def test_templates_and_timing(name, n_subs, evolved, grammar, steps):
+    setup, tpl = build(name)
+    assert tpl.n_subprograms == n_subs and tpl.evolved == ((evolved, grammar),)
+    d = develop(tpl.random_genome(np.random.default_rng(3)), setup)
+    assert d.steps == steps
+
+
+def test_template_errors():
+    _, tpl = speed_control_setup()  # frozen locomotion slot left empty
+    t = GRAMT.generate(np.random.default_rng(0))
+    with pytest.raises(TreeError, match="frozen subprogram 12"):
+        tpl.genome(t)
+    g = tpl.genome(t, frozen={12: LOCO})
+    assert g == tpl.with_frozen(12, LOCO).genome(t) == make_genome(tpl, t, {12: LOCO})
+    with pytest.raises(TreeError, match="evolves 1"):
+        tpl.genome([t, t], frozen={12: LOCO})
+    with pytest.raises(TreeError, match="differs"):
+        tpl.with_frozen(12, LOCO).validate(g.replace(6, parse_tree("WAIT")))
+    assert tpl.evolved_trees(g) == (t,)
+
+
+def _net_links(d):
+    n = d.network
+    return list(zip(n.pre.tolist(), n.post.tolist(), n.weight.tolist(), strict=True))
+
+
+def test_speed_control_draws_the_command_and_grows_into_divided_cells():
+    # Locomotion tree: DIVIDE a=0 (forward) with r = 0.5, 0.25, 0.125 at the three levels,
+    # neurons without links: each leg's 8 cells sit at offsets 0, 0.125, ..., 0.875 ahead of
+    # its precursor. GRAMT tree: one GROW2 a=0 r=0.875 (the rest NOLINK): projected into
+    # module 0 it aims at the youngest third-generation cell (born at step 3), which the
+    # GROW2 sees at step 4 thanks to DRAW, WAIT, WAIT.
+    neuron = "SIMULT3[DEFBIAS DEFTAU SIMULT4[NOLINK NOLINK NOLINK NOLINK]]"
+    l2 = f"DIVIDE(a=0.0,r=0.125)[{neuron} {neuron}]"
+    l1 = f"DIVIDE(a=0.0,r=0.25)[{l2} {l2}]"
+    loco = GRAM1.parse(f"DIVIDE(a=0.0,r=0.5)[{l1} {l1}]")
+    gramt = GRAMT.parse("SIMULT8[GROW2(a=0.0,r=0.875,w=1.0) " + "NOLINK " * 7 + "]")
+    for waits, offset in ((2, 0.875), (1, 0.75)):
+        setup, tpl = speed_control_setup(loco, waits=waits)
+        d = develop(tpl.genome(gramt), setup, NOPRUNE)
+        assert d.outcome == "complete"
+        net, pos = d.network, d.positions
+        nn = net.n_neurons
+        cmd = nn + [s.name for s in setup.sensors].index("command.0")
+        speed = [i for i in range(nn) if net.module[i] == 1]
+        assert len(speed) == 6
+        conns = _net_links(d)
+        for i in speed:
+            leg = int(d.lineage[i]) - 6
+            # DRAW from the control unit, weight 8
+            assert (cmd, i, 8.0) in conns
+            grown = [q for p, q, w in conns if p == i]
+            assert len(grown) == 1
+            q = grown[0]
+            assert net.module[q] == 0 and int(d.lineage[q]) == leg
+            ppos = setup.precursors[leg].pos
+            np.testing.assert_allclose(pos[q], (ppos[0], ppos[1] + offset), atol=1e-12)
+
+
+def test_goal_seeking_default_draw_copied_to_daughters():
+    setup, tpl = goal_seeking_setup(LOCO)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        d = develop(tpl.random_genome(rng), setup, NOPRUNE)
+        net = d.network
+        names = list(net.input_names)
+        conns = _net_links(d)
+        for i in range(net.n_neurons):
+            if net.module[i] == 1:
+                side = "left" if d.lineage[i] == 6 else "right"
+                src = net.n_neurons + names.index(f"odour.{side}")
+                assert any(p == src and q == i for p, q, _ in conns)
+
+
+def test_obstacle_avoidance_never_connects_module_2_into_module_1():
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL)
+    assert setup.inter == ((1, 0), (2, 0))
+    assert not setup.allows(2, 1)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        d = develop(tpl.random_genome(rng), setup, NOPRUNE)
+        net = d.network
+        mod = net.module
+        for p, q, _ in _net_links(d):
+            if mod[p] == 2:
+                assert mod[q] in (0, 2)
+            if mod[q] == 2 and p < net.n_neurons:
+                assert mod[p] == 2  # nothing grows into module 2 from other modules
+
+
+def test_switch_setup_layout():
+    setup, tpl = switch_setup(LOCO)
+    assert [s.name for s in setup.sensors][-2:] == ["command.S1", "command.S2"]
+    assert [p.program for p in setup.precursors[6:]] == [6, 7]
+    assert tpl.fixed[6].to_text() == "WAIT[WAIT[JP(k=9)]]"
+    assert tpl.fixed[8] == LOCO
