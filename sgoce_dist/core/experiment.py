@@ -16,9 +16,19 @@ from __future__ import annotations
 import hashlib
 import tomllib
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import msgpack
+import numpy as np
+
+from .development import Development, develop
+from .evolve import EAConfig, Evolver
+from .grammar import grammar_by_name, parse_genome
+from .operators import GenomeSpec
+from .setups import SETUPS, GenomeTemplate
+from .substrate import DevConfig, Setup
+from .tree import Genome, Tree, TreeError, parse_tree
 
 SECTIONS = ("experiment", "setup", "evolution", "development", "evaluator")
 REQUIRED = ("experiment", "setup", "evaluator")
@@ -92,3 +102,121 @@ def parse_experiment(text: str, read: Callable[[str], str] | None = None,
             raise ExperimentError(f"{origin}: [setup].{key} names a file but no reader was given")
         setup[key[: -len("_file")]] = read(setup.pop(key))
     return validate_experiment(d)
+
+
+# -- building the objects an experiment describes ------------------------------------------
+@dataclass(frozen=True, eq=False)
+class ExperimentSpec:
+    """An experiment dict turned into the core's objects.
+
+    Attributes:
+        name: ``[experiment].name``.
+        setup: the developmental setup.
+        template: its genome template (fixed subprograms, frozen modules filled).
+        genome_spec: what the EA varies (evolved subprograms and their grammars).
+        ea: the EA's configuration.
+        dev: development guard rails and pruning.
+        budget: offspring events (``[evolution].budget``).
+        seed: run seed (``[evolution].seed``).
+        evaluator: the ``[evaluator]`` table, for the worker side.
+        hash: the experiment's content hash.
+    """
+
+    name: str
+    setup: Setup
+    template: GenomeTemplate
+    genome_spec: GenomeSpec
+    ea: EAConfig
+    dev: DevConfig
+    budget: int
+    seed: int
+    evaluator: Mapping[str, Any]
+    hash: str
+
+    def develop(self, genome: Genome) -> Development:
+        """Develop ``genome`` on this experiment's setup."""
+        return develop(genome, self.setup, self.dev)
+
+
+_RUN_KEYS = ("budget", "seed")
+
+
+def _frozen_tree(text: str, key: str, index: int) -> Tree:
+    """A frozen module given as tree text, or as genome text (``k: TREE`` lines)."""
+    if ":" in text.split("(")[0]:
+        try:
+            return parse_genome(text).subprograms[index]
+        except (IndexError, TreeError) as exc:
+            raise ExperimentError(f"[setup].{key}: no subprogram {index}: {exc}") from exc
+    try:
+        return parse_tree(text)
+    except TreeError as exc:
+        raise ExperimentError(f"[setup].{key}: {exc}") from exc
+
+
+def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
+    """Build the core objects of an experiment dict (see module docstring).
+
+    ``[setup]``: ``builder`` names a function of :data:`sgoce_dist.core.setups.SETUPS`;
+    ``grammar`` optionally replaces the evolved grammar (e.g. ``"FREE256"``, locomotion
+    only); other keys are the builder's frozen modules (``locomotion``, ``goal_seeking``:
+    tree text, or genome text with ``<key>_index`` naming the subprogram to take).
+    """
+    d = validate_experiment(d)
+    setup_d = dict(d["setup"])
+    builder_name = setup_d.pop("builder", None)
+    if builder_name not in SETUPS:
+        raise ExperimentError(f"[setup].builder = {builder_name!r}; known: {sorted(SETUPS)}")
+    kwargs: dict[str, Any] = {}
+    if "grammar" in setup_d:
+        try:
+            kwargs["grammar"] = grammar_by_name(str(setup_d.pop("grammar")))
+        except ValueError as exc:
+            raise ExperimentError(f"[setup].grammar: {exc}") from exc
+    for key in [k for k in setup_d if not k.endswith("_index")]:
+        index = int(setup_d.pop(f"{key}_index", 6))
+        kwargs[key] = _frozen_tree(str(setup_d.pop(key)), key, index)
+    if setup_d:
+        raise ExperimentError(f"[setup]: unused key(s) {sorted(setup_d)}")
+    try:
+        setup, template = SETUPS[builder_name](**kwargs)
+    except TypeError as exc:
+        raise ExperimentError(f"[setup]: builder {builder_name!r}: {exc}") from exc
+    missing = [i for i in template.frozen if template.fixed[i] is None]
+    if missing:
+        raise ExperimentError(f"[setup]: frozen subprogram(s) {missing} not given "
+                              f"({', '.join(template.role(i) for i in missing)})")
+    placeholder = template.genome({i: g.generate(np.random.default_rng(0))
+                                   for i, g in template.evolved})
+    evo = dict(d.get("evolution", {}))
+    run = {k: evo.pop(k) for k in _RUN_KEYS if k in evo}
+    try:
+        ea = EAConfig.from_dict(evo)
+        dev = DevConfig(**d.get("development", {}))
+    except (TypeError, ValueError) as exc:
+        raise ExperimentError(f"[evolution]/[development]: {exc}") from exc
+    budget, seed = run.get("budget", 1000), run.get("seed", 0)
+    if not (isinstance(budget, int) and budget >= 0 and isinstance(seed, int) and seed >= 0):
+        raise ExperimentError(f"[evolution]: budget and seed must be integers >= 0, got "
+                              f"budget={budget!r}, seed={seed!r}")
+    return ExperimentSpec(
+        name=str(d["experiment"]["name"]), setup=setup, template=template,
+        genome_spec=GenomeSpec(placeholder, template.evolved), ea=ea, dev=dev,
+        budget=budget, seed=seed, evaluator=d["evaluator"], hash=experiment_hash(d))
+
+
+def evolver_from_experiment(experiment: Mapping[str, Any], *, seed: int, budget: int,
+                            mode: str = "ordered", window: int = 0) -> Evolver:
+    """The :class:`Evolver` of an experiment dict (the coordinator's factory).
+
+    ``mode`` is ``"ordered"`` or ``"unordered"``; ``window`` > 0 overrides
+    ``[evolution].window``.
+    """
+    if mode not in ("ordered", "unordered"):
+        raise ExperimentError(f"mode must be 'ordered' or 'unordered', got {mode!r}")
+    spec = build_experiment(experiment)
+    changes: dict[str, Any] = {"ordered": mode == "ordered"}
+    if window:
+        changes["window"] = int(window)
+    ea = EAConfig.from_dict({**spec.ea.to_dict(), **changes})
+    return Evolver(ea, spec.genome_spec, seed, budget)

@@ -11,7 +11,8 @@ Arity rules (DESIGN.md §3.2, docs/core.md):
 
 Parameter ranges are the defaults of every grammar; a grammar (hence an experiment) may
 override them. Angles are radians in the acting cell's local frame, distances are
-substrate units, ``tau`` is in seconds of simulated time.
+substrate units, ``tau`` is in network time units (the simulator advances the
+network 0.1 unit per 10 ms control cycle, so the range 0.1-10 spans 10 ms to 1 s).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ DIV_R = ParamSpec("r", 0.0, 1.0)
 LINK_R = ParamSpec("r", 0.0, 2.0)
 WEIGHT = ParamSpec("w", -8.0, 8.0)
 BIAS = ParamSpec("b", -4.0, 4.0)
-TAU = ParamSpec("tau", 0.02, 1.0)
+TAU = ParamSpec("tau", 0.1, 10.0)
 JUMP = ParamSpec("k", 0, 63, integer=True)
 
 _LINK = (ANGLE, LINK_R, WEIGHT)

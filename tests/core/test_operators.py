@@ -19,6 +19,7 @@ from sgoce_dist.core.grammar import (
     Production,
     unconstrained,
 )
+from sgoce_dist.core.instructions import BIAS, TAU
 from sgoce_dist.core.operators import (
     DefaultVariation,
     GenomeError,
@@ -159,15 +160,16 @@ def test_parameter_mutation_in_range_and_binomial_count() -> None:
 def test_parameter_mutation_sigma_scales_with_range() -> None:
     rng = np.random.default_rng(5)
     g = GRAM3
-    t = g.parse("SIMULT3[SETBIAS(b=0.0) SETTAU(tau=0.5) "
+    mid = (TAU.lo + TAU.hi) / 2
+    t = g.parse(f"SIMULT3[SETBIAS(b=0.0) SETTAU(tau={mid!r}) "
                 "SIMULT4[NOLINK NOLINK NOLINK NOLINK]]")
     deltas = {"b": [], "tau": []}
     for _ in range(4000):
         m = parameter_mutation(t, g, rng, binom_n=2, binom_p=1.0, sigma=0.05)
         deltas["b"].append(m.params[1][0] - 0.0)
-        deltas["tau"].append(m.params[2][0] - 0.5)
-    assert np.std(deltas["b"]) == pytest.approx(0.05 * 8.0, rel=0.06)
-    assert np.std(deltas["tau"]) == pytest.approx(0.05 * 0.98, rel=0.06)
+        deltas["tau"].append(m.params[2][0] - mid)
+    assert np.std(deltas["b"]) == pytest.approx(0.05 * (BIAS.hi - BIAS.lo), rel=0.06)
+    assert np.std(deltas["tau"]) == pytest.approx(0.05 * (TAU.hi - TAU.lo), rel=0.06)
 
 
 def test_parameter_mutation_caps_and_skips_integers() -> None:
