@@ -36,8 +36,8 @@ import numpy as np
 
 DEFAULT_BIAS = 0.0
 """Default bias of interneurons (and precursors) and motoneurons."""
-DEFAULT_TAU = 0.1
-"""Default time constant (seconds of simulated time) of interneurons and motoneurons."""
+DEFAULT_TAU = 1.0
+"""Default time constant of interneurons and motoneurons, in the unit of `instructions.TAU`."""
 
 _SNAP = 1e-12
 

@@ -279,9 +279,10 @@ def test_setup_validation_errors():
 MIRROR_LINEAGE = {0: 3, 1: 4, 2: 5, 3: 0, 4: 1, 5: 2}
 
 
-def assert_mirror_symmetric(d) -> None:
+def assert_mirror_symmetric(d, mirror_lineage=None) -> None:
     """Every cell has a mirror partner (x -> -x, left <-> right leg lineage, same kind, bias,
     tau) and the connections map onto themselves with identical weights."""
+    mirror_lineage = mirror_lineage or MIRROR_LINEAGE
     net = d.network
     pos = d.positions
     key = {}
@@ -294,7 +295,7 @@ def assert_mirror_symmetric(d) -> None:
         j = key.get((-float(x), float(y), int(net.kind[i])))
         assert j is not None, f"cell {i} at {(x, y)} has no mirror image"
         lin = int(d.lineage[i])
-        assert int(d.lineage[j]) == (MIRROR_LINEAGE[lin] if lin >= 0 else -1)
+        assert int(d.lineage[j]) == (mirror_lineage[lin] if lin >= 0 else -1)
         mirror[i] = j
     nn = net.n_neurons
     np.testing.assert_array_equal(net.bias, net.bias[mirror[:nn]])

@@ -23,6 +23,8 @@ from sgoce_dist.core.setups import (
 from sgoce_dist.core.substrate import DevConfig
 from sgoce_dist.core.tree import TreeError, parse_tree
 
+from .test_development import assert_mirror_symmetric
+
 NOPRUNE = DevConfig(prune=False)
 RNG = np.random.default_rng(1234)
 LOCO = GRAM1.generate(RNG)
@@ -171,3 +173,21 @@ def test_switch_setup_layout():
     assert [p.program for p in setup.precursors[6:]] == [6, 7]
     assert tpl.fixed[6].to_text() == "WAIT[WAIT[JP(k=9)]]"
     assert tpl.fixed[8] == LOCO
+
+
+MIRRORS = {
+    "locomotion": {},
+    "speed_control": {6: 9, 7: 10, 8: 11, 9: 6, 10: 7, 11: 8},
+    "switch": {6: 7, 7: 6},
+    "goal_seeking": {6: 7, 7: 6},
+    "obstacle_avoidance": {6: 7, 7: 6, 8: 9, 9: 8},
+}
+
+
+@pytest.mark.parametrize("name", sorted(SETUPS))
+def test_every_setup_is_mirror_symmetric(name):
+    setup, tpl = build(name)
+    rng = np.random.default_rng(21)
+    lineage = {0: 3, 1: 4, 2: 5, 3: 0, 4: 1, 5: 2, **MIRRORS[name]}
+    for _ in range(5):
+        assert_mirror_symmetric(develop(tpl.random_genome(rng), setup, NOPRUNE), lineage)
