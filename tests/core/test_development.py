@@ -358,3 +358,27 @@ def test_gram1_single_precursor_sizes_bounded():
     for _ in range(20):
         d = develop(Genome((GRAM1.generate(rng),)), s, NOPRUNE)
         assert d.steps == 4 and d.sizes.interneurons_before <= 8
+
+
+def _geometric(d) -> list:
+    """The network as a sorted list of (pre position, post position, weight) + neuron params."""
+    pos = [tuple(p) for p in d.positions.tolist()]
+    net = d.network
+    conns = sorted((pos[p], pos[q], w) for p, q, w in zip(net.pre.tolist(), net.post.tolist(),
+                                                         net.weight.tolist(), strict=True))
+    cells = sorted((pos[i], float(net.bias[i]), float(net.tau[i]))
+                   for i in range(net.n_neurons))
+    return [conns, cells]
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_result_independent_of_cell_processing_order(seed):
+    # Reversing the precursors (hence all cell ids and the processing order) gives the same
+    # network up to relabelling.
+    import dataclasses
+
+    setup, template = locomotion_setup()
+    g = template.random_genome(np.random.default_rng(seed))
+    rev = dataclasses.replace(setup, precursors=setup.precursors[::-1])
+    assert _geometric(develop(g, setup)) == _geometric(develop(g, rev))
