@@ -1,0 +1,53 @@
+"""A one-line terminal progress display: events, evaluations/s, best fitness, ETA."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from typing import TextIO
+
+
+class ProgressLine:
+    """Rewrites one status line (``\\r`` on a terminal, one line per update otherwise).
+
+    Args:
+        total: events expected in all (for the percentage and the ETA).
+        label: prefix of the line.
+        stream: where to write (default: standard error).
+        min_interval: seconds between two displayed updates (the last is always shown).
+    """
+
+    def __init__(self, total: int, label: str = "sgoce", stream: TextIO | None = None,
+                 min_interval: float = 0.5) -> None:
+        self.total, self.label = max(int(total), 0), label
+        self.stream = stream or sys.stderr
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.min_interval = min_interval if self.tty else max(min_interval, 5.0)
+        self.t0 = time.monotonic()
+        self._last = -math.inf
+
+    def format(self, done: int, best: float, extra: str = "") -> str:
+        """The status text for ``done`` events and the best fitness so far."""
+        elapsed = max(time.monotonic() - self.t0, 1e-9)
+        rate = done / elapsed
+        pct = 100.0 * done / self.total if self.total else 100.0
+        left = (self.total - done) / rate if rate > 0 else math.inf
+        eta = "?" if math.isinf(left) else f"{left:.0f}s"
+        best_s = "-" if not math.isfinite(best) else f"{best:.4g}"
+        text = (f"[{self.label}] {done}/{self.total} events ({pct:.1f}%) {rate:.1f} evals/s "
+                f"best {best_s} ETA {eta}")
+        return f"{text} | {extra}" if extra else text
+
+    def update(self, done: int, best: float, extra: str = "", final: bool = False) -> None:
+        """Show the line if ``min_interval`` has passed (always when ``final``)."""
+        now = time.monotonic()
+        if not final and now - self._last < self.min_interval:
+            return
+        self._last = now
+        line = self.format(done, best, extra)
+        if self.tty:
+            self.stream.write("\r" + line + "\x1b[K" + ("\n" if final else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()

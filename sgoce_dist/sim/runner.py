@@ -1,0 +1,132 @@
+"""Worker-side evaluation of genomes in the simulator (the ``sim`` evaluator).
+
+``evaluate_genome(experiment, genome, seed)`` develops the genome on the experiment's
+setup and runs the closed loop; ``evaluate_genomes`` does several at once (one batched
+CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]`` table:
+
+* ``fitness``: ``locomotion`` | ``speed`` | ``goal`` | ``obstacle``, with the
+  :class:`~sgoce_dist.sim.fitness.FitnessSpec` constants (``epsilon``, ``k``, ...);
+* ``duration_cycles`` (default 1000), ``schedule`` = ``[[cycle, c0, c1], ...]``;
+* ``environment`` = ``flat`` | ``rough`` (``terrain_seed``, ``terrain_amplitude``), or
+  ``environments`` = a list of tables (``source = [x, y]``, ``terrain_seed``,
+  ``circles = [[x, y, r], ...]``, ``walls = [half_x, half_y]``), scored as their mean;
+* :class:`~sgoce_dist.sim.evaluate.SimConfig` fields (``noise``, ``neural_dt``, ...) and
+  ``body`` = a table of :class:`~sgoce_dist.sim.model.BodyConfig` overrides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import msgpack
+
+from sgoce_dist.core.evolve import EvalResult
+from sgoce_dist.core.experiment import ExperimentError, canonical
+from sgoce_dist.core.runner import experiment_spec
+from sgoce_dist.core.tree import Genome
+from sgoce_dist.sim.environment import Circle, Environment, OdourSource, RoughTerrain, walls
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
+from sgoce_dist.sim.fitness import FitnessSpec
+from sgoce_dist.sim.model import BodyConfig
+from sgoce_dist.sim.schedule import InputSchedule
+from sgoce_dist.sim.trace import SimResult
+
+_FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
+_SIM = {f.name for f in dataclasses.fields(SimConfig)} - {"body"}
+_OWN = {"kind", "fitness", "duration_cycles", "schedule", "environment", "environments",
+        "terrain_seed", "terrain_amplitude", "body"}
+
+
+@dataclasses.dataclass(frozen=True)
+class SimPlan:
+    """Everything but the network: environments, schedule, duration, config, fitness."""
+
+    envs: tuple[Environment, ...]
+    schedule: InputSchedule
+    duration: int
+    config: SimConfig
+    fitness: FitnessSpec
+
+
+def _env(t: Mapping[str, Any], i: int) -> Environment:
+    terrain = None
+    if "terrain_seed" in t:
+        terrain = RoughTerrain(int(t["terrain_seed"]), float(t.get("terrain_amplitude", 0.03)))
+    obstacles: list = [Circle(float(x), float(y), float(r)) for x, y, r in t.get("circles", [])]
+    if "walls" in t:
+        obstacles += list(walls(float(t["walls"][0]), float(t["walls"][1])))
+    sources = (OdourSource(float(t["source"][0]), float(t["source"][1])),) if "source" in t \
+        else ()
+    return Environment(terrain=terrain, sources=sources, obstacles=tuple(obstacles),
+                       name=str(t.get("name", f"env{i}")))
+
+
+def plan_from_evaluator(ev: Mapping[str, Any]) -> SimPlan:
+    """Build the :class:`SimPlan` of an ``[evaluator]`` table (clear errors on bad keys)."""
+    unknown = sorted(set(ev) - _OWN - _FIT - _SIM)
+    if unknown:
+        raise ExperimentError(f"[evaluator]: unknown key(s) {unknown}")
+    try:
+        fit = FitnessSpec(str(ev.get("fitness", "locomotion")),
+                          **{k: ev[k] for k in _FIT if k in ev})
+        body = BodyConfig(**ev.get("body", {}))
+        cfg = SimConfig(body=body, **{k: ev[k] for k in _SIM if k in ev})
+        if "environments" in ev:
+            envs = tuple(_env(t, i) for i, t in enumerate(ev["environments"]))
+        elif ev.get("environment", "flat") == "rough":
+            envs = (_env({"terrain_seed": ev.get("terrain_seed", 0), "name": "rough",
+                          "terrain_amplitude": ev.get("terrain_amplitude", 0.03)}, 0),)
+        elif ev.get("environment", "flat") == "flat":
+            envs = (Environment(),)
+        else:
+            raise ValueError(f"environment {ev['environment']!r}: expected flat or rough")
+        schedule = InputSchedule(tuple((int(c), tuple(float(v) for v in vals))
+                                       for c, *vals in ev.get("schedule", [])))
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ExperimentError(f"[evaluator]: {exc}") from exc
+    return SimPlan(envs, schedule, int(ev.get("duration_cycles", 1000)), cfg, fit)
+
+
+@functools.lru_cache(maxsize=16)
+def _plan(packed: bytes) -> SimPlan:
+    return plan_from_evaluator(msgpack.unpackb(packed, raw=False))
+
+
+def sim_plan(experiment: Mapping[str, Any]) -> SimPlan:
+    """The (cached) :class:`SimPlan` of an experiment dict."""
+    return _plan(msgpack.packb(canonical(experiment["evaluator"]), use_bin_type=True))
+
+
+def _mean(results: Sequence[SimResult]) -> EvalResult:
+    bad = [r for r in results if r.failed]
+    if bad:
+        return EvalResult(float("-inf"), dict(bad[0].terms), True, bad[0].reason)
+    if len(results) == 1:
+        return EvalResult(results[0].total, dict(results[0].terms))
+    terms = {k: sum(r.terms[k] for r in results) / len(results) for k in results[0].terms}
+    terms.update({f"env{i}.total": r.total for i, r in enumerate(results)})
+    return EvalResult(sum(r.total for r in results) / len(results), terms)
+
+
+def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
+                     seeds: Sequence[int]) -> list[list[SimResult]]:
+    """Develop and simulate genomes; per genome, one :class:`SimResult` per environment."""
+    spec, plan = experiment_spec(experiment), sim_plan(experiment)
+    nets = [spec.develop(g).network for g in genomes]
+    per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, list(seeds),
+                              plan.config, plan.fitness) for env in plan.envs]
+    return [[per_env[e][i] for e in range(len(plan.envs))] for i in range(len(genomes))]
+
+
+def evaluate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
+                     seeds: Sequence[int]) -> list[EvalResult]:
+    """Evaluate several genomes in one batch (same results as one at a time)."""
+    return [_mean(rs) for rs in simulate_genomes(experiment, genomes, seeds)]
+
+
+def evaluate_genome(experiment: Mapping[str, Any], genome: Genome, seed: int) -> EvalResult:
+    """Develop ``genome`` and evaluate it in the experiment's environment(s)."""
+    return evaluate_genomes(experiment, [genome], [seed])[0]
