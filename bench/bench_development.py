@@ -2,7 +2,8 @@
 
 Usage: ``.venv/bin/python bench/bench_development.py [--n 1000] [--seed 0] [--repeat 3]``
 
-Prints ms/genome (best of ``--repeat`` passes over the same genomes, pruning on) and the
+Prints ms/genome (best of ``--repeat`` passes over freshly built genomes, so no compiled
+block is reused across passes; pruning on) and the
 mean network sizes before / after pruning. Target (DESIGN.md §9): <= 1 ms per genome.
 """
 
@@ -24,12 +25,14 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     setup, template = locomotion_setup()
-    rng = np.random.default_rng(args.seed)
-    genomes = [template.random_genome(rng) for _ in range(args.n)]
-    develop(genomes[0], setup)  # warm the setup cache
+    develop(template.random_genome(np.random.default_rng(args.seed + 1)), setup)  # setup cache
     best = float("inf")
     devs = []
     for _ in range(args.repeat):
+        # fresh tree objects every pass (same content): development caches compiled blocks
+        # on the trees, and a new offspring's evolved tree is always cold
+        rng = np.random.default_rng(args.seed)
+        genomes = [template.random_genome(rng) for _ in range(args.n)]
         t0 = time.perf_counter()
         devs = [develop(g, setup) for g in genomes]
         best = min(best, time.perf_counter() - t0)

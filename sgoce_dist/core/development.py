@@ -171,67 +171,105 @@ class _Compiler:
         return key
 
     def get(self, state: tuple[int, ...]) -> _Block:
+        """The block of a cell state (memoised per genome; see :meth:`single`)."""
         b = self.blocks.get(state)
         if b is None:
-            b = self.blocks[state] = self._compile(state)
+            if len(state) == 1:
+                b = self.single(state[0])
+            else:  # several threads: their blocks in thread order
+                parts = [self.single(k) for k in state]
+                b = _Block()
+                links = [p.links for p in parts if p.links is not None]
+                if links:
+                    b.links = links[0] if len(links) == 1 else np.concatenate(links)
+                for p in parts:
+                    if p.bias is not None:
+                        b.bias = p.bias
+                    if p.tau is not None:
+                        b.tau = p.tau
+                    b.divides.extend(p.divides)
+                    b.die |= p.die
+                    b.overflow |= p.overflow
+                b.conts = tuple(c for p in parts for c in p.conts)
+            self.blocks[state] = b
         return b
 
-    def _compile(self, state: tuple[int, ...]) -> _Block:
+    def single(self, key: int) -> _Block:
+        """The block of one thread at position ``key``. Blocks that read only their own
+        tree (no JP followed) are also cached on the tree object, so fixed and frozen
+        subprograms shared by many genomes are compiled once."""
+        t = self.trees[key >> _SHIFT]
+        cache = t.__dict__.get("_dev_blocks")
+        if cache is None:
+            cache = t.__dict__["_dev_blocks"] = {}
+        ck = (key, self.max_actions)
+        b = cache.get(ck)
+        if b is None:
+            b, pure = self._compile(key)
+            if pure:
+                cache[ck] = b
+        return b
+
+    def _compile(self, key: int) -> tuple[_Block, bool]:
         blk = _Block()
         rows: list[tuple[float, float, float, float, float]] = []
         conts: list[int] = []
         mask = (1 << _SHIFT) - 1
         trees, allkids = self.trees, self.kids
-        for key in state:
-            stack = [(key >> _SHIFT, key & mask)]
-            count = 0
-            start_rows, start_conts, start_div = len(rows), len(conts), len(blk.divides)
-            saved = (blk.bias, blk.tau, blk.die)
-            while stack:
-                sub, i = stack.pop()
-                count += 1
-                if count > self.max_actions:  # this thread's step never ends: drop it
-                    del rows[start_rows:], conts[start_conts:], blk.divides[start_div:]
-                    blk.bias, blk.tau, blk.die = saved
-                    blk.overflow = True
-                    break
-                t = trees[sub]
-                op = t.ops[i]
-                kids = allkids[sub][i]
-                if op == "JP":
-                    stack.append((int(t.params[i][0]), 0))
-                    continue
-                if op.startswith("SIMULT"):
-                    stack.extend((sub, c) for c in reversed(kids))
-                    continue
-                base = sub << _SHIFT
-                if op == "DIVIDE":
-                    a, r = t.params[i]
-                    blk.divides.append((math.cos(a), math.sin(a), r, base | kids[1]))
-                    conts.append(base | kids[0])
-                    continue
-                code = _LINK_CODE.get(op)
-                if code is not None:
-                    a, r, w = t.params[i]
-                    rows.append((code, math.cos(a), math.sin(a), r, w))
-                elif op == "SETBIAS":
-                    blk.bias = t.params[i][0]
-                elif op == "SETTAU":
-                    blk.tau = t.params[i][0]
-                elif op == "DIE":
-                    blk.die = True
-                elif op not in _NOOPS:  # pragma: no cover - instruction set and compiler agree
-                    raise DevelopmentError(f"instruction {op} has no development semantics")
-                if kids:
-                    conts.append(base | kids[0])
-        canon = self.canon
-        conts = [c if trees[c >> _SHIFT].ops[c & mask] != "JP" else canon(c) for c in conts]
-        blk.divides = [(a, b, r, d if trees[d >> _SHIFT].ops[d & mask] != "JP" else canon(d))
-                       for a, b, r, d in blk.divides]
+        pure = True
+        stack = [(key >> _SHIFT, key & mask)]
+        count = 0
+        while stack:
+            sub, i = stack.pop()
+            count += 1
+            if count > self.max_actions:  # this thread's step never ends: drop it
+                out = _Block()
+                out.overflow = True
+                return out, False
+            t = trees[sub]
+            op = t.ops[i]
+            kids = allkids[sub][i]
+            if op == "JP":
+                stack.append((int(t.params[i][0]), 0))
+                pure = False
+                continue
+            if op.startswith("SIMULT"):
+                stack.extend((sub, c) for c in reversed(kids))
+                continue
+            base = sub << _SHIFT
+            if op == "DIVIDE":
+                a, r = t.params[i]
+                blk.divides.append((math.cos(a), math.sin(a), r, base | kids[1]))
+                conts.append(base | kids[0])
+                continue
+            code = _LINK_CODE.get(op)
+            if code is not None:
+                a, r, w = t.params[i]
+                rows.append((code, math.cos(a), math.sin(a), r, w))
+            elif op == "SETBIAS":
+                blk.bias = t.params[i][0]
+            elif op == "SETTAU":
+                blk.tau = t.params[i][0]
+            elif op == "DIE":
+                blk.die = True
+            elif op not in _NOOPS:  # pragma: no cover - instruction set and compiler agree
+                raise DevelopmentError(f"instruction {op} has no development semantics")
+            if kids:
+                conts.append(base | kids[0])
+        # continuations that are JP nodes are followed now (JP takes no step)
+        for lst in (conts,):
+            for j, c in enumerate(lst):
+                if trees[c >> _SHIFT].ops[c & mask] == "JP":
+                    lst[j] = self.canon(c)
+                    pure = False
+        for j, (a, b, r, d) in enumerate(blk.divides):
+            if trees[d >> _SHIFT].ops[d & mask] == "JP":
+                blk.divides[j] = (a, b, r, self.canon(d))
+                pure = False
         if rows:
             blk.links = np.array(rows, dtype=np.float64)
         blk.conts = tuple(conts)
-        return blk
+        return blk, pure
 
 
 # columns of the per-cell float array F and int array I
