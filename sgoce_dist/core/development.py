@@ -18,9 +18,11 @@
   of the snapshot (one vectorised distance computation per step); ties go to the lowest
   cell id; a target point outside the (target) module's bounds regresses.
 
-Performance: each distinct program position is compiled once per genome into a block
-(the actions of one step, as numpy arrays, plus continuations); cells at the same
-position are processed together. The benchmark is ``bench/bench_development.py``.
+Performance: each distinct cell state (tuple of thread positions) is compiled once per
+genome into a block (the actions of one step, link instructions as a numpy array, plus the
+continuation state); blocks that read only their own tree are cached on the tree object
+(fixed and frozen subprograms are compiled once); cells in the same state are processed
+together. The benchmark is ``bench/bench_development.py``.
 """
 
 from __future__ import annotations

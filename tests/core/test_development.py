@@ -325,7 +325,7 @@ def test_gram1_locomotion_never_raises_and_is_mirror_symmetric(seed, prune):
     assert d.outcome == "complete" and d.steps == 4
     assert d.network.n_neurons == 18 + (d.sizes.interneurons_after if prune
                                         else d.sizes.interneurons_before)
-    assert d.sizes.interneurons_before <= 48 and d.sizes.connections_before <= 48 * 4 * 2
+    assert d.sizes.interneurons_before <= 48 and d.sizes.connections_before <= 48 * 4
     assert_mirror_symmetric(d)
 
 
