@@ -201,6 +201,8 @@ def parse_tree(text: str) -> Tree:
             expect("sym", "(")
             while not peek(")"):
                 name = expect("name")
+                if name in vals:
+                    raise TreeError(f"{op}: parameter {name!r} given twice in {text!r}")
                 expect("sym", "=")
                 vals[name] = float(expect("num"))
                 if not peek(")"):

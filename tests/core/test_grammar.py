@@ -100,6 +100,8 @@ def test_parse_errors():
         parse_tree("DIE[WAIT]")
     with pytest.raises(TreeError, match="unexpected character"):
         parse_tree("DIE;")
+    with pytest.raises(TreeError, match="'a' given twice"):
+        parse_tree("DIVIDE(a=0.1,a=0.2,r=0.3)[DIE DIE]")
 
 
 def test_parse_genome_annotates_listed_subprograms():
