@@ -292,13 +292,27 @@ def _ident(d: dict, k: str, where: str) -> str:
 
 
 def _depth_ok(o: Any, depth: int) -> bool:
-    if depth > MAX_GENOME_DEPTH:
-        return False
-    if isinstance(o, dict):
-        return all(isinstance(k, str) and _depth_ok(v, depth + 1) for k, v in o.items())
-    if isinstance(o, list):
-        return all(_depth_ok(x, depth + 1) for x in o)
-    return isinstance(o, str | int | float | bool | bytes) or o is None
+    """Nesting depth of containers <= MAX_GENOME_DEPTH and string map keys. (Scalars need
+    no check: ``decode`` refuses msgpack extension types, so only msgpack's plain types
+    can occur.)"""
+    level = [o]
+    for _ in range(MAX_GENOME_DEPTH - depth + 1):
+        nxt: list = []
+        for c in level:
+            if type(c) is dict:
+                if not all(type(k) is str for k in c):
+                    return False
+                nxt += [v for v in c.values() if type(v) is list or type(v) is dict]
+            elif type(c) is list:
+                nxt += [v for v in c if type(v) is list or type(v) is dict]
+        if not nxt:
+            return True
+        level = nxt
+    return False
+
+
+def _no_ext(code: int, data: bytes) -> Any:
+    raise ValueError(f"msgpack extension type {code} not allowed")
 
 
 def _items(msg: dict, where: str) -> list:
@@ -424,7 +438,7 @@ def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
         if n > limit:
             return Rejection("oversized", f"{n} bytes > limit {limit} for {'/'.join(expected)}")
         msg = msgpack.unpackb(bytes(data), raw=False, strict_map_key=True,
-                              use_list=True)
+                              use_list=True, ext_hook=_no_ext)
     except Exception as e:  # msgpack raises many types (ExtraData, ValueError, ...)
         return Rejection("malformed", f"not a msgpack message: {type(e).__name__}: {e}"[:300])
     try:

@@ -5,9 +5,10 @@ Channels (topic → what):
 - ``/run``        the run header: experiment dict + hash, seed, budget, mode, window,
                   coordinator id, protocol version, command line (first message; a resumed
                   run writes a new file whose header names the log it continues).
-- ``/request``    every request sent: eval id, attempt, island, seed, worker, genome (wire
-                  form), deadline. ``new=True`` marks the one ``Evolver.ask()`` that created
-                  the task; re-issues have ``new=False``.
+- ``/request``    every evaluation the Evolver asked for (one record at ``Evolver.ask()``,
+                  ``new=True``): eval id, island, seed, genome (wire form).
+- ``/dispatch``   every request message sent: worker, deadline and its ``[eval id,
+                  attempt]`` items (first attempts and re-issues alike).
 - ``/result``     every *accepted* result (the one ``Evolver.tell()`` got): fitness, terms,
                   failed/reason, worker, attempt, worker timings, round-trip latency.
 - ``/failure``    an evaluation given up after its attempts (told to the Evolver as failed).
@@ -54,6 +55,8 @@ SCHEMAS: dict[str, dict] = {
     "/request": _obj({"eval_id": _INT, "attempt": _INT, "island": _INT, "seed": _INT,
                       "worker": _STR, "genome": {}, "deadline": _NUM, "new": {"type": "boolean"}},
                      ["eval_id", "attempt", "worker", "new"]),
+    "/dispatch": _obj({"worker": _STR, "deadline": _NUM, "items": {"type": "array"}},
+                      ["worker", "items"]),
     "/result": _obj({"eval_id": _INT, "attempt": _INT, "worker": _STR, "fitness": _NUM,
                      "terms": {"type": "object"}, "failed": {"type": "boolean"},
                      "reason": _STR, "t_recv": _NUM, "t_start": _NUM, "t_end": _NUM,
@@ -63,7 +66,7 @@ SCHEMAS: dict[str, dict] = {
     "/dropped": _obj({"eval_id": _INT, "attempt": _INT, "worker": _STR, "why": _STR}),
     "/rejection": _obj({"source": _STR, "reason": _STR, "detail": _STR}, ["reason"]),
     "/worker": _obj({"worker": _STR, "event": _STR, "kind": _STR, "slots": _INT}),
-    "/event": _obj({"eval_id": _INT, "events": {"type": "array"}}),
+    "/event": _obj({"events": {"type": "array"}}),
     "/migration": _obj({"direction": _STR, "src_island": _INT, "dst_island": _INT,
                         "coordinator": _STR, "migrants": {"type": "array"}}),
     "/snapshot": _obj({"integrated": _INT, "state": {}}),

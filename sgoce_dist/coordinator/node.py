@@ -4,8 +4,11 @@ Threading: Zenoh callbacks only put raw bytes / liveliness events into ``inbox``
 single main loop owns all state (Evolver, scheduler, log), so the order of ``ask`` and
 ``tell`` calls is exactly the order of the log records.
 
-Scheduling (credit based): a worker with ``slots`` slots gets ``slots * depth`` credits
-(``depth`` evaluations in flight per slot, so workers never wait for the next request).
+Scheduling (credit based): a worker with ``slots`` slots gets ``slots * d`` credits, ``d``
+evaluations in flight per slot so that workers never wait for the next request: ``d`` starts
+at ``depth`` and adapts to ``depth + ceil(overhead / eval_time)`` (capped at ``max_depth``),
+where ``overhead`` is the measured round trip minus the time the worker held the request
+(so fast evaluations get deep pipelines, slow ones stay at ``depth``).
 Each loop fills free credits, re-issues first, then fresh tasks from ``Evolver.ask()``,
 batched: one request message per worker per loop (up to ``batch_max`` evaluations),
 addressed to that worker's own key (``sgoce/<run>/worker/<wid>/eval``).
@@ -44,6 +47,7 @@ class _Eval:
     wire: Any
     attempt: int = 0                       # last attempt issued
     assigned: dict[int, str] = field(default_factory=dict)   # attempt -> worker id
+    sent: dict[int, float] = field(default_factory=dict)      # attempt -> monotonic send time
     first_sent: float = 0.0
 
 
@@ -57,6 +61,8 @@ class _Worker:
     penalty_until: float = 0.0
     n_results: int = 0
     alive: bool = True
+    ewma_eval: float = 0.0       # seconds per evaluation (worker side)
+    ewma_overhead: float = 0.0   # round trip minus time held by the worker
 
     def free(self, now: float) -> int:
         if not self.alive or now < self.penalty_until:
@@ -87,7 +93,7 @@ class Coordinator:
                  runlog: RunLog | None = None, listen: list[str] | None = None,
                  connect: list[str] | None = None, lease_ms: int | None = None,
                  deadline_s: float = 60.0, max_attempts: int = 3, depth: int = 2,
-                 batch_max: int = 64, zenoh_config_file: str | None = None,
+                 batch_max: int = 64, max_depth: int = 64, zenoh_config_file: str | None = None,
                  zenoh_extra: dict | None = None, snapshot_s: float = 10.0,
                  progress: Callable[[dict], None] | None = None, progress_s: float = 1.0,
                  result_cls: Any = None, accept_kinds: Iterable[str] | None = None,
@@ -101,7 +107,8 @@ class Coordinator:
         self.log = runlog
         self.listen, self.connect, self.lease_ms = listen, connect, lease_ms
         self.deadline_s, self.max_attempts = deadline_s, max_attempts
-        self.depth, self.batch_max = depth, batch_max
+        self.depth, self.batch_max, self.max_depth = depth, batch_max, max(depth, max_depth)
+        self._events: list = []                # integration events, logged once per loop
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
         self.snapshot_s = snapshot_s
         self.progress, self.progress_s = progress, progress_s
@@ -236,7 +243,12 @@ class Coordinator:
 
     def _handle_events(self, eid: int, events: list) -> None:
         if self.log and events:
-            self.log.write("/event", {"eval_id": eid, "events": events})
+            self._events.extend(events)
+
+    def _flush_events(self) -> None:
+        if self._events and self.log:
+            self.log.write("/event", {"events": self._events})
+        self._events = []
 
     def _offspring_integrated(self) -> int:
         n = getattr(self.evolver, "offspring_integrated", None)
@@ -318,6 +330,19 @@ class Coordinator:
             if ev is not None and ev.attempt == att:
                 self._reissue(eid, f"worker {wid} vanished")
 
+    def _adapt(self, w: _Worker, ev: _Eval, att: int, it: dict, now: float) -> None:
+        sent = ev.sent.get(att)
+        if sent is None:
+            return
+        held = max(0.0, it["t_end"] - it["t_recv"])
+        eval_t = max(1e-6, it["t_end"] - it["t_start"])
+        overhead = max(0.0, (now - sent) - held)
+        a = 0.1 if w.n_results > 1 else 1.0
+        w.ewma_eval += a * (eval_t - w.ewma_eval)
+        w.ewma_overhead += a * (overhead - w.ewma_overhead)
+        d = self.depth + math.ceil(w.ewma_overhead / max(w.ewma_eval, 1e-6))
+        w.credits = w.slots * min(self.max_depth, d)
+
     def _release(self, wid: str, eid: int, att: int) -> bool:
         w = self.workers.get(wid)
         return w is not None and w.outstanding.pop((eid, att), None) is not None
@@ -392,6 +417,7 @@ class Coordinator:
             del self.open[eid]
             if w is not None:
                 w.n_results += 1
+                self._adapt(w, ev, att, it, now)
             rec = {"eval_id": eid, "attempt": att, "worker": wid, "fitness": float(it["fitness"]),
                    "terms": it["terms"], "failed": it["failed"], "reason": it["reason"],
                    "t_recv": it["t_recv"], "t_start": it["t_start"], "t_end": it["t_end"],
@@ -468,17 +494,13 @@ class Coordinator:
                         continue
                     ev.attempt += 1
                     ev.assigned[ev.attempt] = w.wid
+                    ev.sent[ev.attempt] = now
                     if not ev.first_sent:
                         ev.first_sent = now
                     w.outstanding[(eid, ev.attempt)] = now + self.deadline_s
                     item = {"eval_id": eid, "attempt": ev.attempt, "seed": int(ev.task.seed),
                             "genome": ev.wire, "deadline": deadline_wall}
                     batches.setdefault(w.wid, []).append(item)
-                    if self.log and ev.attempt > 1:
-                        self.log.write("/request", {"eval_id": eid, "attempt": ev.attempt,
-                                                    "island": int(ev.task.island),
-                                                    "seed": int(ev.task.seed), "worker": w.wid,
-                                                    "deadline": deadline_wall, "new": False})
                     progressed = True
         for wid, items in batches.items():
             msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
@@ -486,12 +508,10 @@ class Coordinator:
             self.stats.requests += len(items)
             self.stats.messages_out += 1
             if self.log:
-                # first attempts: one compact record per evaluation, naming the worker
-                for it in items:
-                    if it["attempt"] == 1:
-                        self.log.write("/request", {"eval_id": it["eval_id"], "attempt": 1,
-                                                    "worker": wid, "deadline": it["deadline"],
-                                                    "new": False})
+                # one record per request message: which attempts went to which worker
+                self.log.write("/dispatch", {"worker": wid, "deadline": deadline_wall,
+                                             "items": [[it["eval_id"], it["attempt"]]
+                                                       for it in items]})
 
     # ============================================================ main loop
     def _progress_dict(self) -> dict:
@@ -584,6 +604,7 @@ class Coordinator:
                         self._check_deadlines(now)
                         last_dl = now
                     if self.log:
+                        self._flush_events()
                         self.log.maybe_flush()
                     if now - last_snap > self.snapshot_s:
                         self.snapshot()
@@ -600,6 +621,7 @@ class Coordinator:
                     with contextlib.suppress(Exception):
                         d.undeclare()
                 self._session = None
+        self._flush_events()
         summary = {**self._progress_dict(), "rejections": self.rejections.as_dict(),
                    "late_accepted": self.stats.late_accepted, "expired": self.stats.expired,
                    "nacks": self.stats.nacks, "requests": self.stats.requests,

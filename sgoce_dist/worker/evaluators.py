@@ -31,7 +31,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..protocol import canonical_packb
+import msgpack
 
 Evaluator = Callable[[Any, int], dict]
 
@@ -52,9 +52,12 @@ def _genome_obj(genome: Any) -> Any:
 
 
 def _unit(genome: Any, seed: int, salt: bytes = b"") -> float:
-    """A deterministic number in [0, 1) from the genome's wire bytes and the seed."""
-    h = hashlib.sha256(canonical_packb(_wire(genome)) + struct.pack("<Q", seed & (2**64 - 1))
-                       + salt).digest()
+    """A deterministic number in [0, 1) from the genome's wire bytes and the seed.
+
+    The wire form's own key order is used (``Genome.to_wire`` is deterministic and msgpack
+    keeps map order), which is much cheaper than canonicalising."""
+    h = hashlib.sha256(msgpack.packb(_wire(genome), use_bin_type=True)
+                       + struct.pack("<Q", seed & (2**64 - 1)) + salt).digest()
     return int.from_bytes(h[:8], "little") / 2**64
 
 

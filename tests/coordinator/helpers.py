@@ -119,3 +119,8 @@ def check_complete(path: Path, total: int | None = None) -> dict:
     assert sorted(told) == list(range(n)), f"told {len(told)} ids, expected 0..{n - 1}"
     topics = Counter(t for t, _ in recs)
     return {"header": header, "summary": summary[-1], "topics": topics, "records": recs}
+
+
+def dispatched(recs: list[tuple[str, dict]]) -> list[tuple[str, int, int]]:
+    """(worker, eval id, attempt) of every evaluation sent, from the /dispatch records."""
+    return [(m["worker"], e, a) for t, m in recs if t == "/dispatch" for e, a in m["items"]]

@@ -16,6 +16,7 @@ from .helpers import (
     PY,
     check_complete,
     count_results,
+    dispatched,
     env,
     free_port,
     records,
@@ -51,9 +52,9 @@ def test_worker_sigkill_mid_run(procs, tmp_path):
     f = check_complete(mcap, 158)
     left = [m for t, m in f["records"] if t == "/worker" and m["event"] == "left"]
     assert [m["worker"] for m in left] == ["wa"]
-    reissued = [m for t, m in f["records"] if t == "/request" and m["attempt"] >= 2]
+    reissued = [d for d in dispatched(f["records"]) if d[2] >= 2]
     assert len(reissued) == left[0]["in_flight"] > 0   # what wa held was re-issued
-    assert all(m["worker"] == "wb" for m in reissued)
+    assert all(w == "wb" for w, _, _ in reissued)
     assert "worker wa left" in log_text(coord)
 
 
@@ -73,7 +74,7 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
     f = check_complete(mcap, 258)
     ev = [(m["worker"], m["event"]) for t, m in f["records"] if t == "/worker"]
     assert ("wa", "left") in ev
-    assert any(m["attempt"] >= 2 for t, m in f["records"] if t == "/request")
+    assert any(a >= 2 for _, _, a in dispatched(f["records"]))
     assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
 
 

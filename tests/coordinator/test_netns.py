@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-from .helpers import check_complete, count_results, records, wait_for, write_experiment
+from .helpers import check_complete, count_results, dispatched, records, wait_for, write_experiment
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -78,7 +78,7 @@ def test_partitioned_worker(procs, tmp_path, netns):
     f = check_complete(mcap, 308)
     ev = [(m["worker"], m["event"]) for t, m in f["records"] if t == "/worker"]
     assert ("remote", "left") in ev
-    assert any(m["attempt"] >= 2 for t, m in f["records"] if t == "/request")
+    assert any(a >= 2 for _, _, a in dispatched(f["records"]))
     assert n_cut < 308
     recs = f["records"]
     rejoin = [i for i, (t, m) in enumerate(recs) if t == "/worker" and m["event"] == "joined"

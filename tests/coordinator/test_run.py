@@ -41,7 +41,8 @@ def test_embedded_evolve_writes_log_and_champion(tmp_path):
     h = f["header"]
     assert h["seed"] == 3 and h["budget"] == 300 and h["mode"] == "ordered"
     assert h["config_hash"] == P.config_hash(h["experiment"])
-    assert {"/request", "/result", "/snapshot", "/summary", "/worker", "/event"} <= set(f["topics"])
+    assert {"/request", "/dispatch", "/result", "/snapshot", "/summary", "/worker",
+            "/event"} <= set(f["topics"])
     res = next(m for t, m in f["records"] if t == "/result")
     assert {"worker", "attempt", "terms", "t_start", "t_end", "latency"} <= set(res)
     champ = json.loads((out / "champion.json").read_text())

@@ -1,0 +1,129 @@
+"""Runtime benchmarks (prints figures; not a test). Real Zenoh on loopback, real processes.
+
+1. coordinator offspring/s: null evaluator, MCAP logging on, real Evolver (target >= 2000/s)
+2. scaling: 1 vs 2 workers on 2 cores with a CPU-bound evaluator (target >= 1.8x)
+3. 64 simulated workers with fixed-duration evaluations (target >= 0.9 of ideal)
+4. ordered vs unordered throughput (the setup of 3, and of 1)
+
+usage: python bench/bench_runtime.py [--only 1,2,3,4] [--quick] [--profile]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from sgoce_dist.coordinator.cli_evolve import free_port, spawn_workers, stop_workers  # noqa: E402
+from sgoce_dist.coordinator.evolver import make_evolver  # noqa: E402
+from sgoce_dist.coordinator.log import RunLog  # noqa: E402
+from sgoce_dist.coordinator.node import Coordinator  # noqa: E402
+
+
+def experiment(kind: str, pop: int = 50, **ev) -> dict:
+    return {"experiment": {"name": "bench"}, "setup": {"builder": "none"},
+            "evolution": {"pop_size": pop}, "evaluator": {"kind": kind, **ev}}
+
+
+def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "ordered",
+        window: int = 256, depth: int = 2, log: bool = True, batch: int = 64,
+        profile: bool = False) -> dict:
+    """One run; rate measured from the first result to the end (startup excluded)."""
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    run_id = f"bench{os.getpid()}{int(time.time() * 1000) % 100000}"
+    ev, rc = make_evolver(exp, seed=1, budget=budget, mode=mode, window=window)
+    tmp = tempfile.mkdtemp(prefix="sgoce-bench-")
+    rl = RunLog(Path(tmp) / "run.mcap") if log else None
+    coord = Coordinator(exp, ev, run=run_id, seed=1, budget=budget, mode=mode, window=window,
+                        runlog=rl, listen=[ep], depth=depth, batch_max=batch, result_cls=rc,
+                        snapshot_s=5.0)
+    procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING")
+    first: dict = {}
+    orig = coord._tell
+
+    def tell(eid, r, replaying=False):
+        if "t" not in first and coord.stats.integrated == 0:
+            first["t"] = time.perf_counter()
+        return orig(eid, r, replaying)
+
+    coord._tell = tell
+    prof = None
+    if profile:
+        import cProfile
+        prof = cProfile.Profile()
+        prof.enable()
+    try:
+        summary = coord.serve()
+    finally:
+        if prof:
+            prof.disable()
+        stop_workers(procs)
+        if rl:
+            rl.close()
+    t = time.perf_counter() - first["t"]
+    if prof:
+        import pstats
+        pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+    n = summary["integrated"]
+    return {"evals": n, "seconds": t, "rate": (n - 1) / t, "summary": summary}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--only", default="1,2,3,4")
+    p.add_argument("--quick", action="store_true", help="smaller budgets")
+    p.add_argument("--profile", action="store_true", help="cProfile the coordinator (bench 1)")
+    p.add_argument("--sim-procs", type=int, default=8,
+                   help="processes for the 64 simulated workers (64 = one process each)")
+    args = p.parse_args(argv)
+    only = {int(x) for x in args.only.split(",")}
+    q = 0.3 if args.quick else 1.0
+    print(f"host: {os.cpu_count()} cores; Zenoh over tcp/127.0.0.1; MCAP logging on")
+
+    if 1 in only:
+        for w in (1, 2):
+            r = run(experiment("null"), budget=int(20000 * q), workers=w, profile=args.profile)
+            print(f"[1] coordinator, null evaluator, {w} worker(s), ordered W=256: "
+                  f"{r['rate']:8.0f} offspring/s  ({r['evals']} evals in {r['seconds']:.2f}s, "
+                  f"{r['summary']['messages_out']} request messages)")
+        r = run(experiment("null"), budget=int(20000 * q), workers=1, log=False)
+        print(f"[1] same, 1 worker, logging off:            {r['rate']:8.0f} offspring/s")
+
+    if 2 in only:
+        exp = experiment("cpu", pop=20, iterations=200_000)
+        rates = {}
+        for w in (1, 2):
+            r = run(exp, budget=int(300 * q), workers=w, window=64)
+            rates[w] = r["rate"]
+            print(f"[2] CPU-bound evaluator, {w} worker(s):        {r['rate']:8.1f} evals/s")
+        print(f"[2] speed-up 2 workers / 1 worker:           {rates[2] / rates[1]:8.2f}x "
+              f"(target >= 1.8)")
+
+    if 3 in only or 4 in only:
+        secs = 0.1
+        procs = args.sim_procs
+        slots = 64 // procs
+        exp = experiment("sleep", pop=64, seconds=secs)
+        ideal = 64 / secs
+        for mode in (("ordered", "unordered") if 4 in only else ("ordered",)):
+            r = run(exp, budget=int(3000 * q), workers=procs, slots=slots, mode=mode,
+                    window=256)
+            print(f"[3] 64 simulated workers ({procs} procs x {slots} slots, {secs}s evals), "
+                  f"{mode:9s}: {r['rate']:7.1f} evals/s = {r['rate'] / ideal:.3f} of ideal "
+                  f"{ideal:.0f}/s")
+    if 4 in only:
+        for mode in ("ordered", "unordered"):
+            r = run(experiment("null"), budget=int(20000 * q), workers=1, mode=mode)
+            print(f"[4] null evaluator, 1 worker, {mode:9s}:       {r['rate']:8.0f} offspring/s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
