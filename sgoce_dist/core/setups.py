@@ -50,6 +50,10 @@ LEG_X = 1.0
 LEG_Y = {"1": 1.5, "2": 0.0, "3": -1.5}
 MOTOR_LOCAL = {"PS": (0.5, 1.0), "RS": (-0.5, 1.0), "UP": (0.0, 1.5)}
 SENSOR_LOCAL = (0.0, -0.5)
+MOTOR_BIAS = {"PS": 0.0, "RS": 0.0, "UP": -2.0}
+"""Default motoneuron biases: with UP at sigma(-2) = 0.12 an undeveloped network stands on
+its six feet (UP at sigma(0) = 0.5 would hold every foot 2 cm up: the torso sinks and the
+animat starts "fallen"); PS and RS at 0.5 hold the legs at mid-swing."""
 PHI = math.pi / 2
 
 DEFAULT_COMMAND_BIAS = -4.0
@@ -222,7 +226,8 @@ def _locomotion_cells(program: int | Sequence[int]):
         precs.append(p)
         sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
         for m in MUSCLES:
-            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*MOTOR_LOCAL[m])))
+            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*MOTOR_LOCAL[m]),
+                                     bias=MOTOR_BIAS[m]))
     return sensors, motors, precs
 
 
