@@ -46,10 +46,15 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
     procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING")
     first: dict = {}
     orig = coord._tell
+    total = ev.total
+    marks = {int(total * 0.1): "t10", int(total * 0.9): "t90"}
 
     def tell(eid, r, replaying=False):
-        if "t" not in first and coord.stats.integrated == 0:
+        n = coord.stats.integrated
+        if "t" not in first and n == 0:
             first["t"] = time.perf_counter()
+        if n in marks:
+            first[marks[n]] = time.perf_counter()
         return orig(eid, r, replaying)
 
     coord._tell = tell
@@ -71,7 +76,8 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
         import pstats
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
     n = summary["integrated"]
-    return {"evals": n, "seconds": t, "rate": (n - 1) / t, "summary": summary}
+    steady = (int(total * 0.9) - int(total * 0.1)) / (first["t90"] - first["t10"])
+    return {"evals": n, "seconds": t, "rate": (n - 1) / t, "steady": steady, "summary": summary}
 
 
 def main(argv=None) -> int:
@@ -102,9 +108,11 @@ def main(argv=None) -> int:
         for w in (1, 2):
             r = run(exp, budget=int(300 * q), workers=w, window=64)
             rates[w] = r["rate"]
-            print(f"[2] CPU-bound evaluator, {w} worker(s):        {r['rate']:8.1f} evals/s")
-        print(f"[2] speed-up 2 workers / 1 worker:           {rates[2] / rates[1]:8.2f}x "
-              f"(target >= 1.8)")
+            rates[w] = r["steady"]
+            print(f"[2] CPU-bound evaluator, {w} worker(s):        {r['rate']:8.1f} evals/s "
+                  f"(steady {r['steady']:.1f})")
+        print(f"[2] speed-up 2 workers / 1 worker (steady): {rates[2] / rates[1]:8.2f}x "
+              f"(target >= 1.8; needs 2 otherwise idle cores)")
 
     if 3 in only or 4 in only:
         secs = 0.1
@@ -117,7 +125,8 @@ def main(argv=None) -> int:
                     window=256)
             print(f"[3] 64 simulated workers ({procs} procs x {slots} slots, {secs}s evals), "
                   f"{mode:9s}: {r['rate']:7.1f} evals/s = {r['rate'] / ideal:.3f} of ideal "
-                  f"{ideal:.0f}/s")
+                  f"{ideal:.0f}/s over the whole run; steady state (10-90%): "
+                  f"{r['steady']:.1f} evals/s = {r['steady'] / ideal:.3f}")
     if 4 in only:
         for mode in ("ordered", "unordered"):
             r = run(experiment("null"), budget=int(20000 * q), workers=1, mode=mode)

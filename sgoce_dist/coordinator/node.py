@@ -281,7 +281,7 @@ class Coordinator:
         if self.log:
             self.log.write("/migration", {"direction": "in", "src_island": m["src_island"],
                                           "dst_island": m["dst_island"],
-                                          "coordinator": m["coordinator"],
+                                          "coordinator": m.get("coord", m.get("coordinator")),
                                           "migrants": m["migrants"], "events": events or []})
 
     def _reissue(self, eid: int, why: str) -> None:
@@ -439,7 +439,7 @@ class Coordinator:
         try:
             self._immigrate(msg)
         except Exception as e:
-            self._reject(P.Rejection("bad_genome", f"migrants: {e}"[:300]), msg["coord"])
+            self._reject(P.Rejection("migrants_refused", f"migrants: {e}"[:300]), msg["coord"])
 
     def _check_deadlines(self, now: float) -> None:
         for w in list(self.workers.values()):
