@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import msgpack
-import numpy as np
 
 from .development import Development, develop
 from .evolve import EAConfig, Evolver
@@ -186,8 +185,6 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
     if missing:
         raise ExperimentError(f"[setup]: frozen subprogram(s) {missing} not given "
                               f"({', '.join(template.role(i) for i in missing)})")
-    placeholder = template.genome({i: g.generate(np.random.default_rng(0))
-                                   for i, g in template.evolved})
     evo = dict(d.get("evolution", {}))
     run = {k: evo.pop(k) for k in _RUN_KEYS if k in evo}
     try:
@@ -201,7 +198,7 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
                               f"budget={budget!r}, seed={seed!r}")
     return ExperimentSpec(
         name=str(d["experiment"]["name"]), setup=setup, template=template,
-        genome_spec=GenomeSpec(placeholder, template.evolved), ea=ea, dev=dev,
+        genome_spec=template.genome_spec(), ea=ea, dev=dev,
         budget=budget, seed=seed, evaluator=d["evaluator"], hash=experiment_hash(d))
 
 

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar
+from .operators import GenomeSpec
 from .substrate import Module, Motoneuron, Precursor, SensorCell, Setup
 from .tree import Genome, Tree, TreeError, parse_tree
 
@@ -148,10 +149,17 @@ class GenomeTemplate:
             subs.append(t)
         return Genome(tuple(subs))
 
+    def genome_spec(self, frozen: Mapping[int, Tree] | None = None) -> GenomeSpec:
+        """The EA's view of this template: fixed and frozen slots filled, evolved slots with
+        their grammars (``frozen`` fills frozen slots that the template left empty)."""
+        placeholder = self.genome({i: g.generate(np.random.default_rng(0))
+                                   for i, g in self.evolved}, frozen)
+        return GenomeSpec(placeholder, self.evolved)
+
     def random_genome(self, rng: np.random.Generator,
                       frozen: Mapping[int, Tree] | None = None) -> Genome:
         """A genome whose evolved slots are fresh random trees of their grammars."""
-        return self.genome({i: g.generate(rng) for i, g in self.evolved}, frozen)
+        return self.genome_spec(frozen).random_genome(rng)
 
     def evolved_trees(self, genome: Genome) -> tuple[Tree, ...]:
         """The evolved subprograms of ``genome``, in slot order."""
@@ -273,13 +281,13 @@ def speed_control_setup(locomotion: Tree | None = None, *, waits: int = 2,
 
 def switch_setup(locomotion: Tree | None = None, *, waits: int = 2
                  ) -> tuple[Setup, GenomeTemplate]:
-    """Figure 16: control units ``command.S1`` (at (0, 11)) and ``command.S2`` (at (0, 9))
+    """Figure 16: control units ``command.0`` = S1 at (0, 11), ``command.1`` = S2 at (0, 9)
     and two precursors 6, 7 in module 1 at (-1, 10) / (1, 10); subprograms 0-5
     ``JP(k=8)``, 6-7 ``WAIT[WAIT[JP(k=9)]]``, 8 frozen locomotion, 9 evolves (GRAMP)."""
     sensors, motors, precs = _locomotion_cells(list(range(6)))
     dy = MODULE_SPACING
-    units = (SensorCell("command.S1", 1, (0.0, dy + 1.0)),
-             SensorCell("command.S2", 1, (0.0, dy - 1.0)))
+    units = (SensorCell("command.0", 1, (0.0, dy + 1.0)),
+             SensorCell("command.1", 1, (0.0, dy - 1.0)))
     precs2 = [Precursor(f"precursor.switch.{side}", 1, (-s * LEG_X, dy), PHI, s, 6 + j)
               for j, (side, s) in enumerate((("left", 1), ("right", -1)))]
     setup = Setup("switch", (_module(0, "locomotion"), _module(1, "switch")),

@@ -169,7 +169,7 @@ def test_obstacle_avoidance_never_connects_module_2_into_module_1():
 
 def test_switch_setup_layout():
     setup, tpl = switch_setup(LOCO)
-    assert [s.name for s in setup.sensors][-2:] == ["command.S1", "command.S2"]
+    assert [s.name for s in setup.sensors][-2:] == ["command.0", "command.1"]
     assert [p.program for p in setup.precursors[6:]] == [6, 7]
     assert tpl.fixed[6].to_text() == "WAIT[WAIT[JP(k=9)]]"
     assert tpl.fixed[8] == LOCO
