@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import signal
 import subprocess
 import time
 
@@ -51,7 +52,7 @@ def test_embedded_evolve_writes_log_and_champion(tmp_path):
             if e["type"] == "migrate"]
     assert migr  # islands inside one coordinator migrate (Evolver events are logged)
     # no leaked workers: they were stopped by the coordinator
-    ps = subprocess.run(["pgrep", "-f", "--connect.*--run t-s3"], capture_output=True)
+    ps = subprocess.run(["pgrep", "-f", "connect.*run t-s3"], capture_output=True)
     assert ps.stdout.strip() == b""
 
 
@@ -129,3 +130,47 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     assert len(logged) == sum(rej.values())
     assert any("speaks protocol 9.0" in m["detail"] for m in logged)
     assert "rejected message (malformed" in (tmp_path / "wa.log").read_text()
+
+
+def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    out = tmp_path / "out"
+    p = procs.start(["evolve", str(exp), "--budget", "2000", "--workers", "2", "--out", str(out),
+                     "--run", "sigint", "--quiet", "--flush-s", "0.1"], tmp_path / "c.log")
+    mcap = out / "run.mcap"
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 20, 20, "first results")
+    workers = subprocess.run(["pgrep", "-f", "run sigint --slots"], capture_output=True,
+                             text=True).stdout.split()
+    assert len(workers) == 2
+    os.kill(p.pid, signal.SIGINT)
+    assert p.wait(timeout=20) == 130
+    assert "sgoce resume" in (tmp_path / "c.log").read_text()
+    for pid in workers:        # the coordinator stopped its workers
+        assert not os.path.exists(f"/proc/{pid}") or \
+            open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+    recs = records(mcap)
+    assert recs[-1][0] == "/summary" and recs[-1][1]["interrupted"]
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
+                        "--quiet"], env=env(), capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    check_complete(out / "run.r1.mcap", 2008)
+
+
+def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "out"
+    coord = procs.start(["evolve", str(exp), "--budget", "3000", "--workers", "0", "--listen",
+                         ep, "--out", str(out), "--run", "un", "--unordered", "--quiet",
+                         "--log-level", "INFO"], tmp_path / "c.log")
+    with zenoh.open(P.zenoh_config(connect=[ep])) as s:
+        tok = s.liveliness().declare_token(P.key_alive_worker("un", "future", "sim", 8, (2, 0)))
+        time.sleep(0.5)
+        procs.worker(ep, "un", "wa", tmp_path / "wa.log")
+        assert coord.wait(timeout=40) == 0
+        tok.undeclare()
+    f = check_complete(out / "run.mcap", 3008)
+    assert f["header"]["mode"] == "unordered"
+    assert f["summary"]["rejections"].get("version") == 1
+    text = (tmp_path / "c.log").read_text()
+    assert "worker future speaks protocol 2.0, we speak 1.0: refused" in text
