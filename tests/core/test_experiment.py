@@ -1,0 +1,97 @@
+"""Experiment configs: parsing, validation errors, content hash, building, the evolver."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sgoce_dist.config import load_experiment
+from sgoce_dist.core.experiment import (
+    ExperimentError,
+    build_experiment,
+    evolver_from_experiment,
+    experiment_hash,
+    parse_experiment,
+)
+from sgoce_dist.core.grammar import GRAM1, GRAMT
+
+ROOT = Path(__file__).resolve().parents[2]
+MIN = """
+[experiment]
+name = "t"
+[setup]
+builder = "locomotion"
+[evolution]
+pop_size = 12
+budget = 5
+seed = 3
+[evaluator]
+kind = "null"
+"""
+
+
+def test_parse_build_and_hash_is_key_order_free() -> None:
+    d = parse_experiment(MIN)
+    spec = build_experiment(d)
+    assert spec.name == "t" and spec.budget == 5 and spec.seed == 3
+    assert spec.ea.pop_size == 12
+    assert dict(spec.genome_spec.evolved) == {6: GRAM1}
+    assert spec.hash == experiment_hash(d)
+    reordered = {k: d[k] for k in reversed(list(d))}
+    assert experiment_hash(reordered) == spec.hash
+    assert experiment_hash(parse_experiment(MIN.replace("seed = 3", "seed = 4"))) != spec.hash
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("[experiment]\nname='x'\n[setup]\nbuilder='locomotion'\n", "missing section [evaluator]"),
+    (MIN + "\n[bogus]\n", "unknown section"),
+    (MIN.replace('builder = "locomotion"', 'builder = "nope"'), "[setup].builder"),
+    (MIN.replace("pop_size = 12", "pop_size = -1"), "pop_size"),
+    (MIN.replace("pop_size = 12", "popsize = 12"), "popsize"),
+    (MIN + "\n[development]\nmax_step = 3\n", "max_step"),
+    ("not toml ][", "invalid TOML"),
+])
+def test_broken_configs_name_what_is_wrong(text: str, needle: str) -> None:
+    with pytest.raises(ExperimentError, match=None) as info:
+        build_experiment(parse_experiment(text))
+    assert needle in str(info.value)
+
+
+def test_frozen_module_is_required_and_taken_from_tree_text() -> None:
+    text = MIN.replace('builder = "locomotion"', 'builder = "speed_control"')
+    with pytest.raises(ExperimentError, match="frozen subprogram"):
+        build_experiment(parse_experiment(text))
+    loco = "DIVIDE(a=0.5,r=0.5)[DIE DIE]"
+    spec = build_experiment(parse_experiment(text.replace(
+        'builder = "speed_control"', f'builder = "speed_control"\nlocomotion = "{loco}"')))
+    assert dict(spec.genome_spec.evolved) == {13: GRAMT}
+    assert spec.template.fixed[12].to_text() == loco
+
+
+def test_setup_files_are_inlined(tmp_path) -> None:
+    (tmp_path / "loco.genome").write_text("0: DIVIDE(a=0.5,r=0.5)[DIE DIE]\n")
+    exp = tmp_path / "e.toml"
+    exp.write_text(MIN.replace('builder = "locomotion"',
+                               'builder = "speed_control"\nlocomotion_file = "loco.genome"\n'
+                               'locomotion_index = 0'))
+    d = load_experiment(exp)
+    assert "DIVIDE" in d["setup"]["locomotion"] and "locomotion_file" not in d["setup"]
+    build_experiment(d)
+    exp.write_text(MIN.replace('builder = "locomotion"', 'locomotion_file = "missing.txt"'))
+    with pytest.raises(ExperimentError, match="missing file"):
+        load_experiment(exp)
+
+
+def test_evolver_from_experiment_modes_and_window() -> None:
+    d = parse_experiment(MIN)
+    ev = evolver_from_experiment(d, seed=1, budget=4, window=3)
+    assert ev.config.window == 3 and ev.config.ordered
+    assert not evolver_from_experiment(d, seed=1, budget=4, mode="unordered").config.ordered
+    with pytest.raises(ExperimentError, match="mode"):
+        evolver_from_experiment(d, seed=1, budget=4, mode="sideways")
+
+
+def test_shipped_experiments_build() -> None:
+    for name in ("locomotion", "demo_oscillation"):
+        build_experiment(load_experiment(ROOT / "experiments" / f"{name}.toml"))
