@@ -1,0 +1,533 @@
+"""Live Rerun view of a run, fed by the coordinator's own log records.
+
+The monitor consumes the same record stream as the MCAP log (``/run``, ``/request``,
+``/result``, ``/event``, ``/worker``, ...; see :mod:`.log`): :meth:`Monitor.wrap` returns a
+:class:`TeeLog` that the coordinator uses in place of its :class:`~.log.RunLog`, so the
+coordinator needs no other hook, and the live view of a run and the view rebuilt from its
+log afterwards (``sgoce inspect RUN.mcap --rerun ...``) are the same thing. Optionally
+:meth:`Monitor.on_progress` takes the coordinator's progress dict (in-flight counts).
+
+What it keeps: a mirror of every island's ring fitness (from ``init``/``replace``/
+``migrate`` events), per-worker counters (results, failed results, deadline expiries),
+the genome and seed of every requested evaluation until it is integrated, and the
+champion (best integrated fitness, earliest on ties: the Evolver's rule; champions that
+arrive by external migration are noted but not re-simulated, their seed is not ours).
+
+What it shows (see :mod:`.viz_rerun` for the entity paths and the blueprint): best/median
+fitness per island, the rings, evaluations/s and failures per worker, and at each
+champion change its network at the cells' substrate positions (developed here, with
+``core``), its genome, and -- from a re-simulation in a spawned child process
+(:mod:`.viz_child` -> :mod:`sgoce_dist.sim.resim`) -- its gait raster and its body in 3-D
+over the evaluation, with a check that the re-simulated fitness is bit-identical to the
+logged one (the child is ``python -m sgoce_dist.coordinator.viz_child``, msgpack on its
+pipes; see there why not ``multiprocessing``). This process never imports
+``sgoce_dist.sim`` or MuJoCo: the child sends back plain msgpack-able data and the
+drawing happens here. Without MuJoCo (the child cannot import it) the champion's body
+and raster are skipped and the rest still works.
+
+The child re-simulates one champion at a time; when champions change faster, only the
+latest waiting one is re-simulated. A failure inside the monitor never stops the run
+(logged once, then the monitor turns itself off).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import queue
+import struct
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from . import viz_rerun as V
+
+log = logging.getLogger("sgoce.monitor")
+
+
+def same_bits(a: float, b: float) -> bool:
+    """Bit-for-bit float equality (``-inf == -inf``; ``0.0`` and ``-0.0`` differ)."""
+    return struct.pack("<d", float(a)) == struct.pack("<d", float(b))
+
+
+class _WorkerStats:
+    __slots__ = ("n", "failed", "expired", "n_prev", "t_prev", "rate", "alive")
+
+    def __init__(self, t: float) -> None:
+        self.n = self.failed = self.expired = self.n_prev = 0
+        self.t_prev, self.rate, self.alive = t, 0.0, True
+
+
+class Monitor:
+    """Rerun monitor of one run (module docstring).
+
+    Args:
+        sink: a ``--rerun`` spec (``save:PATH.rrd``, ``grpc[:URL]``, ``serve[:ADDR]``,
+            ``memory``, ``off``) or an open :class:`~.viz_rerun.Sink`.
+        resim: re-simulate champions in a child process (needs MuJoCo there).
+        interval_s: seconds (of record time) between two updates of the run views.
+        close_timeout: seconds :meth:`close` waits for the last champion's re-simulation.
+        recording_id: Rerun recording id (default: the run name from ``/run``).
+    """
+
+    def __init__(self, sink: str | V.Sink = "memory", *, resim: bool = True,
+                 interval_s: float = 1.0, close_timeout: float = 60.0,
+                 recording_id: str | None = None, app_id: str = "sgoce") -> None:
+        self._sink_spec, self._app_id, self._rid = sink, app_id, recording_id
+        self.sink: V.Sink | None = sink if isinstance(sink, V.Sink) else None
+        self.resim_enabled = resim
+        self.interval_ns = int(interval_s * 1e9)
+        self.close_timeout = close_timeout
+        self.header: dict | None = None
+        self.experiment: dict | None = None
+        self.n_islands, self.pop_size = 1, 0
+        self.rings: list[np.ndarray] = []
+        self.integrated = 0
+        self.best = -math.inf
+        self.champion: dict | None = None
+        self._cache: dict[int, dict] = {}
+        self.workers: dict[str, _WorkerStats] = {}
+        self.totals = {"failures": 0, "rejections": 0, "dropped": 0, "results": 0}
+        self.progress: dict = {}
+        self._t = 0                # latest record time (ns)
+        self._t_tick = None        # record time of the last run-view update
+        self._n_tick, self._t_rate = 0, None
+        self._dirty_champion = False
+        self._shown_champion: int | None = None
+        self._spec = None          # built experiment (network development), or False
+        # re-simulation child
+        self._proc: Any = None
+        self._res_q: queue.Queue | None = None
+        self._inflight: dict | None = None
+        self._waiting: dict | None = None
+        self.resim_results: list[dict] = []   # (for tests) champion checks done
+        self.failed = False
+        self.closed = False
+
+    # ------------------------------------------------------------------- plumbing
+    def wrap(self, runlog: Any) -> TeeLog:
+        """A log object for the coordinator: writes to ``runlog`` and feeds this monitor."""
+        return TeeLog(runlog, self)
+
+    def _open(self) -> None:
+        if self.sink is None:
+            rid = self._rid or (self.header or {}).get("run")
+            self.sink = V.Sink(str(self._sink_spec), app_id=self._app_id, recording_id=rid,
+                               blueprint=V.blueprint(self.n_islands))
+        V.style_series(self.sink.rec, self.n_islands)
+
+    @property
+    def rec(self) -> Any:
+        if self.sink is None:
+            self._open()
+        return self.sink.rec  # type: ignore[union-attr]
+
+    def _set_time(self, cycle: bool = False) -> None:
+        r = self.rec
+        r.set_time("event", sequence=self.integrated)
+        r.set_time("time", timestamp=np.datetime64(int(self._t), "ns"))
+        if cycle:
+            r.set_time("cycle", sequence=0)
+        else:
+            r.disable_timeline("cycle")
+
+    # -------------------------------------------------------------------- records
+    def write(self, topic: str, obj: Mapping, t_ns: int | None = None) -> None:
+        """Take one log record (the :class:`~.log.RunLog.write` signature)."""
+        if self.failed or self.closed:
+            return
+        self._t = time.time_ns() if t_ns is None else int(t_ns)
+        try:
+            self._record(topic, obj)
+            self.poll()
+        except Exception as exc:  # never break the run
+            self.failed = True
+            log.warning("monitor disabled after an error: %r", exc, exc_info=True)
+
+    def _record(self, topic: str, m: Mapping) -> None:
+        if topic == "/event":
+            self._events(m.get("events", ()))
+        elif topic == "/request":
+            if m.get("new", True) and "genome" in m:
+                self._cache[int(m["eval_id"])] = {"genome": m["genome"],
+                                                  "seed": int(m.get("seed", 0)),
+                                                  "island": int(m.get("island", 0))}
+        elif topic == "/result":
+            self.totals["results"] += 1
+            w = self._worker(str(m.get("worker", "")))
+            w.n += 1
+            if m.get("failed"):
+                w.failed += 1
+            c = self._cache.get(int(m["eval_id"]))
+            if c is not None:
+                c["terms"], c["logged_fitness"] = m.get("terms", {}), m.get("fitness")
+                c["worker"] = m.get("worker")
+        elif topic == "/failure":
+            self.totals["failures"] += 1
+            self._text(f"eval {m.get('eval_id')} failed after {m.get('attempts')} attempts: "
+                       f"{m.get('reason')}", "WARN")
+        elif topic == "/rejection":
+            self.totals["rejections"] += 1
+        elif topic == "/dropped":
+            self.totals["dropped"] += 1
+        elif topic == "/worker":
+            wid, ev = str(m.get("worker", "")), m.get("event")
+            w = self._worker(wid)
+            if ev == "deadline":
+                w.expired += 1
+            else:
+                w.alive = ev not in ("left", "refused", "timeout")
+                self._text(f"worker {wid} {ev}" + (f" ({m.get('kind')}, {m.get('slots')} slots)"
+                                                   if ev == "joined" else ""))
+        elif topic == "/run":
+            self._header(m)
+        elif topic == "/migration":
+            self._text(f"migration {m.get('direction')}: island {m.get('src_island')} -> "
+                       f"{m.get('dst_island')} ({len(m.get('migrants', []))} migrants)")
+        elif topic == "/summary":
+            self.tick(force=True)
+            self._text(f"run ended: {m.get('integrated')} evaluations, champion fitness "
+                       f"{m.get('champion_fitness')}")
+        if self._t_tick is None or self._t - self._t_tick >= self.interval_ns:
+            self.tick()
+
+    def _header(self, m: Mapping) -> None:
+        self.header = dict(m)
+        self.experiment = m.get("experiment") or {}
+        evo = dict(self.experiment.get("evolution", {}))
+        try:
+            from ..core.evolve import EAConfig
+
+            known = set(EAConfig.__dataclass_fields__)
+            cfg = EAConfig.from_dict({k: v for k, v in evo.items() if k in known})
+            self.n_islands, self.pop_size = cfg.n_islands, cfg.pop_size
+        except Exception:
+            self.n_islands = int(evo.get("n_islands", 1))
+            self.pop_size = int(evo.get("pop_size", 0))
+        self.rings = [np.full(self.pop_size, -np.inf) for _ in range(self.n_islands)]
+        if self.sink is None:
+            self._open()
+        self._text(f"run {m.get('run')} (coordinator {m.get('coordinator')}): seed "
+                   f"{m.get('seed')}, budget {m.get('budget')}, {m.get('mode')} mode, "
+                   f"{self.n_islands} island(s) of {self.pop_size}")
+
+    def _ring(self, isl: int) -> np.ndarray | None:
+        if isl is None or not 0 <= int(isl) < len(self.rings):
+            return None
+        return self.rings[int(isl)]
+
+    def _events(self, events: Any) -> None:
+        for e in events:
+            typ = e.get("type")
+            if typ in ("init", "replace", "discard"):
+                self.integrated += 1
+                eid = int(e["eval_id"])
+                c = self._cache.pop(eid, None)
+                if typ == "discard":
+                    continue
+                f = float(e["fitness"])
+                r = self._ring(e.get("island"))
+                if r is not None and 0 <= int(e["slot"]) < r.size:
+                    r[int(e["slot"])] = f
+                if f > self.best:
+                    self.best = f
+                    self.champion = {"eval_id": eid, "island": int(e.get("island", 0)),
+                                     "fitness": f, "event": self.integrated,
+                                     "t": self._t, **(c or {})}
+                    self._dirty_champion = True
+            elif typ == "migrate":
+                f = float(e["fitness"])
+                r = self._ring(e.get("island_to"))
+                if r is not None and 0 <= int(e.get("slot_to", -1)) < r.size:
+                    r[int(e["slot_to"])] = f
+                if f > self.best and e.get("source") == "external":
+                    self.best = f
+                    self._text(f"champion by immigration into island {e.get('island_to')}: "
+                               f"fitness {f:.6g} (evaluated elsewhere, not re-simulated)")
+
+    def _worker(self, wid: str) -> _WorkerStats:
+        w = self.workers.get(wid)
+        if w is None:
+            w = self.workers[wid] = _WorkerStats(self._t)
+        return w
+
+    def _text(self, text: str, level: str = "INFO") -> None:
+        if self.sink is None and self.header is None:
+            return
+        self._set_time()
+        V.log_text(self.rec, text, level)
+
+    def on_progress(self, d: Mapping) -> None:
+        """Take the coordinator's progress dict (``Coordinator._progress_dict``)."""
+        if self.failed or self.closed:
+            return
+        try:
+            self.progress = dict(d)
+            self.poll()
+        except Exception as exc:
+            self.failed = True
+            log.warning("monitor disabled after an error: %r", exc)
+
+    # ---------------------------------------------------------------------- views
+    def tick(self, force: bool = False) -> None:
+        """Update the run views (and show a new champion)."""
+        if self.header is None:
+            return
+        t = self._t
+        self._set_time()
+        rec = self.rec
+        V.log_rings(rec, self.rings)
+        dt = (t - self._t_tick) / 1e9 if self._t_tick is not None else 0.0
+        ws = {}
+        for wid, w in self.workers.items():
+            wdt = (t - w.t_prev) / 1e9
+            if wdt > 0:
+                w.rate = (w.n - w.n_prev) / wdt
+                w.n_prev, w.t_prev = w.n, t
+            if wid:
+                ws[wid] = {"rate": w.rate, "failed": w.failed, "expired": w.expired}
+        V.log_workers(rec, ws)
+        rate = (self.integrated - self._n_tick) / dt if dt > 0 else None
+        totals = {**self.totals, "evals_per_s": rate, "integrated": self.integrated}
+        for k in ("in_flight", "reissued", "workers"):
+            if k in self.progress:
+                totals[k] = self.progress[k]
+        V.log_totals(rec, totals)
+        self._t_tick, self._n_tick = t, self.integrated
+        if self._dirty_champion:
+            self._dirty_champion = False
+            self._show_champion(self.champion)
+
+    def _built(self) -> Any:
+        if self._spec is None:
+            try:
+                from ..core.runner import experiment_spec
+
+                self._spec = experiment_spec(self.experiment or {})
+            except Exception as exc:
+                self._spec = False
+                self._text(f"no network view: the experiment does not build ({exc})", "WARN")
+        return self._spec or None
+
+    def _show_champion(self, ch: dict | None) -> None:
+        if ch is None or ch["eval_id"] == self._shown_champion:
+            return
+        self._shown_champion = ch["eval_id"]
+        self._set_time(cycle=True)
+        rec = self.rec
+        info = dict(ch)
+        self._text(f"new champion: eval {ch['eval_id']} (island {ch['island']}), fitness "
+                   f"{ch['fitness']:.6g}")
+        spec = self._built()
+        if spec is not None and "genome" in ch:
+            try:
+                from ..core.tree import Genome
+
+                g = Genome.from_wire(ch["genome"])
+                info["genome_text"] = g.to_text()
+                net = spec.develop(g).network
+                info["network_size"] = (f"{net.n_neurons} neurons, {net.n_inputs} sensors, "
+                                        f"{net.n_connections} connections")
+                self._set_time(cycle=True)
+                V.log_network(rec, net.to_wire())
+            except Exception as exc:
+                info["network_size"] = f"development failed: {exc}"
+        self._set_time(cycle=True)
+        V.log_champion_info(rec, info)
+        ch["info"] = info
+        if (self.resim_enabled and "genome" in ch
+                and (self.experiment or {}).get("evaluator", {}).get("kind") == "sim"):
+            self._request_resim(ch)
+
+    # ------------------------------------------------------------ re-simulation
+    def _start_child(self) -> None:
+        import subprocess
+        import sys
+        import threading
+
+        self._proc = subprocess.Popen(
+            [sys.executable, "-m", "sgoce_dist.coordinator.viz_child"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
+            start_new_session=True)
+        self._res_q = queue.Queue()
+
+        def reader(stream: Any, q: queue.Queue) -> None:
+            from .viz_child import messages
+
+            try:
+                for msg in messages(stream):
+                    q.put(msg)
+            except Exception as exc:  # pragma: no cover - broken pipe
+                q.put({"key": None, "fatal": f"reply stream: {exc!r}"})
+            q.put(None)
+
+        threading.Thread(target=reader, args=(self._proc.stdout, self._res_q),
+                         daemon=True, name="sgoce-resim-reader").start()
+
+    def _put(self, obj: Any) -> None:
+        import msgpack
+
+        self._proc.stdin.write(msgpack.packb(obj, use_bin_type=True))
+        self._proc.stdin.flush()
+
+    def _request_resim(self, ch: dict) -> None:
+        if self._proc is None:
+            self._start_child()
+        if self._inflight is None:
+            self._send(ch)
+        else:
+            self._waiting = ch
+
+    def _send(self, ch: dict) -> None:
+        self._inflight = ch
+        self._put({"key": ch["eval_id"], "experiment": self.experiment,
+                   "genome": ch["genome"], "seed": ch["seed"]})
+
+    def poll(self, timeout: float = 0.0) -> bool:
+        """Handle a finished re-simulation, if any; True if one was handled."""
+        if self._res_q is None or self._inflight is None:
+            return False
+        try:
+            msg = self._res_q.get(timeout=timeout) if timeout > 0 else self._res_q.get_nowait()
+        except queue.Empty:
+            return False
+        ch, self._inflight = self._inflight, None
+        if msg is None:
+            self._text("re-simulation process ended: champion body and raster stop", "ERROR")
+            self._waiting, self.resim_enabled = None, False
+            return True
+        if "fatal" in msg:
+            self.resim_enabled = False
+            self._waiting = None
+            self._text(f"no re-simulation on this machine ({msg['fatal']}): champion body "
+                       "and raster not shown", "WARN")
+            return True
+        if "error" in msg:
+            self._text(f"re-simulation of eval {msg.get('key')} failed: {msg['error']}",
+                       "ERROR")
+        else:
+            self._show_resim(ch, msg["result"])
+        if self._waiting is not None:
+            nxt, self._waiting = self._waiting, None
+            self._send(nxt)
+        return True
+
+    def _show_resim(self, ch: dict, res: Mapping) -> None:
+        logged = ch.get("logged_fitness", ch["fitness"])
+        same = same_bits(res["fitness"], logged)
+        self.resim_results.append({"eval_id": ch["eval_id"], "logged": logged,
+                                   "resim": res["fitness"], "identical": same})
+        if not same:
+            self._text(f"re-simulation of eval {ch['eval_id']} gives {res['fitness']!r}, "
+                       f"logged {logged!r} (versions here: {res.get('versions')})", "ERROR")
+        rec = self.rec
+        # shown at the event where this champion appeared
+        saved = self.integrated, self._t
+        self.integrated, self._t = ch.get("event", self.integrated), ch.get("t", self._t)
+        try:
+            self._set_time(cycle=True)
+            info = {**ch.get("info", ch), "resim_fitness": res["fitness"], "identical": same}
+            info.pop("info", None)
+            V.log_champion_info(rec, info)
+            envs = res.get("envs") or []
+            if envs:
+                V.log_raster(rec, envs[0]["trace"])
+                if "poses" in envs[0] and "body" in res:
+                    V.log_body(rec, envs[0], res["body"],
+                               {"event": self.integrated, "time": self._t})
+        finally:
+            self.integrated, self._t = saved
+
+    # --------------------------------------------------------------------- close
+    def close(self) -> None:
+        """Final update, wait for the last champion's re-simulation, close the sink."""
+        if self.closed:
+            return
+        try:
+            if not self.failed:
+                if self._dirty_champion or self.header is not None:
+                    self.tick(force=True)
+                t_end = time.monotonic() + self.close_timeout
+                while self._inflight is not None and time.monotonic() < t_end:
+                    self.poll(timeout=min(0.5, max(0.01, t_end - time.monotonic())))
+                if self._inflight is not None:
+                    log.warning("monitor: champion re-simulation still running at close")
+        except Exception as exc:
+            log.warning("monitor close: %r", exc)
+        finally:
+            self.closed = True
+            if self._proc is not None:
+                self._stop_child()
+            if self.sink is not None:
+                self.sink.close()
+
+    def _stop_child(self) -> None:
+        import subprocess
+
+        p = self._proc
+        try:
+            if p.poll() is None:
+                self._put(None)
+                p.stdin.close()
+                p.wait(3)
+        except (OSError, ValueError, subprocess.TimeoutExpired):
+            pass
+        if p.poll() is None:
+            p.terminate()
+            try:
+                p.wait(2)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+
+
+class TeeLog:
+    """A :class:`~.log.RunLog` stand-in that also feeds a :class:`Monitor`."""
+
+    def __init__(self, runlog: Any, monitor: Monitor) -> None:
+        self.runlog, self.monitor = runlog, monitor
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.runlog, name)
+
+    def write(self, topic: str, obj: dict, t_ns: int | None = None) -> None:
+        t = time.time_ns() if t_ns is None else t_ns
+        if self.runlog is not None:
+            self.runlog.write(topic, obj, t_ns=t)
+        self.monitor.write(topic, obj, t)
+
+    def maybe_flush(self) -> None:
+        if self.runlog is not None:
+            self.runlog.maybe_flush()
+        if not (self.monitor.failed or self.monitor.closed):
+            try:
+                self.monitor.poll()
+            except Exception as exc:
+                self.monitor.failed = True
+                log.warning("monitor disabled after an error: %r", exc)
+
+    def flush(self) -> None:
+        if self.runlog is not None:
+            self.runlog.flush()
+
+    def close(self) -> None:
+        try:
+            if self.runlog is not None:
+                self.runlog.close()
+        finally:
+            self.monitor.close()
+
+
+def feed_log(monitor: Monitor, path: str, progress: Any = None) -> int:
+    """Feed a logged run's records to ``monitor`` (the post-hoc view); returns records."""
+    from .log import read_log
+
+    n = 0
+    for topic, obj, t in read_log(path):
+        monitor.write(topic, obj, t)
+        n += 1
+        if progress is not None:
+            progress(topic, obj)
+    return n

@@ -1,0 +1,207 @@
+"""Re-simulation of one logged evaluation, with the body's poses recorded (monitor, replay).
+
+``resimulate(experiment, genome, seed)`` runs exactly the worker's computation
+(:func:`sgoce_dist.sim.runner.simulate_genomes`, aggregated as
+:func:`~sgoce_dist.sim.runner.evaluate_genomes` does, failures and non-finite numbers
+turned into ``failed`` / ``-inf`` as the worker's ``safe`` wrapper does), so its fitness is
+bit-identical to the logged one, and additionally records, after every control cycle,
+the world poses of the torso, hips, feet and antenna tips.
+
+How poses are recorded without touching the evaluation: while it runs, the name
+``mujoco`` inside :mod:`sgoce_dist.sim.evaluate` is bound to a proxy that forwards
+everything to the real module except ``MjData`` (remembered) and ``mj_step`` (steps,
+then copies ``xpos``/``xquat``/``site_xpos``). The physics and the network are the
+evaluation's own code; the proxy only reads state after each step, so the numbers are
+unchanged (tests/sim/test_resim.py checks this against ``evaluate_genome``). The binding
+is restored on exit; it is process-global, so don't evaluate concurrently in other
+threads of the same process while a re-simulation runs (the monitor runs it in its own
+spawned process, replay/export in the CLI process).
+
+The result is msgpack-ready (lists, scalars and little-endian float64 bytes) so that a
+process without MuJoCo (the coordinator) can receive and draw it with numpy alone; see
+``sgoce_dist.coordinator.viz_data`` for the decoder.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import platform
+import sys
+from collections.abc import Iterator, Mapping
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from sgoce_dist.core.runner import experiment_spec
+from sgoce_dist.core.tree import Genome
+from sgoce_dist.sim.environment import Circle, Environment
+from sgoce_dist.sim.model import LEGS
+from sgoce_dist.sim.runner import _mean, sim_plan, simulate_genomes
+
+FORMAT = "sgoce-resim/1"
+# the module, not the function that sgoce_dist.sim re-exports under the same name
+_evaluate_mod = sys.modules["sgoce_dist.sim.evaluate"]
+
+
+def _f8(a: np.ndarray) -> bytes:
+    return np.ascontiguousarray(a, "<f8").tobytes()
+
+
+class _PoseRecorder:
+    """Stands in for the ``mujoco`` module inside :mod:`sgoce_dist.sim.evaluate`."""
+
+    def __init__(self, real: Any) -> None:
+        self._real = real
+        self.runs: list[tuple[Any, list[np.ndarray]]] = []
+        self._by_data: dict[int, list[np.ndarray]] = {}
+        self._ids: dict[int, tuple[np.ndarray, int, np.ndarray]] = {}
+        self._data_ids: dict[int, tuple[np.ndarray, int, np.ndarray]] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._real, name)
+
+    def MjData(self, model: Any) -> Any:  # noqa: N802 (mirrors mujoco's name)
+        d = self._real.MjData(model)
+        frames: list[np.ndarray] = []
+        self.runs.append((d, frames))
+        self._by_data[id(d)] = frames
+        key = id(model)
+        if key not in self._ids:
+            bodies = np.array([model.body(f"leg.{leg}").id for leg in LEGS]
+                              + [model.body(f"foot.{leg}").id for leg in LEGS], np.int64)
+            sites = np.array([model.site(f"tip.{s}").id for s in ("left", "right")], np.int64)
+            self._ids[key] = (bodies, model.body("torso").id, sites)
+        self._data_ids[id(d)] = self._ids[key]
+        return d
+
+    def _frame(self, d: Any) -> np.ndarray:
+        bodies, torso, sites = self._data_ids[id(d)]
+        return np.concatenate([d.xpos[torso], d.xquat[torso], d.xpos[bodies].ravel(),
+                               d.site_xpos[sites].ravel()])
+
+    def mj_step(self, model: Any, d: Any, nstep: int = 1) -> None:
+        frames = self._by_data.get(id(d))
+        if frames is not None and not frames:
+            frames.append(self._frame(d))  # the start state (t = 0)
+        self._real.mj_step(model, d, nstep=nstep)
+        if frames is not None:
+            frames.append(self._frame(d))
+
+
+@contextlib.contextmanager
+def recording_poses() -> Iterator[_PoseRecorder]:
+    """Bind the pose recorder in :mod:`sgoce_dist.sim.evaluate` for the ``with`` body."""
+    rec = _PoseRecorder(mujoco)
+    old = _evaluate_mod.mujoco
+    _evaluate_mod.mujoco = rec  # type: ignore[assignment]
+    try:
+        yield rec
+    finally:
+        _evaluate_mod.mujoco = old
+
+
+def _poses(frames: list[np.ndarray]) -> dict:
+    a = np.stack(frames) if frames else np.zeros((0, 3 + 4 + 36 + 6))
+    n = a.shape[0]
+    return {"n": n, "torso_pos": _f8(a[:, 0:3]), "torso_quat": _f8(a[:, 3:7]),
+            "hips": _f8(a[:, 7:25]), "feet": _f8(a[:, 25:43]), "tips": _f8(a[:, 43:49])}
+
+
+def _env_wire(env: Environment) -> dict:
+    obstacles = []
+    for ob in env.obstacles:
+        if isinstance(ob, Circle):
+            obstacles.append({"circle": [ob.x, ob.y, ob.radius]})
+        else:
+            obstacles.append({"polygon": [list(map(float, v)) for v in ob.vertices]})
+    return {"name": env.name, "obstacles": obstacles,
+            "sources": [[s.x, s.y] for s in env.sources], "start": list(env.start)}
+
+
+def versions() -> dict:
+    """Library versions that a re-simulation's numbers depend on."""
+    import sgoce_dist
+
+    return {"python": platform.python_version(), "numpy": np.__version__,
+            "mujoco": mujoco.__version__,
+            "sgoce_dist": getattr(sgoce_dist, "__version__", "?"),
+            "machine": platform.machine()}
+
+
+def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: int,
+               poses: bool = True) -> dict:
+    """Re-run one evaluation as a worker does; msgpack-ready result (module docstring).
+
+    Keys: ``fitness``, ``terms``, ``failed``, ``reason`` (as the worker reports them),
+    ``envs`` (per environment: ``trace`` = ``Trace.to_wire()``, ``poses``, obstacles,
+    sources), ``network`` (``NetworkSpec.to_wire()`` or None), ``body`` (torso half
+    sizes, foot radius, leg names), ``dt``, ``versions``.
+    """
+    g = genome if isinstance(genome, Genome) else Genome.from_wire(dict(genome))
+    out: dict[str, Any] = {"format": FORMAT, "seed": int(seed), "envs": [], "network": None,
+                           "versions": versions(), "legs": list(LEGS)}
+    plan = None
+    try:
+        spec, plan = experiment_spec(experiment), sim_plan(experiment)
+        out["network"] = spec.develop(g).network.to_wire()
+        ctx = recording_poses() if poses else contextlib.nullcontext(None)
+        with ctx as rec:
+            results = simulate_genomes(experiment, [g], [int(seed)])[0]
+        r = _mean(results)
+        fitness, terms = float(r.fitness), {str(k): float(v) for k, v in r.terms.items()}
+        failed, reason = bool(r.failed), str(r.reason)[:1000]
+        for i, (env, sr) in enumerate(zip(plan.envs, results, strict=True)):
+            e = {**_env_wire(env), "total": float(sr.total), "failed": bool(sr.failed),
+                 "reason": sr.reason, "trace": sr.trace.to_wire()}
+            if rec is not None and i < len(rec.runs):
+                e["poses"] = _poses(rec.runs[i][1])
+            out["envs"].append(e)
+    except Exception as exc:  # as the worker's safe(): the evaluation fails
+        fitness, terms, failed = -math.inf, {}, True
+        reason = f"{type(exc).__name__}: {exc}"[:1000]
+    # the worker's safe() wrapper: failures and non-finite numbers are -inf
+    if failed:
+        fitness, terms = -math.inf, {k: v for k, v in terms.items() if math.isfinite(v)}
+        reason = reason or "failed"
+    elif not math.isfinite(fitness) or not all(math.isfinite(v) for v in terms.values()):
+        fitness, failed, reason = -math.inf, True, "non-finite fitness"
+        terms = {k: v for k, v in terms.items() if math.isfinite(v)}
+    out.update(fitness=fitness, terms=terms, failed=failed, reason=reason)
+    if plan is not None:
+        body = plan.config.body
+        out["body"] = {"torso_half": [s / 2 for s in body.torso_size],
+                       "foot_radius": body.foot_radius, "legs": list(LEGS)}
+        out["dt"] = plan.config.control_dt
+    return out
+
+
+def trace_of(env_result: Mapping) -> Any:
+    """The :class:`~sgoce_dist.sim.trace.Trace` of one ``envs`` entry (for the figures)."""
+    from sgoce_dist.sim.trace import Trace
+
+    return Trace.from_wire(dict(env_result["trace"]))
+
+
+def environment_of(experiment: Mapping[str, Any], index: int = 0) -> Environment:
+    """The experiment's ``index``-th environment (for the trajectory figure)."""
+    return sim_plan(experiment).envs[index]
+
+
+def serve(requests: Any, results: Any) -> None:
+    """Child-process loop: ``requests.get()`` -> ``resimulate`` -> ``results.put()``.
+
+    A request is ``{"key": ..., "experiment": ..., "genome": wire, "seed": int}``; None
+    stops the loop. Replies are ``{"key": ..., "result": resimulate(...)}`` or
+    ``{"key": ..., "error": text}``.
+    """
+    while True:
+        req = requests.get()
+        if req is None:
+            return
+        try:
+            res = resimulate(req["experiment"], req["genome"], int(req["seed"]))
+            results.put({"key": req.get("key"), "result": res})
+        except Exception as exc:  # never let the child die on one request
+            results.put({"key": req.get("key"), "error": f"{type(exc).__name__}: {exc}"})
