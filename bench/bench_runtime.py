@@ -14,7 +14,6 @@ import argparse
 import os
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -27,7 +26,7 @@ from sgoce_dist.coordinator.node import Coordinator  # noqa: E402
 
 
 def experiment(kind: str, pop: int = 50, **ev) -> dict:
-    return {"experiment": {"name": "bench"}, "setup": {"builder": "none"},
+    return {"experiment": {"name": "bench"}, "setup": {"builder": "locomotion"},
             "evolution": {"pop_size": pop}, "evaluator": {"kind": kind, **ev}}
 
 

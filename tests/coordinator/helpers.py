@@ -30,7 +30,7 @@ def write_experiment(path: Path, *, kind: str = "null", pop: int = 8, seconds: f
 [experiment]
 name = "{name}"
 [setup]
-builder = "none"
+builder = "locomotion"
 [evolution]
 pop_size = {pop}
 n_islands = {islands}

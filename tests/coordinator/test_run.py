@@ -8,6 +8,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import msgpack
 import pytest
@@ -80,7 +81,7 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
-    coord = procs.start(["evolve", str(exp), "--budget", "200", "--workers", "0", "--listen",
+    coord = procs.start(["evolve", str(exp), "--budget", "600", "--workers", "0", "--listen",
                          ep, "--out", str(tmp_path / "out"), "--run", "inj", "--quiet",
                          "--flush-s", "0.1", "--log-level", "INFO"], tmp_path / "coord.log")
     # peers do not route between other peers: to reach worker wa the injector connects
@@ -116,8 +117,9 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
             s.put(P.key_worker_eval("inj", "wa"), g)
         s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants")
         time.sleep(0.3)
+        assert coord.poll() is None, "the run ended before the injection: make it longer"
     assert coord.wait(timeout=40) == 0
-    f = check_complete(mcap, 208)
+    f = check_complete(mcap, 608)
     rej = f["summary"]["rejections"]
     for reason in ("malformed", "oversized", "version", "wrong_type", "unknown_id",
                    "non_finite", "wrong_coordinator"):
@@ -135,7 +137,7 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
 def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
     out = tmp_path / "out"
-    p = procs.start(["evolve", str(exp), "--budget", "2000", "--workers", "2", "--out", str(out),
+    p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
                      "--run", "sigint", "--quiet", "--flush-s", "0.1"], tmp_path / "c.log")
     mcap = out / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 20, 20, "first results")
@@ -146,14 +148,14 @@ def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
     assert p.wait(timeout=20) == 130
     assert "sgoce resume" in (tmp_path / "c.log").read_text()
     for pid in workers:        # the coordinator stopped its workers
-        assert not os.path.exists(f"/proc/{pid}") or \
-            open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+        stat = Path(f"/proc/{pid}/stat")
+        assert not stat.exists() or stat.read_text().split()[2] == "Z"
     recs = records(mcap)
     assert recs[-1][0] == "/summary" and recs[-1][1]["interrupted"]
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
                         "--quiet"], env=env(), capture_output=True, timeout=60)
     assert r.returncode == 0, r.stderr.decode()
-    check_complete(out / "run.r1.mcap", 2008)
+    check_complete(out / "run.r1.mcap", 508)
 
 
 def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_path):

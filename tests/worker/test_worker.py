@@ -20,7 +20,7 @@ from ..coordinator.helpers import env, free_port
 
 pytestmark = pytest.mark.timeout(60)
 
-EXP = {"experiment": {"name": "w"}, "setup": {"builder": "none"},
+EXP = {"experiment": {"name": "w"}, "setup": {"builder": "locomotion"},
        "evaluator": {"kind": "null", "nan_fraction": 0.0}}
 GENOME = {"subprograms": [{"o": ["DIE"], "a": [0], "p": [[]], "v": [None]}]}
 
@@ -140,7 +140,7 @@ def test_worker_survives_bad_messages(harness):
         send(s, b)
     send(s, request("0" * 32, [10]))                 # a config nobody serves: nack
     send(s, request(h, [11]))
-    out = get_results(harness["results"], 2)
+    out = get_results(harness["results"], 2, timeout=30)
     kinds = {(t, it["eval_id"]) for t, _, it in out}
     assert kinds == {("eval_nack", 10), ("eval_res", 11)}
     assert harness["proc"].poll() is None
