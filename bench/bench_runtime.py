@@ -4,6 +4,7 @@
 2. scaling: 1 vs 2 workers on 2 cores with a CPU-bound evaluator (target >= 1.8x)
 3. 64 simulated workers with fixed-duration evaluations (target >= 0.9 of ideal)
 4. ordered vs unordered throughput (the setup of 3, and of 1)
+5. slots of one worker process with the MuJoCo evaluator: threads vs spawned processes
 
 usage: python bench/bench_runtime.py [--only 1,2,3,4] [--quick] [--profile]
 """
@@ -32,7 +33,7 @@ def experiment(kind: str, pop: int = 50, **ev) -> dict:
 
 def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "ordered",
         window: int = 256, depth: int = 2, log: bool = True, batch: int = 64,
-        profile: bool = False) -> dict:
+        profile: bool = False, pool: str = "auto") -> dict:
     """One run; rate measured from the first result to the end (startup excluded)."""
     ep = f"tcp/127.0.0.1:{free_port()}"
     run_id = f"bench{os.getpid()}{int(time.time() * 1000) % 100000}"
@@ -42,7 +43,8 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
     coord = Coordinator(exp, ev, run=run_id, seed=1, budget=budget, mode=mode, window=window,
                         runlog=rl, listen=[ep], depth=depth, batch_max=batch, result_cls=rc,
                         snapshot_s=5.0)
-    procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING")
+    procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING",
+                          ["--pool", pool])
     first: dict = {}
     orig = coord._tell
     total = ev.total
@@ -82,7 +84,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--only", default="1,2,3,4")
+    p.add_argument("--only", default="1,2,3,4,5")
     p.add_argument("--quick", action="store_true", help="smaller budgets")
     p.add_argument("--profile", action="store_true", help="cProfile the coordinator (bench 1)")
     p.add_argument("--sim-procs", type=int, default=8,
@@ -130,6 +132,19 @@ def main(argv=None) -> int:
         for mode in ("ordered", "unordered"):
             r = run(experiment("null"), budget=int(20000 * q), workers=1, mode=mode)
             print(f"[4] null evaluator, 1 worker, {mode:9s}:       {r['rate']:8.0f} offspring/s")
+    if 5 in only:
+        from sgoce_dist.config import load_experiment
+
+        exp = load_experiment(Path(__file__).resolve().parents[1] / "experiments" /
+                              "locomotion.toml")
+        exp["evolution"]["pop_size"] = 8
+        n = max(8, int(24 * q))
+        base = None
+        for slots, pool in ((1, "thread"), (2, "thread"), (2, "process")):
+            r = run(exp, budget=n, workers=1, slots=slots, pool=pool, window=16, depth=1)
+            base = base or r["rate"]
+            print(f"[5] sim evaluator, 1 worker x {slots} slot(s), {pool:7s} pool: "
+                  f"{r['rate']:6.2f} evals/s ({r['rate'] / base:.2f}x)")
     return 0
 
 

@@ -109,7 +109,8 @@ def progress_printer(stream: Any = sys.stderr):
 
 
 def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | None,
-                  zenoh_config: str | None, log_level: str) -> list[subprocess.Popen]:
+                  zenoh_config: str | None, log_level: str,
+                  extra: list[str] | None = None) -> list[subprocess.Popen]:
     procs = []
     for i in range(n):
         cmd = [sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", endpoint,
@@ -119,6 +120,7 @@ def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | N
             cmd += ["--lease-ms", str(lease_ms)]
         if zenoh_config:
             cmd += ["--zenoh-config", zenoh_config]
+        cmd += extra or []
         procs.append(subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True))
     return procs
 
