@@ -1,0 +1,257 @@
+"""The variation operators on trees (paper §3.3, docs/ea.md).
+
+Pure functions of trees/genomes and an explicit :class:`numpy.random.Generator`; no
+global random state. Every operator returns a *new* tree that derives from the same
+grammar variable as its input (the property tests check this for every shipped grammar).
+
+* :func:`crossover` — compatible-subtree crossover: a uniformly random node ``i`` of
+  parent A among those whose grammar variable also labels some node of parent B, then a
+  uniformly random node ``j`` of B derived from the same variable whose subtree keeps the
+  offspring within ``max_nodes``; offspring = A with subtree ``i`` replaced by B's
+  subtree ``j``. If no ``j`` fits, another ``i`` is drawn (at most ``max_tries`` draws in
+  all); if none fits, A is returned unchanged (``crossover_info`` reports it).
+* :func:`subtree_mutation` — a uniformly random node's subtree is replaced by a tree
+  freshly generated from the node's variable by ``Grammar.generate`` with a node budget
+  that keeps the whole tree within ``max_nodes``.
+* :func:`parameter_mutation` — the number ``c`` of parameters to modify is drawn from
+  Binomial(n, p) (paper: n = 6, p = 0.5) and capped at the number ``m`` of real-valued
+  parameters of the evolved subprogram(s); ``c`` distinct parameters are chosen
+  uniformly without replacement among the ``m``; each is perturbed by a Gaussian of
+  standard deviation ``sigma · (hi − lo)`` and folded back into ``[lo, hi]`` by
+  reflection (:func:`reflect`). Integer parameters (``JP``'s ``k``) are never mutated.
+
+:mod:`.operators` composes them on genomes (:class:`~sgoce_dist.core.operators.GenomeSpec`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .grammar import Grammar, GrammarError
+from .tree import Tree
+
+
+# --------------------------------------------------------------------------- helpers
+def reflect(value: float, lo: float, hi: float) -> float:
+    """Fold ``value`` into ``[lo, hi]`` by reflection at the bounds.
+
+    With ``w = hi − lo`` and ``y = (value − lo) mod 2w``: the result is ``lo + y`` if
+    ``y ≤ w`` else ``lo + 2w − y`` — i.e. reflection repeated as often as needed (a
+    perturbation several ranges wide still lands inside). A final clamp guards against
+    rounding. ``w = 0`` gives ``lo``.
+    """
+    w = hi - lo
+    if w <= 0.0:
+        return float(lo)
+    y = math.fmod(value - lo, 2.0 * w)
+    if y < 0.0:
+        y += 2.0 * w
+    if y > w:
+        y = 2.0 * w - y
+    return float(min(max(lo + y, lo), hi))
+
+
+def _subtree_size(tree: Tree, i: int) -> int:
+    return tree.ends[i] - i
+
+
+_TREE_FIELDS = ("ops", "arities", "params", "variables")
+_FAST = tuple(Tree.__dataclass_fields__) == _TREE_FIELDS and "ends" not in getattr(
+    Tree, "__slots__", ())
+
+
+def _make_tree(ops: tuple, arities: tuple, params: tuple, variables: tuple,
+               ends: tuple[int, ...] | None) -> Tree:
+    """Build a tree known to be well formed (assembled from valid trees' slices).
+
+    Skips ``Tree.__post_init__``'s re-check and pre-fills the ``ends`` cache; falls
+    back to the checked constructor if ``Tree``'s layout is not the one expected. The
+    property tests validate every offspring, so a wrong assembly cannot go unnoticed.
+    """
+    if not _FAST:
+        return Tree(ops, arities, params, variables)
+    t = object.__new__(Tree)
+    object.__setattr__(t, "ops", ops)
+    object.__setattr__(t, "arities", arities)
+    object.__setattr__(t, "params", params)
+    object.__setattr__(t, "variables", variables)
+    if ends is not None:
+        t.__dict__["ends"] = ends
+    return t
+
+
+def _replace(a: Tree, i: int, b: Tree, j: int) -> Tree:
+    """``a`` with its subtree at ``i`` replaced by ``b``'s subtree at ``j``."""
+    ea, eb = a.ends[i], b.ends[j]
+    old, sub = a.ends, b.ends
+    delta = (eb - j) - (ea - i)
+    shift = i - j
+    ends = tuple([x + delta if x > i else x for x in old[:i]]
+                 + [x + shift for x in sub[j:eb]] + [x + delta for x in old[ea:]])
+    return _make_tree(a.ops[:i] + b.ops[j:eb] + a.ops[ea:],
+                      a.arities[:i] + b.arities[j:eb] + a.arities[ea:],
+                      a.params[:i] + b.params[j:eb] + a.params[ea:],
+                      a.variables[:i] + b.variables[j:eb] + a.variables[ea:], ends)
+
+
+# ------------------------------------------------------------------------- crossover
+@dataclass(frozen=True)
+class CrossoverInfo:
+    """What :func:`crossover_info` did: nodes exchanged, or ``None`` if it fell back."""
+
+    node_a: int | None
+    node_b: int | None
+    variable: str | None
+
+
+def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
+                   max_nodes: int | None = None, max_tries: int = 8
+                   ) -> tuple[Tree, CrossoverInfo]:
+    """Compatible-subtree crossover (module docstring); returns offspring and info.
+
+    Args:
+        a: the parent that receives the subtree (offspring = a modified).
+        b: the donor parent (same subprogram, same grammar).
+        rng: the event's generator.
+        max_nodes: bound on the offspring size (the grammar's ``max_nodes``) or None.
+        max_tries: draws of ``i`` before giving up (A returned unchanged).
+    """
+    if max_tries < 1:
+        raise ValueError(f"max_tries must be >= 1, got {max_tries}")
+    b_vars = b.variables
+    by_var: dict[str | None, list[int]] = {}
+    for j, v in enumerate(b_vars):
+        by_var.setdefault(v, []).append(j)
+    cand_a = [i for i, v in enumerate(a.variables) if v is not None and v in by_var]
+    if not cand_a:
+        return a, CrossoverInfo(None, None, None)
+    n_a = len(a)
+    for _ in range(max_tries):
+        i = cand_a[int(rng.integers(len(cand_a)))]
+        var = a.variables[i]
+        cand_b = by_var[var]
+        if max_nodes is not None:
+            room = max_nodes - (n_a - _subtree_size(a, i))
+            cand_b = [j for j in cand_b if _subtree_size(b, j) <= room]
+            if not cand_b:
+                continue
+        j = cand_b[int(rng.integers(len(cand_b)))]
+        return _replace(a, i, b, j), CrossoverInfo(i, j, var)
+    return a, CrossoverInfo(None, None, None)
+
+
+def crossover(a: Tree, b: Tree, rng: np.random.Generator, max_nodes: int | None = None,
+              max_tries: int = 8) -> Tree:
+    """Offspring of :func:`crossover_info` (A with a compatible subtree of B)."""
+    return crossover_info(a, b, rng, max_nodes, max_tries)[0]
+
+
+# -------------------------------------------------------------------------- mutation
+def subtree_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator) -> Tree:
+    """Replace a uniformly random node's subtree by a fresh one from the same variable.
+
+    The fresh subtree gets the budget ``max_nodes − (len(tree) − size of the old
+    subtree)`` (no bound when the grammar has none), so the result respects
+    ``grammar.max_nodes``; since the old subtree itself fits, the budget is never below
+    the variable's smallest derivation for a valid tree.
+
+    Raises:
+        GrammarError: if the chosen node has no grammar variable (unannotated tree).
+    """
+    i = int(rng.integers(len(tree)))
+    var = tree.variables[i]
+    if var is None:
+        raise GrammarError(f"{grammar.name}: node {i} '{tree.ops[i]}' has no grammar "
+                           f"variable; annotate the tree with Grammar.annotate first")
+    budget = None
+    if grammar.max_nodes is not None:
+        budget = grammar.max_nodes - (len(tree) - _subtree_size(tree, i))
+    return _replace(tree, i, grammar.generate(rng, var, budget), 0)
+
+
+_TABLES: dict[int, tuple[Grammar, dict[str, tuple[tuple[int, float, float], ...]]]] = {}
+
+
+def _param_table(grammar: Grammar) -> dict[str, tuple[tuple[int, float, float], ...]]:
+    """op -> ``(parameter index, lo, hi)`` of its real-valued parameters (cached)."""
+    hit = _TABLES.get(id(grammar))
+    if hit is not None and hit[0] is grammar:
+        return hit[1]
+    from .instructions import INSTRUCTIONS
+    table = {op: tuple((k, float(p.lo), float(p.hi))
+                       for k, p in enumerate(grammar.param_specs(op)) if not p.integer)
+             for op in INSTRUCTIONS}
+    _TABLES[id(grammar)] = (grammar, table)
+    return table
+
+
+def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, float]]:
+    """``(node, parameter index, lo, hi)`` of every real-valued parameter of ``tree``."""
+    table = _param_table(grammar)
+    return [(i, k, lo, hi) for i, op in enumerate(tree.ops) for k, lo, hi in table[op]]
+
+
+def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Generator,
+                  binom_n: int = 6, binom_p: float = 0.5, sigma: float = 0.1
+                  ) -> tuple[list[Tree], int]:
+    """Parameter mutation over the real-valued parameters of several trees jointly.
+
+    Slots are numbered tree by tree, node by node (prefix order), parameter by
+    parameter. Returns the new trees (unchanged ones are the same objects) and the
+    number of parameters modified. Draw order: ``binomial``; if the count ``c > 0``,
+    ``choice(m, c, replace=False)`` and ``normal(size=c)`` (the normals are applied to
+    the chosen slots in increasing slot order).
+    """
+    count = int(rng.binomial(binom_n, binom_p))
+    if count == 0:
+        return list(trees), 0
+    tables = [_param_table(g) for g in grammars]
+    sizes = [[len(tab[op]) for op in t.ops] for t, tab in zip(trees, tables, strict=True)]
+    m = sum(sum(sz) for sz in sizes)
+    count = min(count, m)
+    if count == 0:
+        return list(trees), 0
+    chosen = sorted(rng.choice(m, size=count, replace=False).tolist())
+    noise = rng.normal(0.0, 1.0, size=count).tolist()
+    out = list(trees)
+    c = 0          # next chosen slot
+    base = 0       # slot number of the current node's first parameter
+    for t_idx, (tree, tab, sz) in enumerate(zip(trees, tables, sizes, strict=True)):
+        if c >= count:
+            break
+        plist: list[tuple[float, ...]] | None = None
+        for i, n_i in enumerate(sz):
+            if not n_i:
+                continue
+            if chosen[c] >= base + n_i:
+                base += n_i
+                continue
+            if plist is None:
+                plist = list(tree.params)
+            vals = list(plist[i])
+            specs = tab[tree.ops[i]]
+            while c < count and chosen[c] < base + n_i:
+                k, lo, hi = specs[chosen[c] - base]
+                vals[k] = reflect(vals[k] + noise[c] * sigma * (hi - lo), lo, hi)
+                c += 1
+            plist[i] = tuple(vals)
+            base += n_i
+            if c >= count:
+                break
+        if plist is not None:
+            out[t_idx] = _make_tree(tree.ops, tree.arities, tuple(plist), tree.variables,
+                                    getattr(tree, "__dict__", {}).get("ends"))
+    return out, count
+
+
+def parameter_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator,
+                       binom_n: int = 6, binom_p: float = 0.5, sigma: float = 0.1) -> Tree:
+    """Single-tree :func:`mutate_params` (see the module docstring)."""
+    return mutate_params([tree], [grammar], rng, binom_n, binom_p, sigma)[0][0]
+
+
+__all__ = ["CrossoverInfo", "crossover", "crossover_info", "mutate_params", "param_slots",
+           "parameter_mutation", "reflect", "subtree_mutation"]
