@@ -1,9 +1,10 @@
 """The paper's developmental setups (Figures 1, 12, 16, 19, 22) as builders.
 
 Each builder returns ``(setup, template)``: the :class:`~sgoce_dist.core.substrate.Setup`
-and a :class:`GenomeTemplate` that holds the fixed subprograms (``JP``, default ``DRAW``
-and ``WAIT`` programs, frozen modules of earlier stages) and says which subprogram
-evolves under which grammar. ``template.genome(tree)`` makes the full genome.
+and a :class:`~sgoce_dist.core.templates.GenomeTemplate` (re-exported here) that holds
+the fixed subprograms (``JP``, default ``DRAW`` and ``WAIT`` programs, frozen modules of
+earlier stages) and says which subprogram evolves under which grammar.
+``template.genome(tree)`` makes the full genome.
 
 Coordinates (substrate units; see docs/core.md for a drawing). ``x`` is lateral
 (left < 0), ``y`` along the body axis (front > 0); the body's mirror is ``x -> -x``.
@@ -29,14 +30,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-
-import numpy as np
 
 from .grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar
-from .operators import GenomeSpec
 from .substrate import Module, Motoneuron, Precursor, SensorCell, Setup
-from .tree import Genome, Tree, TreeError, parse_tree
+from .templates import GenomeTemplate
+from .tree import Genome, Tree, parse_tree
 
 LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
 """Legs in setup order: front, middle, hind on the left, then on the right."""
@@ -61,125 +59,6 @@ DEFAULT_COMMAND_BIAS = -4.0
 """Default bias of the speed-control precursors (off while the command is False)."""
 DEFAULT_DRAW_WEIGHT = 8.0
 """Weight of the default DRAW connections from a control unit / sensor to a precursor."""
-
-
-# -- genome templates ---------------------------------------------------------------------
-@dataclass(frozen=True)
-class GenomeTemplate:
-    """The structure of a stage's genomes.
-
-    Attributes:
-        fixed: one entry per subprogram: the fixed tree, or ``None`` for an evolved slot or
-            an unfilled frozen slot.
-        evolved: ``(index, grammar)`` of every evolved subprogram, in index order.
-        frozen: indices of the subprograms frozen from earlier stages (filled or not).
-        names: a human-readable role per subprogram.
-    """
-
-    fixed: tuple[Tree | None, ...]
-    evolved: tuple[tuple[int, Grammar], ...]
-    frozen: tuple[int, ...] = ()
-    names: tuple[str, ...] = ()
-
-    def __post_init__(self) -> None:
-        n = len(self.fixed)
-        ev = [i for i, _ in self.evolved]
-        for i in ev + list(self.frozen):
-            if not 0 <= i < n:
-                raise ValueError(f"template slot {i} outside 0..{n - 1}")
-        for i in ev:
-            if self.fixed[i] is not None:
-                raise ValueError(f"template slot {i} is both evolved and fixed")
-        for i in range(n):
-            if self.fixed[i] is None and i not in ev and i not in self.frozen:
-                raise ValueError(f"template slot {i} is neither fixed, evolved nor frozen")
-
-    @property
-    def n_subprograms(self) -> int:
-        return len(self.fixed)
-
-    @property
-    def evolved_indices(self) -> tuple[int, ...]:
-        return tuple(i for i, _ in self.evolved)
-
-    def grammar(self, index: int | None = None) -> Grammar:
-        """The grammar of evolved slot ``index`` (default: the only/first one)."""
-        if index is None:
-            return self.evolved[0][1]
-        for i, g in self.evolved:
-            if i == index:
-                return g
-        raise KeyError(f"subprogram {index} does not evolve")
-
-    def with_frozen(self, index: int, tree: Tree) -> GenomeTemplate:
-        """A copy with frozen slot ``index`` filled by ``tree``."""
-        if index not in self.frozen:
-            raise ValueError(f"subprogram {index} is not a frozen slot (frozen: {self.frozen})")
-        fixed = list(self.fixed)
-        fixed[index] = tree
-        return GenomeTemplate(tuple(fixed), self.evolved, self.frozen, self.names)
-
-    def genome(self, evolved: Tree | Sequence[Tree] | Mapping[int, Tree],
-               frozen: Mapping[int, Tree] | None = None) -> Genome:
-        """The full genome from the evolved tree(s) (one tree, a sequence in slot order, or
-        ``{index: tree}``); ``frozen`` fills frozen slots that the template left empty.
-
-        Raises:
-            TreeError: wrong number of evolved trees, or an unfilled frozen slot.
-        """
-        if isinstance(evolved, Tree):
-            evolved = [evolved]
-        if not isinstance(evolved, Mapping):
-            evolved = list(evolved)
-            if len(evolved) != len(self.evolved):
-                raise TreeError(f"template evolves {len(self.evolved)} subprogram(s), "
-                                f"got {len(evolved)} tree(s)")
-            evolved = dict(zip(self.evolved_indices, evolved, strict=True))
-        if sorted(evolved) != sorted(self.evolved_indices):
-            raise TreeError(f"evolved trees for slots {sorted(evolved)}, template evolves "
-                            f"{list(self.evolved_indices)}")
-        subs: list[Tree] = []
-        for i, t in enumerate(self.fixed):
-            if i in evolved:
-                t = evolved[i]
-            elif t is None:
-                t = (frozen or {}).get(i)
-                if t is None:
-                    raise TreeError(f"frozen subprogram {i} ({self.role(i)}) is not filled")
-            subs.append(t)
-        return Genome(tuple(subs))
-
-    def genome_spec(self, frozen: Mapping[int, Tree] | None = None) -> GenomeSpec:
-        """The EA's view of this template: fixed and frozen slots filled, evolved slots with
-        their grammars (``frozen`` fills frozen slots that the template left empty)."""
-        placeholder = self.genome({i: g.generate(np.random.default_rng(0))
-                                   for i, g in self.evolved}, frozen)
-        return GenomeSpec(placeholder, self.evolved)
-
-    def random_genome(self, rng: np.random.Generator,
-                      frozen: Mapping[int, Tree] | None = None) -> Genome:
-        """A genome whose evolved slots are fresh random trees of their grammars."""
-        return self.genome_spec(frozen).random_genome(rng)
-
-    def evolved_trees(self, genome: Genome) -> tuple[Tree, ...]:
-        """The evolved subprograms of ``genome``, in slot order."""
-        return tuple(genome.subprograms[i] for i in self.evolved_indices)
-
-    def validate(self, genome: Genome) -> None:
-        """Raise TreeError unless ``genome`` fits the template (fixed slots equal, evolved
-        slots derive from their grammars)."""
-        if len(genome.subprograms) != self.n_subprograms:
-            raise TreeError(f"genome has {len(genome.subprograms)} subprograms, template "
-                            f"{self.n_subprograms}")
-        ev = dict(self.evolved)
-        for i, t in enumerate(genome.subprograms):
-            if i in ev:
-                ev[i].validate(t)
-            elif self.fixed[i] is not None and self.fixed[i] != t:
-                raise TreeError(f"subprogram {i} ({self.role(i)}) differs from the template")
-
-    def role(self, i: int) -> str:
-        return self.names[i] if i < len(self.names) else f"subprogram {i}"
 
 
 # -- geometry helpers ---------------------------------------------------------------------
@@ -224,13 +103,13 @@ def _waits_then(waits: int, k: int) -> Tree:
     return parse_tree(text)
 
 
-def _locomotion_cells(program: int | Sequence[int]):
-    """Module 0's sensors, motoneurons and leg precursors (Figure 1)."""
+def _locomotion_cells():
+    """Module 0's sensors, motoneurons and leg precursors (Figure 1); precursor ``j``
+    starts with subprogram ``j``."""
     sensors, motors, precs = [], [], []
     for j, leg in enumerate(LEGS):
         s = _side(leg)
-        p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s,
-                      program if isinstance(program, int) else program[j])
+        p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s, j)
         precs.append(p)
         sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
         for m in MUSCLES:
@@ -246,7 +125,7 @@ def _module(index: int, name: str) -> Module:
 # -- the setups ---------------------------------------------------------------------------
 def locomotion_setup(grammar: Grammar = GRAM1) -> tuple[Setup, GenomeTemplate]:
     """Figure 1: six leg precursors; subprograms 0-5 are ``JP(k=6)``, 6 evolves (GRAM1)."""
-    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    sensors, motors, precs = _locomotion_cells()
     setup = Setup("locomotion", (_module(0, "locomotion"),), tuple(sensors), tuple(motors),
                   tuple(precs), description="Figure 1: straight locomotion (GRAM1)")
     fixed = tuple([_jp(6)] * 6) + (None,)
@@ -262,7 +141,7 @@ def speed_control_setup(locomotion: Tree | None = None, *, waits: int = 2,
     at the leg precursors' positions + 10 in y, same frames, initial bias ``bias``);
     subprograms 0-5 ``JP(k=12)``, 6-11 ``DRAW(to command.0)[WAIT[WAIT[JP(k=13)]]]``,
     12 the frozen locomotion tree, 13 evolves under GRAMT (GROW2 into module 0)."""
-    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    sensors, motors, precs = _locomotion_cells()
     dy = MODULE_SPACING
     unit = SensorCell("command.0", 1, (0.0, dy))
     precs2 = [Precursor(f"precursor.speed.{leg}", 1, (p.pos[0], p.pos[1] + dy), p.phi, p.h,
@@ -284,7 +163,7 @@ def switch_setup(locomotion: Tree | None = None, *, waits: int = 2
     """Figure 16: control units ``command.0`` = S1 at (0, 11), ``command.1`` = S2 at (0, 9)
     and two precursors 6, 7 in module 1 at (-1, 10) / (1, 10); subprograms 0-5
     ``JP(k=8)``, 6-7 ``WAIT[WAIT[JP(k=9)]]``, 8 frozen locomotion, 9 evolves (GRAMP)."""
-    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    sensors, motors, precs = _locomotion_cells()
     dy = MODULE_SPACING
     units = (SensorCell("command.0", 1, (0.0, dy + 1.0)),
              SensorCell("command.1", 1, (0.0, dy - 1.0)))
@@ -323,7 +202,7 @@ def goal_seeking_setup(locomotion: Tree | None = None, *, waits: int = 1,
     """Figure 19: odour sensors ``odour.left/right`` and precursors 6, 7 in module 1;
     subprograms 0-5 ``JP(k=8)``, 6-7 ``DRAW(to the odour sensor)[WAIT[JP(k=9)]]``,
     8 frozen locomotion, 9 evolves under GRAM2."""
-    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    sensors, motors, precs = _locomotion_cells()
     p2, s2, progs = _sensor_module(1, "odour", 9, draw_weight, waits, 6)
     setup = Setup("goal_seeking", (_module(0, "locomotion"), _module(1, "goal")),
                   (*sensors, *s2), tuple(motors), (*precs, *p2),
@@ -346,7 +225,7 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     subprograms 0-5 ``JP(k=10)``, 6-7 ``DRAW[WAIT[JP(k=11)]]``,
     8-9 ``DRAW[WAIT[WAIT[WAIT[JP(k=12)]]]]``, 10 frozen locomotion, 11 frozen goal
     seeking, 12 evolves under GRAM3."""
-    sensors, motors, precs = _locomotion_cells(list(range(6)))
+    sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
     p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8)
     setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
