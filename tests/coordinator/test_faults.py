@@ -142,6 +142,9 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
     run.wait()
     n_before = count_results(mcap)
     # the embedded workers notice their parent is gone and exit
+    wait_for(lambda: subprocess.run(["pgrep", "-f", f"parent-pid {run.pid}"],
+                                    capture_output=True).stdout.strip() == b"", 5,
+             "orphaned workers to exit")
     res = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
                           "--quiet"], env=env(), capture_output=True, timeout=60)
     assert res.returncode == 0, res.stderr.decode()
