@@ -159,3 +159,23 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
     a, b = final_state(tmp_path / "ref" / "run.mcap"), final_state(resumed)
     assert a["digest"] == b["digest"]
     assert a == b
+
+
+@pytest.mark.timeout(90)
+def test_standalone_workers_survive_a_coordinator_crash(procs, tmp_path):
+    """Workers started on their own keep retrying; a resumed coordinator on the same
+    endpoint gets them back (they are stateless)."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
+    port = free_port()
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "crash", 300, port=port)
+    procs.worker(ep, "crash", "wa", tmp_path / "wa.log")
+    procs.worker(ep, "crash", "wb", tmp_path / "wb.log")
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 40, 20, "first results")
+    os.kill(coord.pid, signal.SIGKILL)
+    coord.wait()
+    res = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "0",
+                          "--listen", ep, "--quiet"], env=env(), capture_output=True,
+                         timeout=60)
+    assert res.returncode == 0, res.stderr.decode()
+    f = check_complete(mcap.parent / "run.r1.mcap", 308)
+    assert {m["worker"] for t, m in f["records"] if t == "/worker"} == {"wa", "wb"}

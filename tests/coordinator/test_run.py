@@ -176,3 +176,30 @@ def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_pat
     assert f["summary"]["rejections"].get("version") == 1
     text = (tmp_path / "c.log").read_text()
     assert "worker future speaks protocol 2.0, we speak 1.0: refused" in text
+
+
+def test_sim_evaluator_end_to_end(tmp_path):
+    """The MuJoCo evaluator behind the wire: genomes travel in wire form, develop and walk."""
+    exp = tmp_path / "sim.toml"
+    exp.write_text("""
+[experiment]
+name = "simtest"
+[setup]
+builder = "locomotion"
+[evolution]
+pop_size = 4
+[evaluator]
+kind = "sim"
+fitness = "locomotion"
+environment = "flat"
+duration_cycles = 100
+noise = 0.1
+""")
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "6",
+                        "--workers", "2", "--out", str(out), "--quiet", "--window", "2"],
+                       env=env(), capture_output=True, timeout=120)
+    assert r.returncode == 0, r.stderr.decode()
+    f = check_complete(out / "run.mcap", 10)
+    res = [m for t, m in f["records"] if t == "/result"]
+    assert all(not m["failed"] and {"x", "motion"} <= set(m["terms"]) for m in res), res[:2]
