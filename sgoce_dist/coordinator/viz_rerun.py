@@ -112,6 +112,7 @@ class Sink:
         self.rec = rr.RecordingStream(app_id, recording_id=recording_id,
                                       default_enabled=self.kind != "off")
         self.memory = None
+        self.data: bytes = b""
         if self.kind == "save":
             self.rec.save(self.arg, default_blueprint=blueprint)
         elif self.kind == "grpc":
@@ -151,6 +152,9 @@ class Sink:
         """Flush and disconnect; stops a ``serve`` server unless ``keep_server``."""
         with contextlib.suppress(Exception):
             self.rec.flush()
+        if self.memory is not None:
+            with contextlib.suppress(Exception):
+                self.data = self.memory.drain_as_bytes()  # the recording, as .rrd bytes
         if self.kind in ("save", "grpc", "serve"):
             with contextlib.suppress(Exception):
                 self.rec.disconnect()
