@@ -34,7 +34,8 @@ def experiment(kind: str, pop: int = 50, **ev) -> dict:
 def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "ordered",
         window: int = 256, depth: int = 2, log: bool = True, batch: int = 64,
         profile: bool = False, pool: str = "auto") -> dict:
-    """One run; rate measured from the first result to the end (startup excluded)."""
+    """One run; the coordinator waits for all workers, rate measured from the first result
+    to the end (startup excluded), and over 10-90% of the evaluations (steady state)."""
     ep = f"tcp/127.0.0.1:{free_port()}"
     run_id = f"bench{os.getpid()}{int(time.time() * 1000) % 100000}"
     ev, rc = make_evolver(exp, seed=1, budget=budget, mode=mode, window=window)
@@ -42,7 +43,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
     rl = RunLog(Path(tmp) / "run.mcap") if log else None
     coord = Coordinator(exp, ev, run=run_id, seed=1, budget=budget, mode=mode, window=window,
                         runlog=rl, listen=[ep], depth=depth, batch_max=batch, result_cls=rc,
-                        snapshot_s=5.0)
+                        snapshot_s=5.0, min_workers=workers)
     procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING",
                           ["--pool", pool])
     first: dict = {}

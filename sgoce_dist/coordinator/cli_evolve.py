@@ -58,6 +58,8 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="seconds before an attempt is re-issued")
     p.add_argument("--max-attempts", type=int, default=3)
     p.add_argument("--depth", type=int, default=2, help="evaluations in flight per slot")
+    p.add_argument("--min-workers", type=int, default=0,
+                   help="wait for that many workers before dispatching the first evaluation")
     p.add_argument("--batch", type=int, default=64, help="max evaluations per request message")
     p.add_argument("--lease-ms", type=int, default=None,
                    help="Zenoh transport lease (hung peers are detected after it)")
@@ -165,7 +167,8 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         experiment, evolver, run=run, cid=args.cid, seed=seed, budget=budget, mode=mode,
         window=window, runlog=runlog, listen=listen, connect=args.connect,
         lease_ms=args.lease_ms, deadline_s=args.deadline, max_attempts=args.max_attempts,
-        depth=args.depth, batch_max=args.batch, zenoh_config_file=args.zenoh_config,
+        depth=args.depth, batch_max=args.batch, min_workers=args.min_workers,
+        zenoh_config_file=args.zenoh_config,
         snapshot_s=args.snapshot_s, progress=None if args.quiet else progress_printer(),
         result_cls=result_cls, header_extra=header_extra, island_base=args.island_base,
         migrate_to=args.migrate_to, migrate_every=args.migrate_every)

@@ -93,7 +93,8 @@ class Coordinator:
                  runlog: RunLog | None = None, listen: list[str] | None = None,
                  connect: list[str] | None = None, lease_ms: int | None = None,
                  deadline_s: float = 60.0, max_attempts: int = 3, depth: int = 2,
-                 batch_max: int = 64, max_depth: int = 64, zenoh_config_file: str | None = None,
+                 batch_max: int = 64, max_depth: int = 64, min_workers: int = 0,
+                 zenoh_config_file: str | None = None,
                  zenoh_extra: dict | None = None, snapshot_s: float = 10.0,
                  progress: Callable[[dict], None] | None = None, progress_s: float = 1.0,
                  result_cls: Any = None, accept_kinds: Iterable[str] | None = None,
@@ -109,6 +110,8 @@ class Coordinator:
         self.deadline_s, self.max_attempts = deadline_s, max_attempts
         self.depth, self.batch_max, self.max_depth = depth, batch_max, max(depth, max_depth)
         self._events: list = []                # integration events, logged once per loop
+        self.min_workers = int(min_workers)    # wait for that many workers before starting
+        self._started = False
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
         self.snapshot_s = snapshot_s
         self.progress, self.progress_s = progress, progress_s
@@ -457,6 +460,11 @@ class Coordinator:
 
     # ============================================================ dispatch
     def _dispatch(self, now: float) -> None:
+        if not self._started:
+            if sum(1 for w in self.workers.values() if w.alive) < self.min_workers:
+                return
+            self._started = True
+            self._t0 = time.monotonic()
         live = [w for w in self.workers.values() if w.free(now) > 0]
         if not live:
             return

@@ -51,6 +51,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def stop(signum, frame):  # noqa: ARG001
         w.stop_event.set()
+        w.inbox.put(None)  # wake the main loop now
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)

@@ -111,6 +111,9 @@ class Worker:
         return ex
 
     # -------------------------------------------------------------- request handling
+    def _wake(self) -> None:
+        self.inbox.put(None)
+
     def _handle(self, data: bytes) -> None:
         msg = P.decode(data, "eval_req", run=self.run)
         if not msg:
@@ -162,8 +165,10 @@ class Worker:
             except Exception as e:  # a crashed pool process: report, coordinator decides
                 self.outbox.put((coord, "nack", {"eval_id": eid, "attempt": att,
                                                  "reason": f"pool error: {e}"[:500]}))
+                self._wake()
                 return
             self._emit(coord, eid, att, r, t_recv, t0, t1)
+            self._wake()
         return cb
 
     def _emit(self, coord: str, eid: int, att: int, r: dict, t_recv: float, t0: float,
@@ -217,18 +222,22 @@ class Worker:
             last_parent_check = time.monotonic()
             try:
                 while not self.stop_event.is_set():
+                    # block until a request or a finished evaluation (None) wakes us: no
+                    # polling, so hundreds of idle workers cost nothing
                     try:
-                        data = self.inbox.get(timeout=0.005)
+                        data = self.inbox.get(timeout=0.25)
                     except queue.Empty:
                         data = None
                     if data is not None:
                         self._handle(data)
-                        # drain what else is queued before flushing: natural batching
-                        for _ in range(256):
-                            try:
-                                self._handle(self.inbox.get_nowait())
-                            except queue.Empty:
-                                break
+                    # drain what else is queued before flushing: natural batching
+                    for _ in range(256):
+                        try:
+                            more = self.inbox.get_nowait()
+                        except queue.Empty:
+                            break
+                        if more is not None:
+                            self._handle(more)
                     self._flush()
                     now = time.monotonic()
                     if self.parent_pid and now - last_parent_check > 0.5:
