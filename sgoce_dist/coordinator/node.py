@@ -268,7 +268,8 @@ class Coordinator:
         msg = P.make_migrants(self.run, self.cid, self.island_base + src, int(self.migrate_to),
                               [{"genome": m["genome"], "fitness": float(m["fitness"])}
                                for m in migrants])
-        self._session.put(P.key_migrants(self.run, int(self.migrate_to)), P.pack(msg))
+        self._session.put(P.key_migrants(self.run, int(self.migrate_to)), P.pack(msg),
+                          congestion_control=self._block)
         if self.log:
             self.log.write("/migration", {"direction": "out", "src_island": msg["src_island"],
                                           "dst_island": msg["dst_island"],
@@ -512,7 +513,10 @@ class Coordinator:
                     progressed = True
         for wid, items in batches.items():
             msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
-            self._session.put(P.key_worker_eval(self.run, wid), P.pack(msg))
+            # BLOCK, not Zenoh's default DROP for puts: a request is never silently lost
+            # to a full queue (a hung peer's transport closes at lease expiry anyway)
+            self._session.put(P.key_worker_eval(self.run, wid), P.pack(msg),
+                              congestion_control=self._block)
             self.stats.requests += len(items)
             self.stats.messages_out += 1
             if self.log:
@@ -566,6 +570,7 @@ class Coordinator:
         cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
                              config_file=self.zcfg_file, extra=self.zextra)
         interrupted = False
+        self._block = zenoh.CongestionControl.BLOCK
         with zenoh.open(cfg) as session:
             self._session = session
             decls = [

@@ -201,7 +201,8 @@ class Worker:
                 else:
                     m = P.make_eval_nack(self.run, coord, self.wid, chunk)
                 try:
-                    self._session.put(P.key_results(self.run, coord), P.pack(m))
+                    self._session.put(P.key_results(self.run, coord), P.pack(m),
+                                      congestion_control=self._block)
                 except Exception as e:
                     log.warning("worker %s: cannot send results: %s", self.wid, e)
 
@@ -211,6 +212,7 @@ class Worker:
 
         cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
                              config_file=self.zcfg_file, extra=self.zextra)
+        self._block = zenoh.CongestionControl.BLOCK
         with zenoh.open(cfg) as session:
             self._session = session
             sub = session.declare_subscriber(P.key_worker_eval(self.run, self.wid),
