@@ -179,3 +179,27 @@ def test_standalone_workers_survive_a_coordinator_crash(procs, tmp_path):
     assert res.returncode == 0, res.stderr.decode()
     f = check_complete(mcap.parent / "run.r1.mcap", 308)
     assert {m["worker"] for t, m in f["records"] if t == "/worker"} == {"wa", "wb"}
+
+
+def test_ordered_run_is_independent_of_workers_and_faults(procs, tmp_path):
+    """Ordered mode: 1 worker, or 3 workers of which one is SIGKILLed mid-run, give the
+    same final population (a pure function of experiment, seed and W)."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.005)
+    common = ["--budget", "300", "--window", "8", "--seed", "11"]
+    ref = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), *common, "--workers",
+                          "1", "--quiet", "--out", str(tmp_path / "ref")], env=env(),
+                         capture_output=True, timeout=60)
+    assert ref.returncode == 0, ref.stderr.decode()
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "indep", 300, "--window", "8",
+                                  "--seed", "11", "--deadline", "20")
+    ws = [procs.worker(ep, "indep", f"w{i}", tmp_path / f"w{i}.log") for i in range(3)]
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 60, 20, "first results")
+    os.kill(ws[1].pid, signal.SIGKILL)
+    assert coord.wait(timeout=40) == 0
+    f = check_complete(mcap, 308)
+    assert any(t == "/worker" and m["event"] == "left" for t, m in f["records"])
+
+    def final(p):
+        return [m for t, m in records(p) if t == "/snapshot"][-1]["state"]
+
+    assert final(mcap)["digest"] == final(tmp_path / "ref" / "run.mcap")["digest"]
