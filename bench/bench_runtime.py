@@ -78,8 +78,17 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
         import pstats
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
     n = summary["integrated"]
+    busy = None
+    if rl:
+        from sgoce_dist.coordinator.log import read_log
+
+        res = [m for topic, m, _ in read_log(rl.path) if topic == "/result"]
+        ev_time = sum(m["t_end"] - m["t_start"] for m in res)
+        busy = {"mean_eval_s": ev_time / max(1, len(res)),
+                "busy": ev_time / (t * max(1, workers * slots))}
     steady = (int(total * 0.9) - int(total * 0.1)) / (first["t90"] - first["t10"])
-    return {"evals": n, "seconds": t, "rate": (n - 1) / t, "steady": steady, "summary": summary}
+    return {"evals": n, "seconds": t, "rate": (n - 1) / t, "steady": steady, "summary": summary,
+            "busy": busy}
 
 
 def main(argv=None) -> int:
@@ -112,7 +121,9 @@ def main(argv=None) -> int:
             rates[w] = r["rate"]
             rates[w] = r["steady"]
             print(f"[2] CPU-bound evaluator, {w} worker(s):        {r['rate']:8.1f} evals/s "
-                  f"(steady {r['steady']:.1f})")
+                  f"(steady {r['steady']:.1f}); mean evaluation "
+                  f"{r['busy']['mean_eval_s'] * 1e3:.1f} ms, slots busy "
+                  f"{100 * r['busy']['busy']:.0f}% of the time")
         print(f"[2] speed-up 2 workers / 1 worker (steady): {rates[2] / rates[1]:8.2f}x "
               f"(target >= 1.8; needs 2 otherwise idle cores)")
 
