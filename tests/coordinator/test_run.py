@@ -213,3 +213,16 @@ noise = 0.1
     f = check_complete(out / "run.mcap", 10)
     res = [m for t, m in f["records"] if t == "/result"]
     assert all(not m["failed"] and {"x", "motion"} <= set(m["terms"]) for m in res), res[:2]
+
+
+def test_worker_slots_in_a_spawned_process_pool(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="cpu", extra_eval="iterations = 2000")
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "40",
+                        "--workers", "1", "--slots", "2", "--out", str(out), "--quiet",
+                        "--log-level", "INFO"], env=env(), capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    assert "2 slots" in r.stderr.decode()
+    f = check_complete(out / "run.mcap", 48)
+    res = [m for t, m in f["records"] if t == "/result"]
+    assert not any(m["failed"] for m in res)
