@@ -342,6 +342,16 @@ class Monitor:
             self._request_resim(ch)
 
     # ------------------------------------------------------------ re-simulation
+    def prestart(self, experiment: Mapping) -> None:
+        """Start the re-simulation child now if ``experiment`` is a sim experiment.
+
+        Call it before the coordinator opens its Zenoh session: the child is then
+        started (fork + exec) before any Zenoh thread exists (docs/runtime.md hygiene).
+        """
+        kind = (experiment.get("evaluator") or {}).get("kind")
+        if self.resim_enabled and kind == "sim" and self._proc is None:
+            self._start_child()
+
     def _start_child(self) -> None:
         import subprocess
         import sys
