@@ -150,7 +150,7 @@ def main(argv=None) -> int:
         exp = load_experiment(Path(__file__).resolve().parents[1] / "experiments" /
                               "locomotion.toml")
         exp["evolution"]["pop_size"] = 8
-        n = max(8, int(24 * q))
+        n = max(8, int(56 * q))
         base = None
         for slots, pool in ((1, "thread"), (2, "thread"), (2, "process")):
             r = run(exp, budget=n, workers=1, slots=slots, pool=pool, window=16, depth=1)
