@@ -63,6 +63,8 @@ class _Worker:
     alive: bool = True
     ewma_eval: float = 0.0       # seconds per evaluation (worker side)
     ewma_overhead: float = 0.0   # round trip minus time held by the worker
+    expired_streak: int = 0      # attempts expired since the last accepted result
+    quarantined: bool = False
 
     def free(self, now: float) -> int:
         if not self.alive or now < self.penalty_until:
@@ -111,6 +113,7 @@ class Coordinator:
         self.depth, self.batch_max, self.max_depth = depth, batch_max, max(depth, max_depth)
         self._events: list = []                # integration events, logged once per loop
         self.min_workers = int(min_workers)    # wait for that many workers before starting
+        self.quarantine_after, self.quarantine_s = 3, 60.0
         self._started = False
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
         self.snapshot_s = snapshot_s
@@ -421,6 +424,9 @@ class Coordinator:
             del self.open[eid]
             if w is not None:
                 w.n_results += 1
+                w.expired_streak = 0
+                w.penalty_until = 0.0
+                w.quarantined = False
                 self._adapt(w, ev, att, it, now)
             rec = {"eval_id": eid, "attempt": att, "worker": wid, "fitness": float(it["fitness"]),
                    "terms": it["terms"], "failed": it["failed"], "reason": it["reason"],
@@ -451,7 +457,22 @@ class Coordinator:
             for eid, att in expired:
                 del w.outstanding[(eid, att)]
                 self.stats.expired += 1
-                w.penalty_until = now + min(self.deadline_s, 5.0)
+                w.expired_streak += 1
+                others = any(o is not w and o.alive and o.penalty_until <= now
+                             for o in self.workers.values())
+                if w.expired_streak >= self.quarantine_after and others:
+                    # alive but answering nothing (hung evaluator, fake worker...): no new
+                    # work for a long while; a late valid result lifts it
+                    w.penalty_until = now + self.quarantine_s
+                    if not w.quarantined:
+                        w.quarantined = True
+                        log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
+                                    "expired attempts", self.cid, w.wid, self.quarantine_s,
+                                    w.expired_streak)
+                        if self.log:
+                            self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
+                else:
+                    w.penalty_until = max(w.penalty_until, now + min(self.deadline_s, 5.0))
                 if self.log:
                     self.log.write("/worker", {"worker": w.wid, "event": "deadline",
                                                "eval_id": eid, "attempt": att})
@@ -468,6 +489,11 @@ class Coordinator:
             self._t0 = time.monotonic()
         live = [w for w in self.workers.values() if w.free(now) > 0]
         if not live:
+            alive = [w for w in self.workers.values() if w.alive]
+            if self.ready and alive and all(w.quarantined for w in alive):
+                for w in alive:        # nobody else left: better a suspect than nobody
+                    w.penalty_until = 0.0
+                    w.quarantined = False
             return
         free_total = sum(w.free(now) for w in live)
         while len(self.ready) < free_total:

@@ -91,6 +91,11 @@ def test_worker_hung_deadline_reissue(procs, tmp_path):
     dl = [m for t, m in f["records"] if t == "/worker" and m["event"] == "deadline"]
     assert dl and all(m["worker"] == "wa" for m in dl)
     assert f["summary"]["expired"] == len(dl)
+    # after 3 expired attempts the silent worker gets no more work while wb serves
+    recs = f["records"]
+    q = [i for i, (t, m) in enumerate(recs) if t == "/worker" and m["event"] == "quarantined"]
+    assert q and recs[q[0]][1]["worker"] == "wa"
+    assert not any(t == "/dispatch" and m["worker"] == "wa" for t, m in recs[q[0]:])
     os.kill(wa.pid, signal.SIGCONT)
 
 
