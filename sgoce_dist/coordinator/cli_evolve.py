@@ -75,6 +75,9 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--migrate-every", type=int, default=0,
                    help="offspring events between two emigrations to --migrate-to")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--rerun", default=None, metavar="SPEC",
+                   help="live Rerun view: save:PATH.rrd | grpc[:URL] | serve[:ADDR] (serve "
+                        "binds 127.0.0.1 unless ADDR says otherwise); see docs/monitoring.md")
     p.add_argument("--log-level", default="WARNING")
 
 
@@ -162,14 +165,23 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     evolver, result_cls = make_evolver(experiment, seed=seed, budget=budget, mode=mode,
                                        window=window)
     log_path = out / log_name
-    runlog = RunLog(log_path, flush_s=args.flush_s)
+    runlog: Any = RunLog(log_path, flush_s=args.flush_s)
+    progress = None if args.quiet else progress_printer()
+    if getattr(args, "rerun", None) and args.rerun != "off":
+        # the monitor sees every log record (docs/monitoring.md); never imports the sim
+        from .monitor import Monitor
+
+        monitor = Monitor(args.rerun)
+        monitor.prestart(experiment)  # its re-simulation child, before Zenoh opens
+        runlog = monitor.wrap(runlog)
+        progress = monitor.chain_progress(progress)
     coord = Coordinator(
         experiment, evolver, run=run, cid=args.cid, seed=seed, budget=budget, mode=mode,
         window=window, runlog=runlog, listen=listen, connect=args.connect,
         lease_ms=args.lease_ms, deadline_s=args.deadline, max_attempts=args.max_attempts,
         depth=args.depth, batch_max=args.batch, min_workers=args.min_workers,
         zenoh_config_file=args.zenoh_config,
-        snapshot_s=args.snapshot_s, progress=None if args.quiet else progress_printer(),
+        snapshot_s=args.snapshot_s, progress=progress,
         result_cls=result_cls, header_extra=header_extra, island_base=args.island_base,
         migrate_to=args.migrate_to, migrate_every=args.migrate_every)
     # spawn the workers before the coordinator opens its Zenoh session (never fork after

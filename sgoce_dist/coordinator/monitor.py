@@ -76,6 +76,8 @@ class Monitor:
                  interval_s: float = 1.0, close_timeout: float = 60.0,
                  recording_id: str | None = None, app_id: str = "sgoce") -> None:
         self._sink_spec, self._app_id, self._rid = sink, app_id, recording_id
+        if not isinstance(sink, V.Sink):
+            V.parse_sink(str(sink))  # a bad spec fails here, before the run starts
         self.sink: V.Sink | None = sink if isinstance(sink, V.Sink) else None
         self.resim_enabled = resim
         self.interval_ns = int(interval_s * 1e9)
@@ -269,6 +271,15 @@ class Monitor:
         except Exception as exc:
             self.failed = True
             log.warning("monitor disabled after an error: %r", exc)
+
+    def chain_progress(self, show: Any = None) -> Any:
+        """A progress callback for the coordinator: ``show(d)`` (if any), then this."""
+        def both(d: Mapping) -> None:
+            if show is not None:
+                show(d)
+            self.on_progress(d)
+
+        return both
 
     # ---------------------------------------------------------------------- views
     def tick(self, force: bool = False) -> None:

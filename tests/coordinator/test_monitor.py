@@ -212,3 +212,35 @@ def test_serve_binds_loopback(tmp_path):
     finally:
         sink.close()
     assert sink.server.poll() is not None
+
+
+def test_evolve_with_rerun_and_mujoco_blocked_in_the_coordinator(tmp_path):
+    """The real coordinator (``sgoce evolve --rerun save:``) with ``import mujoco`` failing
+    in its process; its local sim workers and the re-simulation child have MuJoCo."""
+    pytest.importorskip("mujoco")
+    exp = tmp_path / "tiny.toml"
+    exp.write_text(textwrap.dedent("""
+        [experiment]
+        name = "tiny-live"
+        [setup]
+        builder = "locomotion"
+        [evolution]
+        pop_size = 5
+        radius = 2
+        budget = 6
+        window = 3
+        [evaluator]
+        kind = "sim"
+        duration_cycles = 60
+        """))
+    out, rrd = tmp_path / "out", tmp_path / "live.rrd"
+    script = f"""
+        import json
+        from sgoce_dist.cli import main
+        rc = main(["evolve", "{exp}", "--workers", "1", "--out", "{out}", "--quiet",
+                   "--rerun", "save:{rrd}"])
+        print(json.dumps({{"rc": rc}}))
+        """
+    assert _run_blocked(tmp_path, script) == {"rc": 0}
+    verify(rrd)
+    assert sum(1 for t, _m, _ in read_log(out / "run.mcap") if t == "/result") == 11
