@@ -84,9 +84,16 @@ class LogSummary:
     def total(self) -> int:
         """Evaluations the run asked for in all (initial population + budget)."""
         h = self.header or {}
-        evo = (h.get("experiment") or {}).get("evolution", {})
-        return int(h.get("budget", 0)) + int(evo.get("pop_size", 0)) * int(
-            evo.get("n_islands", 1))
+        evo = dict((h.get("experiment") or {}).get("evolution", {}))
+        try:  # the EA's defaults where the experiment leaves them out
+            from ..core.evolve import EAConfig
+
+            cfg = EAConfig.from_dict({k: v for k, v in evo.items()
+                                      if k in EAConfig.__dataclass_fields__})
+            pop, isl = cfg.pop_size, cfg.n_islands
+        except Exception:
+            pop, isl = int(evo.get("pop_size", 0)), int(evo.get("n_islands", 1))
+        return int(h.get("budget", 0)) + pop * isl
 
     def rate(self) -> float:
         dt = (self.last_result_ns - self.first_result_ns) / 1e9
