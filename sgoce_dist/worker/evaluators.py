@@ -82,14 +82,16 @@ def _runner(module: str, experiment: dict) -> Evaluator:
     mod = importlib.import_module(module)  # lazily: the sim needs MuJoCo
 
     def evaluate(genome: Any, seed: int) -> dict:
-        r = mod.evaluate_genome(experiment, _genome_obj(genome), seed)
-        if isinstance(r, dict):
-            return r
-        return {"fitness": float(r.fitness), "terms": dict(r.terms),
-                "failed": bool(getattr(r, "failed", False)),
-                "reason": str(getattr(r, "reason", ""))}
+        return _as_dict(mod.evaluate_genome(experiment, _genome_obj(genome), seed))
 
     return evaluate
+
+
+def _as_dict(r: Any) -> dict:
+    if isinstance(r, dict):
+        return r
+    return {"fitness": float(r.fitness), "terms": dict(r.terms),
+            "failed": bool(getattr(r, "failed", False)), "reason": str(getattr(r, "reason", ""))}
 
 
 def make_evaluator(experiment: dict) -> Evaluator:
@@ -119,41 +121,72 @@ def make_evaluator(experiment: dict) -> Evaluator:
     return safe(raw)
 
 
+def _normalise(r: Any) -> dict:
+    """One evaluator result as a checked dict (non-finite numbers -> failed)."""
+    fitness = float(r["fitness"])
+    terms = {str(k): float(v) for k, v in dict(r.get("terms", {})).items()}
+    finite = {k: v for k, v in terms.items() if math.isfinite(v)}
+    if bool(r.get("failed", False)):
+        return {"fitness": -math.inf, "terms": finite, "failed": True,
+                "reason": str(r.get("reason", ""))[:1000] or "failed"}
+    if not math.isfinite(fitness) or len(finite) != len(terms):
+        return {"fitness": -math.inf, "terms": finite, "failed": True,
+                "reason": "non-finite fitness"}
+    return {"fitness": fitness, "terms": terms, "failed": False, "reason": ""}
+
+
+def _crashed(e: Exception) -> dict:
+    return {"fitness": -math.inf, "terms": {}, "failed": True,
+            "reason": f"{type(e).__name__}: {e}"[:1000]}
+
+
 def safe(raw: Evaluator) -> Evaluator:
     """Wrap an evaluator: exceptions and non-finite numbers become failed results."""
 
     def evaluate(genome: Any, seed: int) -> dict:
         try:
-            r = raw(genome, seed)
-            fitness = float(r["fitness"])
-            terms = {str(k): float(v) for k, v in dict(r.get("terms", {})).items()}
-            failed = bool(r.get("failed", False))
-            reason = str(r.get("reason", ""))[:1000]
+            return _normalise(raw(genome, seed))
         except Exception as e:  # the evaluation fails, the worker does not
-            return {"fitness": -math.inf, "terms": {}, "failed": True,
-                    "reason": f"{type(e).__name__}: {e}"[:1000]}
-        if failed:
-            return {"fitness": -math.inf, "terms": {k: v for k, v in terms.items()
-                                                    if math.isfinite(v)},
-                    "failed": True, "reason": reason or "failed"}
-        if not math.isfinite(fitness) or not all(math.isfinite(v) for v in terms.values()):
-            return {"fitness": -math.inf, "terms": {k: v for k, v in terms.items()
-                                                    if math.isfinite(v)},
-                    "failed": True, "reason": "non-finite fitness"}
-        return {"fitness": fitness, "terms": terms, "failed": False, "reason": ""}
+            return _crashed(e)
 
     return evaluate
 
 
+BatchEvaluator = Callable[[list, list], list]
+
+
+def make_batch_evaluator(experiment: dict) -> BatchEvaluator:
+    """``f(genomes, seeds) -> [result dict]``: several evaluations in one call.
+
+    The ``sim`` kind evaluates a batch together (one batched CTRNN, one MjData each:
+    about twice the throughput of one at a time, with identical results); other kinds
+    loop. If a batch raises, its genomes are evaluated one by one, so one bad genome
+    fails alone.
+    """
+    one = make_evaluator(experiment)
+    if (experiment.get("evaluator") or {}).get("kind", "sim") != "sim":
+        return lambda genomes, seeds: [one(g, s) for g, s in zip(genomes, seeds, strict=True)]
+    mod = importlib.import_module("sgoce_dist.sim.runner")
+
+    def many(genomes: list, seeds: list) -> list:
+        try:
+            rs = mod.evaluate_genomes(experiment, [_genome_obj(g) for g in genomes], seeds)
+            return [_normalise(_as_dict(r)) for r in rs]
+        except Exception:
+            return [one(g, s) for g, s in zip(genomes, seeds, strict=True)]
+
+    return many
+
+
 # ---------------------------------------------------------------- process-pool entry point
-_POOL_CACHE: dict[str, Evaluator] = {}
+_POOL_CACHE: dict[str, BatchEvaluator] = {}
 
 
-def pool_evaluate(config_hash: str, experiment: dict, genome: Any, seed: int) -> tuple:
-    """Run in a spawned pool process: evaluate and time one genome."""
+def pool_evaluate(config_hash: str, experiment: dict, genomes: list, seeds: list) -> tuple:
+    """Run in a spawned pool process: evaluate and time a batch of genomes."""
     ev = _POOL_CACHE.get(config_hash)
     if ev is None:
-        ev = _POOL_CACHE[config_hash] = make_evaluator(experiment)
+        ev = _POOL_CACHE[config_hash] = make_batch_evaluator(experiment)
     t0 = time.time()
-    r = ev(genome, seed)
-    return r, t0, time.time()
+    rs = ev(genomes, seeds)
+    return rs, t0, time.time()

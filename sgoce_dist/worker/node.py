@@ -26,7 +26,7 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPool
 from typing import Any
 
 from .. import protocol as P
-from .evaluators import CPU_KINDS, make_evaluator, pool_evaluate
+from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
 
 log = logging.getLogger("sgoce.worker")
 
@@ -134,40 +134,47 @@ class Worker:
         ev = self.evaluators.get(h)
         if ev is None:
             try:
-                ev = self.evaluators[h] = make_evaluator(exp)
+                ev = self.evaluators[h] = make_batch_evaluator(exp)
             except Exception as e:
                 self._nack(coord, msg["items"], f"cannot build evaluator: {e}"[:500])
                 return
         ex = self._executor_for(h, exp)
-        for it in msg["items"]:
-            eid, att, seed, genome = it["eval_id"], it["attempt"], it["seed"], it["genome"]
-            if ex is None:
+        items = msg["items"]
+        if ex is None:
+            for it in items:
                 t0 = time.time()
-                r = ev(genome, seed)
-                self._emit(coord, eid, att, r, t_recv, t0, time.time())
-            elif isinstance(ex, ProcessPoolExecutor):
-                fut = ex.submit(pool_evaluate, h, exp, genome, seed)
-                fut.add_done_callback(self._pool_done(coord, eid, att, t_recv))
+                r = ev([it["genome"]], [it["seed"]])[0]
+                self._emit(coord, it["eval_id"], it["attempt"], r, t_recv, t0, time.time())
+            return
+        # One batch per slot: the sim evaluates a batch together (about twice the
+        # throughput of one at a time, identical results); every item of a batch reports
+        # the batch's start and end times.
+        n = min(self.slots, len(items))
+        for k in range(n):
+            chunk = items[k * len(items) // n:(k + 1) * len(items) // n]
+            genomes, seeds = [it["genome"] for it in chunk], [it["seed"] for it in chunk]
+            if isinstance(ex, ProcessPoolExecutor):
+                fut = ex.submit(pool_evaluate, h, exp, genomes, seeds)
             else:
-                fut = ex.submit(self._timed, ev, genome, seed)
-                fut.add_done_callback(self._pool_done(coord, eid, att, t_recv))
+                fut = ex.submit(self._timed, ev, genomes, seeds)
+            fut.add_done_callback(self._pool_done(coord, chunk, t_recv))
 
     @staticmethod
-    def _timed(ev: Any, genome: Any, seed: int) -> tuple:
+    def _timed(ev: Any, genomes: list, seeds: list) -> tuple:
         t0 = time.time()
-        r = ev(genome, seed)
-        return r, t0, time.time()
+        rs = ev(genomes, seeds)
+        return rs, t0, time.time()
 
-    def _pool_done(self, coord: str, eid: int, att: int, t_recv: float):
+    def _pool_done(self, coord: str, chunk: list[dict], t_recv: float):
         def cb(fut: Future) -> None:
             try:
-                r, t0, t1 = fut.result()
+                rs, t0, t1 = fut.result()
             except Exception as e:  # a crashed pool process: report, coordinator decides
-                self.outbox.put((coord, "nack", {"eval_id": eid, "attempt": att,
-                                                 "reason": f"pool error: {e}"[:500]}))
+                self._nack(coord, chunk, f"pool error: {e}"[:500])
                 self._wake()
                 return
-            self._emit(coord, eid, att, r, t_recv, t0, t1)
+            for it, r in zip(chunk, rs, strict=True):
+                self._emit(coord, it["eval_id"], it["attempt"], r, t_recv, t0, t1)
             self._wake()
         return cb
 
