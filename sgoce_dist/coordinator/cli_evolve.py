@@ -57,7 +57,9 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--deadline", type=float, default=60.0,
                    help="seconds before an attempt is re-issued")
     p.add_argument("--max-attempts", type=int, default=3)
-    p.add_argument("--depth", type=int, default=2, help="evaluations in flight per slot")
+    p.add_argument("--depth", type=int, default=8,
+                   help="evaluations in flight per slot (a worker evaluates a request's "
+                        "items as one batch: deeper = bigger simulator batches)")
     p.add_argument("--min-workers", type=int, default=0,
                    help="wait for that many workers before dispatching the first evaluation")
     p.add_argument("--batch", type=int, default=64, help="max evaluations per request message")
@@ -75,6 +77,8 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--migrate-every", type=int, default=0,
                    help="offspring events between two emigrations to --migrate-to")
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the champion's figures (sgoce export after the run)")
     p.add_argument("--rerun", default=None, metavar="SPEC",
                    help="live Rerun view: save:PATH.rrd | grpc[:URL] | serve[:ADDR] (serve "
                         "binds 127.0.0.1 unless ADDR says otherwise); see docs/monitoring.md")
@@ -97,19 +101,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def progress_printer(stream: Any = sys.stderr):
-    tty = hasattr(stream, "isatty") and stream.isatty()
+    """The coordinator's progress line (:class:`sgoce_dist.progress.ProgressLine`)."""
+    from ..progress import ProgressLine
+
+    bar: list[ProgressLine] = []
 
     def show(d: dict) -> None:
-        pct = 100.0 * d["integrated"] / d["budget"] if d["budget"] else 0.0
-        eta = "?" if math.isinf(d["eta_s"]) else f"{d['eta_s']:.0f}s"
-        best = "-" if math.isinf(d["best"]) else f"{d['best']:.4g}"
-        lead = "\r" if tty else ""
-        stream.write(f"{lead}[sgoce] {d['integrated']}/{d['budget']} events ({pct:.1f}%) "
-                     f"{d['rate']:.1f} evals/s best {best} ETA {eta} | workers {d['workers']} "
-                     f"in flight {d['in_flight']} failed {d['failures']} "
-                     f"rejected {d['rejected']} reissued {d['reissued']}   "
-                     + ("" if tty else "\n"))
-        stream.flush()
+        if not bar:
+            bar.append(ProgressLine(d["budget"], "sgoce", stream))
+        final = d["integrated"] >= d["budget"]
+        bar[0].update(d["integrated"], d["best"],
+                      f"workers {d['workers']} in flight {d['in_flight']} failed "
+                      f"{d['failures']} rejected {d['rejected']} reissued {d['reissued']}",
+                      final=final)
     return show
 
 
@@ -210,14 +214,45 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                  "text": genome.to_text() if hasattr(genome, "to_text") else None,
                  "run": run, "seed": seed, "budget": budget}
         (out / "champion.json").write_text(json.dumps(champ, indent=1, default=str))
+        (out / "champion.genome").write_text(genome.to_text() + "\n")
+        write_champion_network(experiment, genome, out / "champion.network.json")
     except Exception as e:
         log.warning("no champion written: %s", e)
+    is_sim = (experiment.get("evaluator") or {}).get("kind") == "sim"
+    if is_sim and summary.get("done") and not getattr(args, "no_figures", False):
+        champion_figures(log_path, out / "champion")
     summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in summary.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     print(f"done: {summary.get('integrated')} evaluations, best {summary.get('best')}, "
           f"log {log_path}", file=sys.stderr)
     return 0 if summary.get("done") else 1
+
+
+def write_champion_network(experiment: dict, genome: Any, path: Path) -> None:
+    """Develop the champion (core only, no simulator) and write its network spec."""
+    from ..core.runner import experiment_spec
+
+    dev = experiment_spec(experiment).develop(genome)
+    path.write_text(json.dumps({"network": dev.network.to_wire(),
+                                "sizes": vars(dev.sizes), "outcome": dev.outcome}))
+
+
+def champion_figures(log_path: Path, out: Path) -> None:
+    """Gait raster and other figures of the champion, by ``sgoce export`` in a child process
+    (it re-simulates, so it needs MuJoCo; the coordinator itself never imports it)."""
+    cmd = [sys.executable, "-m", "sgoce_dist.cli", "export", str(log_path), "--eval",
+           "champion", "--out", str(out)]
+    try:
+        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        print(f"champion figures not made: {e}", file=sys.stderr)
+        return
+    if r.returncode == 0:
+        print(f"champion figures (gait raster, distance, trajectory) in {out}/", file=sys.stderr)
+    else:
+        print(f"champion figures not made (sgoce export exited {r.returncode}): "
+              f"{r.stderr.strip()[-300:]}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

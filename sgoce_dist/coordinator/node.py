@@ -666,6 +666,8 @@ class Coordinator:
                    "nacks": self.stats.nacks, "requests": self.stats.requests,
                    "messages_out": self.stats.messages_out,
                    "done": bool(self.evolver.done), "interrupted": interrupted}
+        with contextlib.suppress(Exception):
+            summary["digest"] = self.evolver.state_digest()
         self.snapshot()
         if self.log:
             champ_f = None
