@@ -27,8 +27,9 @@ from pathlib import Path
 
 from .cli_replay import (
     ReplayError,
+    add_eval_args,
     check,
-    load_eval,
+    load_eval_arg,
     logged_fitness,
     network_of,
     resimulate,
@@ -46,9 +47,7 @@ def _json_num(v: float | None) -> float | str | None:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sgoce export", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("log", help="MCAP run log (run.mcap)")
-    p.add_argument("--eval", dest="eval_id", required=True,
-                   help="eval id, or 'champion' (best logged result)")
+    add_eval_args(p)
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument("--no-figures", action="store_true", help="genome and network only")
     return p
@@ -56,14 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.eval_id != "champion" and not args.eval_id.lstrip("-").isdigit():
-        print("sgoce export: --eval takes an eval id or 'champion'", file=sys.stderr)
+    loaded = load_eval_arg(args, "sgoce export")
+    if loaded is None:
         return 2
-    try:
-        s, rec = load_eval(args.log, args.eval_id)
-    except ReplayError as exc:
-        print(f"sgoce export: {exc}", file=sys.stderr)
-        return 2
+    s, rec = loaded
     from ..core.tree import Genome
 
     exp = s.header["experiment"]

@@ -154,12 +154,29 @@ def show_rerun(spec: str, s: LogSummary, rec: EvalRecord, res: dict, identical: 
               file=sys.stderr)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce replay", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_eval_args(p: argparse.ArgumentParser) -> None:
+    """The ``LOG --eval ID|champion`` arguments shared by replay and export."""
     p.add_argument("log", help="MCAP run log (run.mcap)")
     p.add_argument("--eval", dest="eval_id", required=True,
                    help="eval id, or 'champion' (best logged result)")
+
+
+def load_eval_arg(args: argparse.Namespace, prog: str) -> tuple[LogSummary, EvalRecord] | None:
+    """Load the evaluation ``args`` names; print the problem and return None if it can't."""
+    if args.eval_id != "champion" and not args.eval_id.lstrip("-").isdigit():
+        print(f"{prog}: --eval takes an eval id or 'champion'", file=sys.stderr)
+        return None
+    try:
+        return load_eval(args.log, args.eval_id)
+    except ReplayError as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+        return None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sgoce replay", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_eval_args(p)
     p.add_argument("--rerun", default=None, metavar="SPEC",
                    help="save:PATH.rrd | grpc[:URL] | serve[:ADDR] (serve binds 127.0.0.1 "
                         "by default)")
@@ -169,11 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if args.eval_id != "champion" and not args.eval_id.lstrip("-").isdigit():
-        print("sgoce replay: --eval takes an eval id or 'champion'", file=sys.stderr)
+    loaded = load_eval_arg(args, "sgoce replay")
+    if loaded is None:
         return 2
+    s, rec = loaded
     try:
-        s, rec = load_eval(args.log, args.eval_id)
         res = resimulate(s.header, rec, poses=bool(args.rerun))
         identical, msg = check(rec, res)
         print(msg, file=sys.stdout if identical else sys.stderr)
