@@ -20,10 +20,14 @@ and ``g_ij = sqrt(a_i a_j)``:
 - ``anti_phase``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 9 UP pairs across tripods;
 - ``ps_rs``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 6 (PS, RS) pairs of a leg.
 
-``total`` = mean of the five terms, in ``[0, 1]``: a silent network scores 0, a
-noise-jittered or incoherent one a little (variance, correct-sign correlations), a
-perfect tripod CPG 1. Diagnostics (not in the total): ``corr_within``, ``corr_between``,
-``corr_ps_rs`` (raw mean correlations of those pair sets), ``min_std``, ``min_cycles``.
+``total`` = mean of the five terms times ``rhythm_floor + (1 - rhythm_floor) * rhythm``,
+in ``[0, 1]``: a silent network scores 0, a noise-jittered or incoherent one a little
+(variance, correct-sign correlations), a perfect tripod CPG 1. The rhythm gate exists
+because a slow monotone drift after the transient earns variance and correlations
+without a single cycle: without it, 5 of 5 demo seeds (5000 events) converged on such
+drifts (rhythm 0.17, total 0.42-0.63). Diagnostics (not in the total): ``corr_within``,
+``corr_between``, ``corr_ps_rs`` (raw mean correlations of those pair sets), ``min_std``,
+``min_cycles``.
 ``success`` is 1.0 iff every motor has ``std >= success_std`` (0.07, ~0.2 peak-to-peak
 for a sine) and ``cycles >= cycles_ref``, and ``corr_within >= 0.8``,
 ``corr_between <= -0.8`` and ``corr_ps_rs <= -0.8`` (``success_corr``); else 0.0.
@@ -52,6 +56,7 @@ class OscillationConfig:
     success_std: float = 0.07   # per-motor std required for success (~ 0.2 peak-to-peak sine)
     hyst: float = 0.05          # hysteresis half-width of the cycle counter
     cycles_ref: float = 3.0     # cycles in the window giving full rhythm credit
+    rhythm_floor: float = 0.25  # share of the total a network without rhythm can earn
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
 
@@ -138,7 +143,8 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
         "anti_phase": t_anti,
         "ps_rs": t_psrs,
     }
-    total = float(np.mean(list(terms.values())))
+    gate = config.rhythm_floor + (1.0 - config.rhythm_floor) * terms["rhythm"]
+    total = float(np.mean(list(terms.values())) * gate)
     sc = config.success_corr
     success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
                and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
@@ -163,8 +169,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float
         config: score constants.
 
     Returns:
-        Terms ``oscillation, rhythm, in_phase, anti_phase, ps_rs``, ``total`` (their mean,
-        in [0, 1]), ``success`` (1.0 / 0.0) and raw diagnostics.
+        Terms ``oscillation, rhythm, in_phase, anti_phase, ps_rs``, ``total`` (their mean
+        gated by rhythm, in [0, 1]), ``success`` (1.0 / 0.0) and raw diagnostics.
     """
     if not 0 <= transient < steps - 1:
         raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")

@@ -53,7 +53,8 @@ def test_half_centre_cpg_scores_high():
     assert f["total"] > 0.99 and f["success"] == 1.0
     assert f["corr_within"] > 0.99 and f["corr_between"] < -0.99 and f["corr_ps_rs"] < -0.99
     assert f["min_cycles"] >= 3 and f["min_std"] > 0.3
-    assert f["total"] == pytest.approx(np.mean([f[t] for t in TERMS]))
+    gate = 0.25 + 0.75 * f["rhythm"]
+    assert f["total"] == pytest.approx(np.mean([f[t] for t in TERMS]) * gate)
     noisy = tripod_oscillation_fitness(half_centre_cpg(), noise=0.3, seed=3)
     assert noisy["total"] > 0.95 and noisy["success"] == 1.0
 
