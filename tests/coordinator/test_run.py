@@ -147,8 +147,10 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
 def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
     out = tmp_path / "out"
+    # --depth 2: shallow pipelines keep the run long enough for the signal to land mid-run
     p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
-                     "--run", "sigint", "--quiet", "--flush-s", "0.1"], tmp_path / "c.log")
+                     "--run", "sigint", "--quiet", "--flush-s", "0.1", "--depth", "2"],
+                    tmp_path / "c.log")
     mcap = out / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 20, 20, "first results")
     workers = subprocess.run(["pgrep", "-f", "run sigint --slots"], capture_output=True,
