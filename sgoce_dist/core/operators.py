@@ -99,8 +99,8 @@ class GenomeSpec:
     @classmethod
     def single(cls, grammar: Grammar) -> GenomeSpec:
         """A one-subprogram genome (subprogram 0) evolving under ``grammar``."""
-        placeholder = grammar.generate(np.random.default_rng(0))
-        return cls(Genome((placeholder,)), ((0, grammar),))
+        any_tree = grammar.generate(np.random.default_rng(0))  # random_genome replaces it
+        return cls(Genome((any_tree,)), ((0, grammar),))
 
     # -------------------------------------------------------------------------
     def random_genome(self, rng: np.random.Generator) -> Genome:

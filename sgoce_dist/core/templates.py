@@ -103,9 +103,10 @@ class GenomeTemplate:
     def genome_spec(self, frozen: Mapping[int, Tree] | None = None) -> GenomeSpec:
         """The EA's view of this template: fixed and frozen slots filled, evolved slots with
         their grammars (``frozen`` fills frozen slots that the template left empty)."""
-        placeholder = self.genome({i: g.generate(np.random.default_rng(0))
-                                   for i, g in self.evolved}, frozen)
-        return GenomeSpec(placeholder, self.evolved)
+        # the evolved slots hold any tree of their grammar: random_genome replaces them
+        template = self.genome({i: g.generate(np.random.default_rng(0))
+                                for i, g in self.evolved}, frozen)
+        return GenomeSpec(template, self.evolved)
 
     def random_genome(self, rng: np.random.Generator,
                       frozen: Mapping[int, Tree] | None = None) -> Genome:
