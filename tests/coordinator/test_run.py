@@ -88,7 +88,7 @@ def test_rerun_mcap_info_reads_our_logs(tmp_path):
 def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     """Malformed, oversized, wrong-version, wrong-type, NaN, unknown-id and unassigned
     results to the coordinator, and garbage to a worker, during a run."""
-    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     coord = procs.start(["evolve", str(exp), "--budget", "600", "--workers", "0", "--listen",
@@ -126,7 +126,7 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
         for g in (b"\xc1", P.pack({"v": [1, 0], "t": "eval_req"}), b"\x00" * 100):
             s.put(P.key_worker_eval("inj", "wa"), g)
         s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants")
-        time.sleep(0.3)
+        time.sleep(1.0)  # let the session deliver everything before it closes (slow CI)
         assert coord.poll() is None, "the run ended before the injection: make it longer"
     assert coord.wait(timeout=40) == 0
     f = check_complete(mcap, 608)
@@ -145,7 +145,7 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
 
 
 def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
-    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.05)
     out = tmp_path / "out"
     # --depth 2: shallow pipelines keep the run long enough for the signal to land mid-run
     p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
