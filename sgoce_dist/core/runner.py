@@ -14,7 +14,7 @@ from typing import Any
 import msgpack
 
 from .evolve import EvalResult
-from .experiment import ExperimentSpec, build_experiment
+from .experiment import ExperimentSpec, build_experiment, canonical
 from .oscillation import tripod_oscillation_fitness
 from .tree import Genome
 
@@ -28,8 +28,6 @@ def _built(packed: bytes) -> ExperimentSpec:
 
 def experiment_spec(experiment: Mapping[str, Any]) -> ExperimentSpec:
     """The built (and cached) :class:`ExperimentSpec` of an experiment dict."""
-    from .experiment import canonical
-
     return _built(msgpack.packb(canonical(experiment), use_bin_type=True))
 
 
