@@ -157,6 +157,10 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
            window: int, out: Path, run: str, replay: Any = None,
            header_extra: dict | None = None, log_name: str = "run.mcap") -> int:
     """Start local workers + coordinator; shared by ``evolve`` and ``resume``."""
+    # A process started in the background by a non-interactive shell inherits SIGINT
+    # ignored, and Python then never raises KeyboardInterrupt: restore it, so Ctrl-C (or
+    # kill -INT) always stops the run cleanly with a resumable log.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from .evolver import make_evolver
     from .log import RunLog
     from .node import Coordinator
