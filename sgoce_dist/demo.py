@@ -34,11 +34,14 @@ def main(argv: list[str] | None = None) -> int:
     d = load_experiment(args.experiment, {"evolution": evo} if evo else None)
     spec = experiment_spec(d)
     bar = ProgressLine(spec.budget, "demo")
-    state = {"best": float("-inf")}
+    state: dict = {"evaluations": 0, "first_success": None}
 
     def evaluate(task: EvalTask):
         r = evaluate_genome(d, task.genome, task.seed)
-        state["best"] = max(state["best"], r.fitness)
+        state["evaluations"] += 1
+        if state["first_success"] is None and r.terms.get("success", 0.0) >= 1.0:
+            # offspring event number (0: a member of the initial population)
+            state["first_success"] = max(0, state["evaluations"] - spec.ea.pop_size)
         return r
 
     def progress(rec: dict) -> None:
@@ -55,10 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     (out / "champion.network.json").write_text(json.dumps(dev.network.to_wire()))
     summary = {"experiment": spec.name, "seed": spec.seed, "budget": spec.budget,
                "evaluations": res.evaluations, "fitness": res.fitness,
-               "terms": dict(champ.terms), "sizes": vars(dev.sizes), "digest": res.digest}
+               "terms": dict(champ.terms), "sizes": vars(dev.sizes), "digest": res.digest,
+               "first_success_event": state["first_success"]}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     ok = "yes" if champ.terms.get("success", 0.0) >= 1.0 else "no"
-    print(f"champion fitness {res.fitness:.4f} (success: {ok}) after {res.evaluations} "
-          f"evaluations; {dev.sizes.interneurons_after} interneurons, "
+    first = state["first_success"]
+    when = "no network succeeded" if first is None else f"first success at event {first}"
+    print(f"champion fitness {res.fitness:.4f} (success: {ok}; {when}) after "
+          f"{res.evaluations} evaluations; {dev.sizes.interneurons_after} interneurons, "
           f"{dev.sizes.connections_after} connections after pruning; written to {out}/")
     return 0

@@ -2,7 +2,7 @@
 
 The network (18 motoneurons ``PS.<leg>``, ``RS.<leg>``, ``UP.<leg>`` for the legs
 ``L1 L2 L3 R1 R2 R3``) is run open loop, every sensory cell held at ``input_value``, for
-``steps`` control steps of ``dt`` (defaults: 600 steps of 0.05 = 30 time units of tau);
+``steps`` control steps of ``dt`` (defaults: 1000 steps of 0.05 = 50 time units of tau);
 the first ``transient`` steps (200) are discarded. The remaining window is smoothed by a
 moving average of ``smooth`` time units (0.5), so that per-step bias noise does not pass
 for oscillation. Per motor ``i`` of the smoothed window: ``std_i``, ``cycles_i`` (half the
@@ -10,24 +10,34 @@ number of swings between the bands above ``mean_i + hyst`` and below ``mean_i - 
 and the amplitude gate ``a_i = min(1, std_i / std_ref)``. Constants live in
 :class:`OscillationConfig` (``std_ref`` 0.1, ``hyst`` 0.05, ``cycles_ref`` 3).
 
-Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a constant signal)
-and ``g_ij = sqrt(a_i a_j)``:
+Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a constant signal),
+``rho_i = min(1, cycles_i / cycles_ref)`` and the pair gate ``g_ij = sqrt(a_i a_j)``:
 
+- ``hopf``: how close the network is to oscillating at all. 1 when the mean of
+  ``a_i rho_i`` reaches ``hopf_rhythm`` (0.5: it already oscillates; the amplitude factor
+  keeps strong bias noise from passing for it); else ``clip(1 + mu / hopf_span, 0, 1)``
+  where ``mu`` is the real part of the leading oscillatory mode of the network
+  linearised at its final state (:func:`.linearize.leading_oscillatory_mode`; 0 when it
+  has no complex eigenvalue). A stepping stone: random GRAM1 networks essentially never
+  oscillate, and before this term the score was flat until one did;
 - ``oscillation``: mean of ``a_i`` over the 18 motors (partial credit for any variance);
-- ``rhythm``: mean of ``min(1, cycles_i / cycles_ref)``;
-- ``in_phase``: mean of ``g_ij clip(r_ij, 0, 1)`` over the 6 UP pairs inside a tripod
+- ``rhythm``: mean of ``rho_i``;
+- ``in_phase``: mean of ``g_ij (1 + r_ij) / 2`` over the 6 UP pairs inside a tripod
   (A = L1 R2 L3, B = R1 L2 R3);
-- ``anti_phase``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 9 UP pairs across tripods;
-- ``ps_rs``: mean of ``g_ij clip(-r_ij, 0, 1)`` over the 6 (PS, RS) pairs of a leg.
+- ``anti_phase``: mean of ``g_ij (1 - r_ij) / 2`` over the 9 UP pairs across tripods;
+- ``tripod`` = ``in_phase * anti_phase``: 1 for two anti-phase tripods, 1/4 for legs of
+  unrelated phases, 0 for all legs in phase (a deep trap otherwise: identical leg
+  networks started from the same state stay in phase unless their coupling pushes them
+  apart);
+- ``ps_rs``: mean of ``g_ij (1 - r_ij) / 2`` over the 6 (PS, RS) pairs of a leg.
 
-``total`` = mean of the five terms times ``rhythm_floor + (1 - rhythm_floor) * rhythm``,
-in ``[0, 1]``: a silent network scores 0, a noise-jittered or incoherent one a little
-(variance, correct-sign correlations), a perfect tripod CPG 1. The rhythm gate exists
-because a slow monotone drift after the transient earns variance and correlations
-without a single cycle: without it, 5 of 5 demo seeds (5000 events) converged on such
-drifts (rhythm 0.17, total 0.42-0.63). Diagnostics (not in the total): ``corr_within``,
-``corr_between``, ``corr_ps_rs`` (raw mean correlations of those pair sets), ``min_std``,
-``min_cycles``.
+``total = (hopf + oscillation + rhythm + 2 tripod + ps_rs) / 6`` in ``[0, 1]``: a silent
+network scores 0, a perfect tripod CPG 1. History (``docs/results.md``): the first score
+(mean of five terms, in/anti-phase credited separately by ``clip(+-r, 0, 1)``) was won
+by slow monotone drifts; gating it by rhythm left 5/5 seeds without any oscillation;
+this version evolves tripods. Diagnostics (not in the total): ``mu`` (floored at -100),
+``corr_within``, ``corr_between``, ``corr_ps_rs`` (raw mean correlations of those pair
+sets), ``min_std``, ``min_cycles``.
 ``success`` is 1.0 iff every motor has ``std >= success_std`` (0.07, ~0.2 peak-to-peak
 for a sine) and ``cycles >= cycles_ref``, and ``corr_within >= 0.8``,
 ``corr_between <= -0.8`` and ``corr_ps_rs <= -0.8`` (``success_corr``); else 0.0.
@@ -40,12 +50,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from sgoce_dist.core.ctrnn import CTRNN
+from sgoce_dist.core.linearize import leading_oscillatory_mode
 from sgoce_dist.core.network import NetworkSpec
 
 LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
 TRIPOD_A = ("L1", "R2", "L3")
 TRIPOD_B = ("R1", "L2", "R3")
 MOTOR_NAMES = tuple(f"{m}.{leg}" for leg in LEGS for m in ("PS", "RS", "UP"))
+MU_FLOOR = -100.0  # reported mu when lower or absent (terms must be finite on the wire)
 
 
 @dataclass(frozen=True)
@@ -56,7 +68,10 @@ class OscillationConfig:
     success_std: float = 0.07   # per-motor std required for success (~ 0.2 peak-to-peak sine)
     hyst: float = 0.05          # hysteresis half-width of the cycle counter
     cycles_ref: float = 3.0     # cycles in the window giving full rhythm credit
-    rhythm_floor: float = 0.25  # share of the total a network without rhythm can earn
+    hopf_rhythm: float = 0.5    # mean a_i rho_i from which hopf is 1 (already oscillating)
+    hopf_span: float = 1.0      # mu (1/time unit) below 0 at which the hopf term reaches 0
+    hopf_min_freq: float = 0.05  # smallest angular frequency counted as an oscillatory mode
+    gate_rhythm: bool = False   # pair gate uses a_i * rho_i instead of a_i
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
 
@@ -102,9 +117,11 @@ def moving_average(x: np.ndarray, k: int) -> np.ndarray:
 
 
 def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
-                       config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
+                       config: OscillationConfig = DEFAULT_CONFIG,
+                       mu: float = float("-inf")) -> dict[str, float]:
     """Score a window of motor outputs ``traces`` (T, n_motors) named by ``names``,
-    sampled every ``dt``."""
+    sampled every ``dt``; ``mu`` is the leading oscillatory mode's real part (for
+    ``hopf``; ``-inf``: none)."""
     cols = {n: i for i, n in enumerate(names)}
     missing = [n for n in MOTOR_NAMES if n not in cols]
     if missing:
@@ -115,6 +132,8 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     std = x.std(axis=0)
     amp = np.minimum(1.0, std / config.std_ref)
     cycles = count_cycles(x, config.hyst)
+    rho = np.minimum(1.0, cycles / config.cycles_ref)
+    gate = amp * rho if config.gate_rhythm else amp
     r = _corr(x)
 
     def up(legs: tuple[str, ...]) -> list[str]:
@@ -130,30 +149,29 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     def term(pairs: tuple, sign: float) -> tuple[float, float]:
         i, j = pairs
         rij = r[i, j]
-        gate = np.sqrt(amp[i] * amp[j])
-        return float(np.mean(gate * np.clip(sign * rij, 0.0, 1.0))), float(np.mean(rij))
+        return (float(np.mean(np.sqrt(gate[i] * gate[j]) * (1.0 + sign * rij) / 2.0)),
+                float(np.mean(rij)))
 
     t_in, c_in = term(within, 1.0)
     t_anti, c_between = term(between, -1.0)
     t_psrs, c_psrs = term(ps_rs, -1.0)
-    terms = {
-        "oscillation": float(amp.mean()),
-        "rhythm": float(np.mean(np.minimum(1.0, cycles / config.cycles_ref))),
-        "in_phase": t_in,
-        "anti_phase": t_anti,
-        "ps_rs": t_psrs,
-    }
-    gate = config.rhythm_floor + (1.0 - config.rhythm_floor) * terms["rhythm"]
-    total = float(np.mean(list(terms.values())) * gate)
+    rhythm = float(rho.mean())
+    hopf = 1.0 if float(np.mean(amp * rho)) >= config.hopf_rhythm else float(
+        np.clip(1.0 + max(mu, MU_FLOOR) / config.hopf_span, 0.0, 1.0))
+    terms = {"hopf": hopf, "oscillation": float(amp.mean()), "rhythm": rhythm,
+             "in_phase": t_in, "anti_phase": t_anti, "tripod": t_in * t_anti,
+             "ps_rs": t_psrs}
+    total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] + t_psrs) / 6.0
     sc = config.success_corr
     success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
                and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
-    return {**terms, "total": total, "success": float(success),
+    return {**terms, "total": float(total), "success": float(success),
+            "mu": max(float(mu), MU_FLOOR),
             "corr_within": c_in, "corr_between": c_between, "corr_ps_rs": c_psrs,
             "min_std": float(std.min()), "min_cycles": float(cycles.min())}
 
 
-def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float = 0.05,
+def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
@@ -161,7 +179,7 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float
 
     Args:
         spec: a network with the 18 motors of :data:`MOTOR_NAMES` (any order, extra ok).
-        steps: control steps simulated (default 600 = 30 time units).
+        steps: control steps simulated (default 1000 = 50 time units).
         dt: control step in the unit of ``tau`` (default 0.05).
         transient: initial steps discarded (default 200 = 10 time units).
         noise: bias-noise half-width ``delta``; seed: its generator's seed.
@@ -169,8 +187,9 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float
         config: score constants.
 
     Returns:
-        Terms ``oscillation, rhythm, in_phase, anti_phase, ps_rs``, ``total`` (their mean
-        gated by rhythm, in [0, 1]), ``success`` (1.0 / 0.0) and raw diagnostics.
+        Terms ``hopf, oscillation, rhythm, in_phase, anti_phase, tripod, ps_rs``,
+        ``total`` (in [0, 1], see the module docstring), ``success`` (1.0 / 0.0) and raw
+        diagnostics (``mu`` floored at :data:`MU_FLOOR`).
     """
     if not 0 <= transient < steps - 1:
         raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")
@@ -179,4 +198,5 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 600, dt: float
     traces = np.zeros((steps, 1, net.max_motors))
     for t in range(steps):
         net.step(inputs, out=traces[t])
-    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, dt, config)
+    mu = leading_oscillatory_mode(spec, net.potentials[0], config.hopf_min_freq)
+    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, dt, config, mu)

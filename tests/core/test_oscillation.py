@@ -13,7 +13,7 @@ from sgoce_dist.core.oscillation import (
     tripod_oscillation_fitness,
 )
 
-TERMS = ("oscillation", "rhythm", "in_phase", "anti_phase", "ps_rs")
+TERMS = ("hopf", "oscillation", "rhythm", "in_phase", "anti_phase", "tripod", "ps_rs")
 
 
 def half_centre_cpg(tripods: bool = True, order: list[int] | None = None) -> NetworkSpec:
@@ -53,8 +53,9 @@ def test_half_centre_cpg_scores_high():
     assert f["total"] > 0.99 and f["success"] == 1.0
     assert f["corr_within"] > 0.99 and f["corr_between"] < -0.99 and f["corr_ps_rs"] < -0.99
     assert f["min_cycles"] >= 3 and f["min_std"] > 0.3
-    gate = 0.25 + 0.75 * f["rhythm"]
-    assert f["total"] == pytest.approx(np.mean([f[t] for t in TERMS]) * gate)
+    assert f["total"] == pytest.approx((f["hopf"] + f["oscillation"] + f["rhythm"]
+                                        + 2 * f["tripod"] + f["ps_rs"]) / 6)
+    assert f["tripod"] == pytest.approx(f["in_phase"] * f["anti_phase"])
     noisy = tripod_oscillation_fitness(half_centre_cpg(), noise=0.3, seed=3)
     assert noisy["total"] > 0.95 and noisy["success"] == 1.0
 
@@ -73,6 +74,8 @@ def test_partial_credit_ordering():
     assert in_phase["success"] == 0.0
     assert in_phase["oscillation"] == 1.0 and in_phase["in_phase"] > 0.99
     assert in_phase["anti_phase"] < 0.01 and in_phase["ps_rs"] < 0.01
+    assert in_phase["tripod"] < 0.01 and in_phase["hopf"] == 1.0
+    assert in_phase["total"] == pytest.approx(0.5, abs=0.01)  # hopf, oscillation, rhythm
     tripod = tripod_oscillation_fitness(half_centre_cpg())
     empty = tripod_oscillation_fitness(silent(), noise=0.5)
     assert empty["total"] < in_phase["total"] < tripod["total"]
@@ -107,3 +110,22 @@ def test_count_cycles_hysteresis():
     jitter = 0.5 + np.random.default_rng(0).uniform(-0.04, 0.04, 300)
     counts = count_cycles(np.stack([sine, jitter, np.full(300, 0.2)], axis=1), hyst=0.05)
     assert counts.tolist() == [2.5, 0.0, 0.0]
+
+
+def test_hopf_term_rewards_closeness_to_oscillation():
+    """A damped two-neuron oscillator (no rhythm yet) earns hopf credit growing with its
+    leading mode's real part; a network without complex modes earns none."""
+    def pair(self_w: float) -> NetworkSpec:
+        spec = silent()
+        # neurons 0 and 1 (PS.L1, RS.L1) coupled +5 / -5, self weight self_w, bias centred
+        return NetworkSpec(tau=spec.tau, bias=np.array([-self_w / 2] * 2 + [0.0] * 16),
+                           pre=np.array([0, 1, 0, 1]), post=np.array([1, 0, 0, 1]),
+                           weight=np.array([5.0, -5.0, self_w, self_w]), input_names=(),
+                           motor_names=MOTOR_NAMES, motor_index=np.arange(18))
+    weak, strong = (tripod_oscillation_fitness(pair(w)) for w in (1.0, 2.5))
+    assert weak["rhythm"] == strong["rhythm"] == 0.0
+    assert -1.0 < weak["mu"] < strong["mu"] < 0.0
+    assert 0.0 < weak["hopf"] < strong["hopf"] < 1.0
+    assert weak["hopf"] == pytest.approx(1.0 + weak["mu"])
+    assert tripod_oscillation_fitness(silent())["hopf"] == 0.0
+    assert tripod_oscillation_fitness(silent())["mu"] == -100.0
