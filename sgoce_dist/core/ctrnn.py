@@ -154,11 +154,25 @@ class CTRNN:
         self._rngs: list[np.random.Generator] = []
         self.reset()
 
-    def reset(self) -> None:
-        """Back to ``m = 0``, ``x = sigma(b)``; noise generators re-seeded from ``seeds``."""
-        self._m[:] = 0.0
+    def reset(self, potentials: Sequence[np.ndarray] | None = None) -> None:
+        """Back to ``m = 0`` (or ``potentials``: one ``(n_neurons,)`` array per network),
+        ``x = sigma(m + b)``; noise generators re-seeded from ``seeds``."""
+        if potentials is None:
+            self._m[:] = 0.0
+        else:
+            if len(potentials) != self.batch_size:
+                raise ValueError(f"CTRNN.reset: {len(potentials)} potential arrays for "
+                                 f"{self.batch_size} networks")
+            for b, p in enumerate(potentials):
+                lo, hi = int(self._off[b]), int(self._off[b + 1])
+                p = np.asarray(p, dtype=np.float64)
+                if p.shape != (hi - lo,):
+                    raise ValueError(f"CTRNN.reset: network {b} potentials have shape "
+                                     f"{p.shape}, expected ({hi - lo},)")
+                self._m[lo:hi] = p
         self._B[:] = self._bias
-        logistic(self._bias, out=self._x)
+        np.add(self._m, self._bias, out=self._x)
+        logistic(self._x, out=self._x)
         self._inputs[:] = 0.0
         self._rngs = [np.random.Generator(np.random.PCG64(s)) for s in self.seeds]
         self._noise_row = NOISE_BLOCK

@@ -173,7 +173,7 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
 
 def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
-                               input_value: float = 0.0,
+                               input_value: float = 0.0, init_spread: float = 0.0,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
     """Run ``spec`` open loop and score its tripod rhythm (see the module docstring).
 
@@ -184,6 +184,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         transient: initial steps discarded (default 200 = 10 time units).
         noise: bias-noise half-width ``delta``; seed: its generator's seed.
         input_value: constant value of every sensory cell.
+        init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
+            from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
         config: score constants.
 
     Returns:
@@ -194,6 +196,9 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     if not 0 <= transient < steps - 1:
         raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")
     net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
+    if init_spread > 0:
+        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
+        net.reset([rng.uniform(-init_spread, init_spread, spec.n_neurons)])
     inputs = np.full((1, net.max_inputs), float(input_value))
     traces = np.zeros((steps, 1, net.max_motors))
     for t in range(steps):

@@ -155,6 +155,28 @@ def test_seeded_determinism_and_reset():
     assert np.array_equal(np.array([net.step(u).copy() for _ in range(300)]), runs[0])
 
 
+def test_reset_to_given_potentials_continues_a_run():
+    """Resetting to the potentials reached after k steps continues that run exactly
+    (noise off), network by network in a batch; wrong shapes are named."""
+    rng = np.random.default_rng(3)
+    specs = [random_spec(rng, n, 2, 3 * n, 2) for n in (4, 7)]
+    u = np.full((2, 2), 0.2)
+    net = CTRNN(specs, 0.05)
+    for _ in range(40):
+        net.step(u)
+    mid = net.potentials
+    tail = np.array([net.step(u).copy() for _ in range(60)])
+    fresh = CTRNN(specs, 0.05)
+    fresh.reset(mid)
+    assert np.array_equal(fresh.potentials[1], mid[1])
+    assert np.array_equal(fresh.outputs[0], logistic(mid[0] + specs[0].bias))
+    assert np.array_equal(np.array([fresh.step(u).copy() for _ in range(60)]), tail)
+    with pytest.raises(ValueError, match="2 networks"):
+        fresh.reset(mid[:1])
+    with pytest.raises(ValueError, match="network 1 potentials"):
+        fresh.reset([mid[0], np.zeros(3)])
+
+
 def test_noise_bounds_and_consistency():
     delta = 0.3
     spec = random_spec(np.random.default_rng(2), 12, 1, 30, 3)

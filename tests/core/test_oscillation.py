@@ -88,6 +88,10 @@ def test_motor_order_does_not_matter_and_is_deterministic():
     a = tripod_oscillation_fitness(half_centre_cpg())
     b = tripod_oscillation_fitness(half_centre_cpg(order=order))
     assert a == pytest.approx(b, abs=1e-12)
+    spread = [tripod_oscillation_fitness(half_centre_cpg(), init_spread=2.0, seed=k)
+              for k in (1, 1, 2)]
+    assert spread[0] == spread[1] and spread[0]["mu"] != spread[2]["mu"]
+    assert spread[0]["success"] == 1.0  # the CPG is robust to its initial state
     c = tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=5)
     assert c == tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=5)
     assert c != tripod_oscillation_fitness(half_centre_cpg(), noise=0.2, seed=6)
