@@ -31,7 +31,8 @@ def test_oscillation_evaluator_is_deterministic_and_named() -> None:
     a, b = evaluate_genome(EXP, g, 5), evaluate_genome(EXP, g, 5)
     assert a == b and not a.failed
     assert 0.0 <= a.fitness <= 1.0
-    assert {"oscillation", "in_phase", "anti_phase", "ps_rs", "rhythm"} <= set(a.terms)
+    assert {"hopf", "oscillation", "rhythm", "tripod", "ps_rs"} <= set(a.terms)
+    assert all(np.isfinite(v) for v in a.terms.values())  # terms must be finite on the wire
 
 
 def test_demo_runs_and_is_reproducible(tmp_path, capsys) -> None:
@@ -41,5 +42,7 @@ def test_demo_runs_and_is_reproducible(tmp_path, capsys) -> None:
     sa = json.loads((tmp_path / "a" / "summary.json").read_text())
     sb = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert sa["digest"] == sb["digest"] and sa["evaluations"] == 40
+    assert sa["first_success_event"] is None  # 30 events are far too few for a tripod
+    assert set(sa["terms"]) >= {"hopf", "tripod", "success", "mu"}
     assert (tmp_path / "a" / "champion.genome").read_text().startswith("0: JP(k=6)")
     assert "champion fitness" in capsys.readouterr().out
