@@ -12,12 +12,42 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
 from .config import load_experiment
 from .core.evolve import EvalTask, evolve
+from .core.oscillation import LEGS, TRIPOD_A, run_open_loop
 from .core.runner import evaluate_genome, experiment_spec
 from .progress import ProgressLine
 
 DEFAULT = Path(__file__).resolve().parent.parent / "experiments" / "demo_oscillation.toml"
+
+
+def plot_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
+                      path: Path, title: str = "") -> Path:
+    """PNG of the UP outputs of the six legs (tripod A blue, B orange) over PS/RS of L1."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    col = {n: i for i, n in enumerate(names)}
+    t = np.arange(len(traces)) * dt
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 4.5), sharex=True,
+                                 gridspec_kw={"height_ratios": [3, 1]})
+    for row, leg in enumerate(LEGS):
+        colour = "tab:blue" if leg in TRIPOD_A else "tab:orange"
+        ax.plot(t, traces[:, col[f"UP.{leg}"]] - 1.1 * row, color=colour, lw=1)
+    ax.set_yticks([-1.1 * r + 0.5 for r in range(len(LEGS))], [f"UP.{g}" for g in LEGS])
+    ax.set_title(title or "motoneuron outputs (tripod A blue, B orange)", fontsize=9)
+    for m, c in (("PS", "tab:green"), ("RS", "tab:red")):
+        bx.plot(t, traces[:, col[f"{m}.L1"]], color=c, lw=1, label=f"{m}.L1")
+    bx.legend(loc="upper right", fontsize=7)
+    bx.set_xlabel("time (units of tau)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,6 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, help="run seed (default: the file's)")
     p.add_argument("--pop", type=int, help="population size (default: the file's)")
     p.add_argument("--out", default="runs/demo", help="output directory")
+    p.add_argument("--no-figures", action="store_true", help="skip champion/motor_traces.png")
     args = p.parse_args(argv)
     evo = {k: v for k, v in (("budget", args.budget), ("seed", args.seed),
                              ("pop_size", args.pop)) if v is not None}
@@ -61,6 +92,16 @@ def main(argv: list[str] | None = None) -> int:
                "terms": dict(champ.terms), "sizes": vars(dev.sizes), "digest": res.digest,
                "first_success_event": state["first_success"]}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if not args.no_figures:
+        ev = spec.evaluator
+        dt = float(ev.get("dt", 0.05))
+        traces, _ = run_open_loop(dev.network, steps=int(ev.get("steps", 1000)), dt=dt,
+                                  noise=float(ev.get("noise", 0.0)), seed=0,
+                                  input_value=float(ev.get("input_value", 0.0)),
+                                  init_spread=float(ev.get("init_spread", 0.0)))
+        plot_motor_traces(traces, dev.network.motor_names, dt, out / "champion" /
+                          "motor_traces.png", f"{spec.name} seed {spec.seed}: champion "
+                          f"{res.fitness:.3f}")
     ok = "yes" if champ.terms.get("success", 0.0) >= 1.0 else "no"
     first = state["first_success"]
     when = "no network succeeded" if first is None else f"first success at event {first}"

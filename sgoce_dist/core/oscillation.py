@@ -171,6 +171,23 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
             "min_std": float(std.min()), "min_cycles": float(cycles.min())}
 
 
+def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
+                  noise: float = 0.0, seed: int = 0, input_value: float = 0.0,
+                  init_spread: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``spec`` open loop: ``(traces, m)``, the motor outputs ``(steps, n_motors)``
+    in ``spec.motor_names`` order and the final potentials (arguments as in
+    :func:`tripod_oscillation_fitness`)."""
+    net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
+    if init_spread > 0:
+        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
+        net.reset([rng.uniform(-init_spread, init_spread, spec.n_neurons)])
+    inputs = np.full((1, net.max_inputs), float(input_value))
+    traces = np.zeros((steps, 1, net.max_motors))
+    for t in range(steps):
+        net.step(inputs, out=traces[t])
+    return traces[:, 0, :len(spec.motor_names)], net.potentials[0]
+
+
 def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0, init_spread: float = 0.0,
@@ -195,13 +212,7 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     """
     if not 0 <= transient < steps - 1:
         raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")
-    net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
-    if init_spread > 0:
-        rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([seed, 1])))
-        net.reset([rng.uniform(-init_spread, init_spread, spec.n_neurons)])
-    inputs = np.full((1, net.max_inputs), float(input_value))
-    traces = np.zeros((steps, 1, net.max_motors))
-    for t in range(steps):
-        net.step(inputs, out=traces[t])
-    mu = leading_oscillatory_mode(spec, net.potentials[0], config.hopf_min_freq)
-    return score_motor_traces(traces[transient:, 0, :], spec.motor_names, dt, config, mu)
+    traces, m = run_open_loop(spec, steps=steps, dt=dt, noise=noise, seed=seed,
+                              input_value=input_value, init_spread=init_spread)
+    mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
+    return score_motor_traces(traces[transient:], spec.motor_names, dt, config, mu)

@@ -45,4 +45,5 @@ def test_demo_runs_and_is_reproducible(tmp_path, capsys) -> None:
     assert sa["first_success_event"] is None  # 30 events are far too few for a tripod
     assert set(sa["terms"]) >= {"hopf", "tripod", "success", "mu"}
     assert (tmp_path / "a" / "champion.genome").read_text().startswith("0: JP(k=6)")
+    assert (tmp_path / "a" / "champion" / "motor_traces.png").stat().st_size > 1000
     assert "champion fitness" in capsys.readouterr().out
