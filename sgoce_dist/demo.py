@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import load_experiment
+from .config import add_initial_genomes, load_experiment
 from .core.evolve import EvalTask, evolve
 from .core.oscillation import LEGS, TRIPOD_A, run_open_loop
 from .core.runner import evaluate_genome, experiment_spec
@@ -59,10 +59,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pop", type=int, help="population size (default: the file's)")
     p.add_argument("--out", default="runs/demo", help="output directory")
     p.add_argument("--no-figures", action="store_true", help="skip champion/motor_traces.png")
+    p.add_argument("--init", nargs="+", action="extend", default=None, metavar="GENOME",
+                   help="genome files that take the first slots of the initial population")
     args = p.parse_args(argv)
     evo = {k: v for k, v in (("budget", args.budget), ("seed", args.seed),
                              ("pop_size", args.pop)) if v is not None}
     d = load_experiment(args.experiment, {"evolution": evo} if evo else None)
+    if args.init:
+        d = add_initial_genomes(d, args.init)
     spec = experiment_spec(d)
     bar = ProgressLine(spec.budget, "demo")
     state: dict = {"evaluations": 0, "first_success": None}

@@ -91,6 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("experiment", help="experiment TOML file")
     p.add_argument("--budget", type=int, default=None, help="offspring events (overrides file)")
     p.add_argument("--seed", type=int, default=None, help="run seed (overrides file)")
+    p.add_argument("--init", nargs="+", action="extend", default=None, metavar="GENOME",
+                   help="genome files (e.g. an earlier champion.genome) that take the first "
+                        "slots of the initial population")
     p.add_argument("--out", default=None, help="output directory (default runs/<run>)")
     p.add_argument("--unordered", action="store_true",
                    help="integrate results as they arrive (not reproducible)")
@@ -262,6 +265,10 @@ def champion_figures(log_path: Path, out: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     experiment = load_experiment_file(args.experiment)
+    if args.init:
+        from ..config import add_initial_genomes
+
+        experiment = add_initial_genomes(experiment, args.init)
     evo = experiment.get("evolution", {})
     seed = args.seed if args.seed is not None else int(evo.get("seed", 0))
     budget = args.budget if args.budget is not None else int(evo.get("budget", 1000))

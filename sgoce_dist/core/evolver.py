@@ -55,6 +55,9 @@ class Evolver:
         self.budget = int(budget)
         n, n_isl = config.pop_size, config.n_islands
         self.n_initial = n * n_isl
+        if len(spec.initial) > self.n_initial:
+            raise ValueError(f"{len(spec.initial)} initial genomes for an initial population "
+                             f"of {self.n_initial}")
         self.total = self.n_initial + self.budget
         self.rings: list[Ring] = islands.make_rings(n_isl, n, config.radius)
         self.integrated = 0
@@ -90,7 +93,10 @@ class Evolver:
     # ------------------------------------------------------------------ generation
     def _initial_task(self, k: int) -> EvalTask:
         isl = k // self.config.pop_size
-        genome = self.spec.random_genome(event_rng(self.seed, isl, k, GENERATION))
+        if k < len(self.spec.initial):  # given genomes first (island 0 first)
+            genome = self.spec.initial[k]
+        else:
+            genome = self.spec.random_genome(event_rng(self.seed, isl, k, GENERATION))
         self._pending[k] = _Pending(isl, -1, genome, "init", (-1, -1))
         return EvalTask(k, isl, genome, eval_seed(self.seed, isl, k))
 

@@ -13,6 +13,7 @@ Reading files is I/O and lives in :func:`sgoce_dist.config.load_experiment`.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import tomllib
 from collections.abc import Callable, Mapping
@@ -87,7 +88,8 @@ def parse_experiment(text: str, read: Callable[[str], str] | None = None,
     Keys of ``[setup]`` ending in ``_file`` name files (read with ``read``, which the caller
     provides, so this module does no I/O); each is replaced by the file's text under the key
     without the suffix, so the resulting dict is self-contained (a worker never needs the
-    experimenter's file system).
+    experimenter's file system). ``[evolution].initial_genomes_file`` is a list of genome
+    files, inlined the same way as ``initial_genomes`` (a list of genome texts).
     """
     try:
         d = tomllib.loads(text)
@@ -100,6 +102,17 @@ def parse_experiment(text: str, read: Callable[[str], str] | None = None,
         if read is None:
             raise ExperimentError(f"{origin}: [setup].{key} names a file but no reader was given")
         setup[key[: -len("_file")]] = read(setup.pop(key))
+    evo = d.get("evolution", {})
+    if "initial_genomes_file" in evo:
+        files = evo.pop("initial_genomes_file")
+        if isinstance(files, str) or not isinstance(files, list):
+            raise ExperimentError(f"{origin}: [evolution].initial_genomes_file must be a "
+                                  f"list of paths, got {files!r}")
+        if files and read is None:
+            raise ExperimentError(f"{origin}: [evolution].initial_genomes_file names files "
+                                  "but no reader was given")
+        evo["initial_genomes"] = list(evo.get("initial_genomes", [])) + [read(str(f))
+                                                                         for f in files]
     return validate_experiment(d)
 
 
@@ -153,6 +166,24 @@ def _frozen_tree(text: str, key: str, index: int) -> Tree:
         raise ExperimentError(f"[setup].{key}: {exc}") from exc
 
 
+def _with_initial(spec: GenomeSpec, texts: Any) -> GenomeSpec:
+    """``spec`` with ``[evolution].initial_genomes`` (genome texts) parsed and checked."""
+    if isinstance(texts, str) or not isinstance(texts, (list, tuple)):
+        raise ExperimentError(f"[evolution].initial_genomes must be a list of genome texts, "
+                              f"got {type(texts).__name__}")
+    grammars = dict(spec.evolved)
+    genomes = []
+    for i, text in enumerate(texts):
+        try:
+            genomes.append(parse_genome(str(text), grammars))
+        except TreeError as exc:
+            raise ExperimentError(f"[evolution].initial_genomes[{i}]: {exc}") from exc
+    try:
+        return dataclasses.replace(spec, initial=tuple(genomes))
+    except TreeError as exc:
+        raise ExperimentError(f"[evolution].initial_genomes: {exc}") from exc
+
+
 def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
     """Build the core objects of an experiment dict (see module docstring).
 
@@ -187,6 +218,7 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
                               f"({', '.join(template.role(i) for i in missing)})")
     evo = dict(d.get("evolution", {}))
     run = {k: evo.pop(k) for k in _RUN_KEYS if k in evo}
+    genome_spec = _with_initial(template.genome_spec(), evo.pop("initial_genomes", []))
     try:
         ea = EAConfig.from_dict(evo)
         dev = DevConfig(**d.get("development", {}))
@@ -198,7 +230,7 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
                               f"budget={budget!r}, seed={seed!r}")
     return ExperimentSpec(
         name=str(d["experiment"]["name"]), setup=setup, template=template,
-        genome_spec=template.genome_spec(), ea=ea, dev=dev,
+        genome_spec=genome_spec, ea=ea, dev=dev,
         budget=budget, seed=seed, evaluator=d["evaluator"], hash=experiment_hash(d))
 
 

@@ -73,10 +73,13 @@ class GenomeSpec:
         template: a genome holding every fixed subprogram (the evolved slots' contents
             are ignored by :meth:`random_genome`, but must be trees).
         evolved: ``(subprogram index, grammar)`` pairs, usually one.
+        initial: genomes that take the first slots of the initial population (e.g. the
+            champions of an earlier run); each must pass :meth:`validate`.
     """
 
     template: Genome
     evolved: tuple[tuple[int, Grammar], ...]
+    initial: tuple[Genome, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "evolved", tuple((int(k), g) for k, g in self.evolved))
@@ -95,6 +98,14 @@ class GenomeSpec:
         object.__setattr__(self, "_indices", tuple(k for k, _ in self.evolved))
         object.__setattr__(self, "_grammars", [g for _, g in self.evolved])
         object.__setattr__(self, "_fixed", tuple(k for k in range(n) if k not in seen))
+        object.__setattr__(self, "initial", tuple(self.initial))
+        for i, g in enumerate(self.initial):
+            if not isinstance(g, Genome):
+                raise TypeError(f"initial genome {i}: expected a Genome, got {type(g).__name__}")
+            try:
+                self.validate(g)
+            except GenomeError as exc:
+                raise GenomeError(f"initial genome {i}: {exc}") from exc
 
     @classmethod
     def single(cls, grammar: Grammar) -> GenomeSpec:

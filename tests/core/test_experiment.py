@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sgoce_dist.config import load_experiment
@@ -95,3 +96,46 @@ def test_evolver_from_experiment_modes_and_window() -> None:
 def test_shipped_experiments_build() -> None:
     for name in ("locomotion", "demo_oscillation"):
         build_experiment(load_experiment(ROOT / "experiments" / f"{name}.toml"))
+
+
+def test_initial_genomes_take_the_first_slots(tmp_path) -> None:
+    """Genome files named in [evolution] (or added with add_initial_genomes) are inlined and
+    become initial individuals 0, 1, ...; the rest of the population is what an unseeded
+    run draws."""
+    from sgoce_dist.config import add_initial_genomes
+
+    base = build_experiment(parse_experiment(MIN))
+    rng = np.random.default_rng(99)
+    a, b = (base.genome_spec.random_genome(rng) for _ in range(2))
+    (tmp_path / "a.genome").write_text(a.to_text())
+    (tmp_path / "b.genome").write_text(b.to_text())
+    exp = tmp_path / "e.toml"
+    exp.write_text(MIN.replace("seed = 3", 'seed = 3\ninitial_genomes_file = ["a.genome"]'))
+    d = add_initial_genomes(load_experiment(exp), [tmp_path / "b.genome"])
+    assert d["evolution"]["initial_genomes"] == [a.to_text(), b.to_text()]
+    assert "initial_genomes_file" not in d["evolution"]
+    seeded = evolver_from_experiment(d, seed=3, budget=5)
+    plain = evolver_from_experiment(parse_experiment(MIN), seed=3, budget=5)
+    ts, tp = [seeded.ask() for _ in range(3)], [plain.ask() for _ in range(3)]
+    assert [t.genome for t in ts[:2]] == [a, b] and tp[0].genome != a
+    assert ts[2].genome == tp[2].genome and ts[2].seed == tp[2].seed
+    assert experiment_hash(d) != experiment_hash(parse_experiment(MIN))
+
+
+@pytest.mark.parametrize("evolution, needle", [
+    ('initial_genomes = ["0: DIE"]', "initial_genomes"),
+    ('initial_genomes = "6: DIE"', "must be a list"),
+    ('initial_genomes = ["not a genome"]', "expected 'k: TREE'"),
+])
+def test_bad_initial_genomes_are_named(evolution: str, needle: str) -> None:
+    with pytest.raises(ExperimentError, match=needle):
+        build_experiment(parse_experiment(MIN.replace("seed = 3", f"seed = 3\n{evolution}")))
+
+
+def test_more_initial_genomes_than_slots_is_refused() -> None:
+    spec = build_experiment(parse_experiment(MIN))
+    g = spec.genome_spec.random_genome(np.random.default_rng(1))
+    d = parse_experiment(MIN.replace("pop_size = 12", "pop_size = 2").replace(
+        "seed = 3", "seed = 3\ninitial_genomes = " + repr([g.to_text()] * 3).replace("'", '"')))
+    with pytest.raises(ValueError, match="3 initial genomes for an initial population of 2"):
+        evolver_from_experiment(d, seed=0, budget=1)
