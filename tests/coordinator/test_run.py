@@ -228,3 +228,33 @@ def test_worker_slots_in_a_spawned_process_pool(tmp_path):
     f = check_complete(out / "run.mcap", 48)
     res = [m for t, m in f["records"] if t == "/result"]
     assert not any(m["failed"] for m in res)
+
+
+def test_evolve_init_seeds_the_initial_population(tmp_path):
+    """``sgoce evolve --init G`` puts G in slot 0: the log's experiment carries its text,
+    and eval 0 is G; a genome of another setup is refused before anything starts."""
+    import numpy as np
+
+    from sgoce_dist.core.grammar import GRAM1
+    from sgoce_dist.core.tree import Genome, parse_tree
+
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    jp = "JP(k=6)"
+    tree = GRAM1.generate(np.random.default_rng(5))
+    g = Genome(tuple([*[parse_tree(jp)] * 6, tree]))
+    (tmp_path / "g.genome").write_text(g.to_text())
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "4",
+                        "--workers", "1", "--out", str(out), "--init", str(tmp_path / "g.genome"),
+                        "--no-figures"], env=env(), capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    f = check_complete(out / "run.mcap", 12)
+    assert f["header"]["experiment"]["evolution"]["initial_genomes"] == [g.to_text()]
+    first = next(m for t, m in f["records"] if t == "/request" and m["eval_id"] == 0)
+    assert Genome.from_wire(first["genome"]).to_text() == g.to_text()
+    (tmp_path / "bad.genome").write_text("0: DIE\n")
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "4",
+                        "--workers", "1", "--out", str(tmp_path / "o2"), "--init",
+                        str(tmp_path / "bad.genome")], env=env(), capture_output=True,
+                       timeout=60)
+    assert r.returncode != 0 and "initial genome 0" in r.stderr.decode()
