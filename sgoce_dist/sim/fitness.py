@@ -26,6 +26,9 @@ class FitnessSpec:
         command_threshold: ``command.0`` above this counts as True.
         goal_radius: X within this distance of the source = goal reached, m.
         stable_weight: weight of the time-stable integral in ``obstacle`` (1 = paper).
+        stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
+            ``(1 - stability + stability * s_bar)`` with ``s_bar`` the stable fraction of
+            the cycles (0 = the paper's fitness; 1 = distance times stable fraction).
     """
 
     name: str = "locomotion"
@@ -34,10 +37,13 @@ class FitnessSpec:
     command_threshold: float = 0.5
     goal_radius: float = 0.1
     stable_weight: float = 1.0
+    stability: float = 0.0
 
     def __post_init__(self) -> None:
         if self.name not in FITNESS_NAMES:
             raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
+        if not 0.0 <= self.stability <= 1.0:
+            raise ValueError(f"FitnessSpec.stability must be in [0, 1], got {self.stability!r}")
 
     @property
     def stops_at_goal(self) -> bool:
@@ -62,15 +68,21 @@ def _forward(rec: Recording) -> float:
 
 
 def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
-    """f = x(T) + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
+    """f = x(T) * (1 - a + a * s_bar) + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
 
-    x is the CoM displacement along the initial heading. Terms: ``x``, ``motion``.
+    x is the CoM displacement along the initial heading, ``a`` = ``f.stability`` (0, the
+    paper's fitness, by default) and ``s_bar`` the stable fraction of the cycles. Terms:
+    ``x``, ``motion``, and ``stable`` (``s_bar``) when ``a > 0``.
     """
     th = np.vstack([rec.theta0, rec.theta])
     h = np.vstack([rec.h0, rec.h])
     motion = float(np.abs(np.diff(th, axis=0)).sum() + np.abs(np.diff(h, axis=0)).sum())
     x = _forward(rec)
-    return {"x": x, "motion": motion}, x + f.epsilon * motion
+    if f.stability == 0.0:
+        return {"x": x, "motion": motion}, x + f.epsilon * motion
+    s_bar = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
+    total = x * (1.0 - f.stability + f.stability * s_bar) + f.epsilon * motion
+    return {"x": x, "motion": motion, "stable": s_bar}, total
 
 
 def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:

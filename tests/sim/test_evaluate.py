@@ -102,6 +102,22 @@ def test_trace_wire_round_trip(tripod_result):
     assert len(wire["trace"]["leg_up"]) == math.ceil(6 * 1000 / 8)
 
 
+def test_locomotion_stability_share_pays_distance_only_while_stable(tripod_result):
+    """stability = a: total = x (1 - a + a s_bar) + eps motion; the trajectory itself
+    does not change, and the tipping pattern (a fall) loses most of its distance."""
+    eps = FitnessSpec().epsilon
+    for a in (0.5, 1.0):
+        r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(stability=a))
+        assert r.terms["x"] == tripod_result.terms["x"]
+        s_bar = r.terms["stable"]
+        assert s_bar == pytest.approx(gait.stable_fraction(r.trace))
+        assert r.total == pytest.approx(r.terms["x"] * (1 - a + a * s_bar)
+                                        + eps * r.terms["motion"])
+    assert "stable" not in tripod_result.terms  # a = 0: the paper's fitness, unchanged
+    with pytest.raises(ValueError, match="stability"):
+        FitnessSpec(stability=1.5)
+
+
 def test_speed_control_rewards_standing():
     sched = InputSchedule.boolean((100, 200))
     stand = evaluate(constant_net({"PS.L1": 0.0}), FLAT, sched, 250, 0, fitness="speed")
