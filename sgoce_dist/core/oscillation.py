@@ -71,7 +71,6 @@ class OscillationConfig:
     hopf_rhythm: float = 0.5    # mean a_i rho_i from which hopf is 1 (already oscillating)
     hopf_span: float = 1.0      # mu (1/time unit) below 0 at which the hopf term reaches 0
     hopf_min_freq: float = 0.05  # smallest angular frequency counted as an oscillatory mode
-    gate_rhythm: bool = False   # pair gate uses a_i * rho_i instead of a_i
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
 
@@ -133,7 +132,6 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     amp = np.minimum(1.0, std / config.std_ref)
     cycles = count_cycles(x, config.hyst)
     rho = np.minimum(1.0, cycles / config.cycles_ref)
-    gate = amp * rho if config.gate_rhythm else amp
     r = _corr(x)
 
     def up(legs: tuple[str, ...]) -> list[str]:
@@ -149,7 +147,7 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     def term(pairs: tuple, sign: float) -> tuple[float, float]:
         i, j = pairs
         rij = r[i, j]
-        return (float(np.mean(np.sqrt(gate[i] * gate[j]) * (1.0 + sign * rij) / 2.0)),
+        return (float(np.mean(np.sqrt(amp[i] * amp[j]) * (1.0 + sign * rij) / 2.0)),
                 float(np.mean(rij)))
 
     t_in, c_in = term(within, 1.0)
