@@ -16,8 +16,8 @@ import numpy as np
 
 from .config import add_initial_genomes, load_experiment
 from .core.evolve import EvalTask, evolve
-from .core.oscillation import LEGS, TRIPOD_A, run_open_loop
-from .core.runner import evaluate_genome, experiment_spec
+from .core.oscillation import DEFAULT_DT, LEGS, TRIPOD_A, run_open_loop
+from .core.runner import evaluate_genome, experiment_spec, oscillation_options
 from .progress import ProgressLine
 
 DEFAULT = Path(__file__).resolve().parent.parent / "experiments" / "demo_oscillation.toml"
@@ -97,12 +97,10 @@ def main(argv: list[str] | None = None) -> int:
                "first_success_event": state["first_success"]}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     if not args.no_figures:
-        ev = spec.evaluator
-        dt = float(ev.get("dt", 0.05))
-        traces, _ = run_open_loop(dev.network, steps=int(ev.get("steps", 1000)), dt=dt,
-                                  noise=float(ev.get("noise", 0.0)), seed=0,
-                                  input_value=float(ev.get("input_value", 0.0)),
-                                  init_spread=float(ev.get("init_spread", 0.0)))
+        opts = oscillation_options(spec)
+        opts.pop("transient", None)  # the figure shows the whole run
+        traces, _ = run_open_loop(dev.network, seed=0, **opts)
+        dt = float(opts.get("dt", DEFAULT_DT))
         plot_motor_traces(traces, dev.network.motor_names, dt, out / "champion" /
                           "motor_traces.png", f"{spec.name} seed {spec.seed}: champion "
                           f"{res.fitness:.3f}")

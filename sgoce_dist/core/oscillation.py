@@ -57,6 +57,7 @@ LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
 TRIPOD_A = ("L1", "R2", "L3")
 TRIPOD_B = ("R1", "L2", "R3")
 MOTOR_NAMES = tuple(f"{m}.{leg}" for leg in LEGS for m in ("PS", "RS", "UP"))
+DEFAULT_DT = 0.05  # control step of the open-loop run, in units of tau
 MU_FLOOR = -100.0  # reported mu when lower or absent (terms must be finite on the wire)
 
 
@@ -169,7 +170,7 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
             "min_std": float(std.min()), "min_cycles": float(cycles.min())}
 
 
-def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
+def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
                   noise: float = 0.0, seed: int = 0, input_value: float = 0.0,
                   init_spread: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Run ``spec`` open loop: ``(traces, m)``, the motor outputs ``(steps, n_motors)``
@@ -186,7 +187,7 @@ def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
     return traces[:, 0, :len(spec.motor_names)], net.potentials[0]
 
 
-def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = 0.05,
+def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0, init_spread: float = 0.0,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:

@@ -31,11 +31,17 @@ def experiment_spec(experiment: Mapping[str, Any]) -> ExperimentSpec:
     return _built(msgpack.packb(canonical(experiment), use_bin_type=True))
 
 
+def oscillation_options(spec: ExperimentSpec) -> dict[str, Any]:
+    """The keyword arguments of :func:`.oscillation.tripod_oscillation_fitness` that the
+    experiment's ``[evaluator]`` table sets (the rest keep the function's defaults)."""
+    return {k: spec.evaluator[k] for k in _OSC_KEYS if k in spec.evaluator}
+
+
 def evaluate_genome(experiment: Mapping[str, Any], genome: Genome, seed: int) -> EvalResult:
     """Develop ``genome`` and score its tripod oscillation (terms + total)."""
     spec = experiment_spec(experiment)
     dev = spec.develop(genome)
-    opts = {k: spec.evaluator[k] for k in _OSC_KEYS if k in spec.evaluator}
+    opts = oscillation_options(spec)
     terms = tripod_oscillation_fitness(dev.network, seed=seed, **opts)
     total = float(terms.pop("total"))
     return EvalResult(total, {k: float(v) for k, v in terms.items()})
