@@ -1,6 +1,7 @@
 """Closed-loop evaluation: CTRNN <-> SWAN in MuJoCo, alone or batched.
 
-Time: one control step ("cycle") = ``substeps`` physics steps = 10 ms by default. The
+Time: one control step ("cycle") = ``substeps`` physics steps = 10 ms by default
+(2 x 5 ms: the ``fast`` profile of :mod:`sgoce_dist.sim.profiles`). The
 CTRNN advances ``neural_dt`` network time units per cycle (default 0.1, so tau = 1 is a
 100 ms time constant; development's tau range 0.1-10 spans 10 ms to 1 s).
 Order of one cycle: sensors of the current state -> one CTRNN step -> motor outputs set
@@ -10,8 +11,7 @@ Order of one cycle: sensors of the current state -> one CTRNN step -> motor outp
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import mujoco
@@ -21,14 +21,14 @@ from sgoce_dist.core.ctrnn import CTRNN
 from sgoce_dist.core.network import NetworkSpec
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec, as_fitness, score
+from sgoce_dist.sim.loop import LoopRecord, Wiring, run_loop
 from sgoce_dist.sim.model import LEGS, MUSCLES, BodyConfig, SensorLayout, build_model
 from sgoce_dist.sim.schedule import InputSchedule
-from sgoce_dist.sim.sensing import CHANNEL_INDEX, CHANNELS, Frame, channels, collided
+from sgoce_dist.sim.sensing import CHANNEL_INDEX, CHANNELS, Frame, collided
 from sgoce_dist.sim.trace import Recording, SimResult, make_trace
 
 MOTORS: tuple[str, ...] = tuple(f"{m}.{leg}" for leg in LEGS for m in MUSCLES)
 """Every actuator a network may drive."""
-_WARNINGS = tuple(mujoco.mjtWarning.__members__.values())[:-1]  # all but mjNWARNING
 
 
 @dataclass(frozen=True)
@@ -49,7 +49,7 @@ class SimConfig:
     """
 
     body: BodyConfig = field(default_factory=BodyConfig)
-    substeps: int = 5
+    substeps: int = 2
     neural_dt: float = 0.1
     noise: float = 0.0
     odour_ref: float = 0.3
@@ -70,6 +70,14 @@ def compiled(env: Environment, body: BodyConfig) -> tuple[mujoco.MjModel, Sensor
     """The compiled model of ``body`` in ``env`` and its sensor layout (cached)."""
     model = build_model(env, body)
     return model, SensorLayout.of(model)
+
+
+@functools.lru_cache(maxsize=32)
+def quiet_model(env: Environment, body: BodyConfig) -> mujoco.MjModel:
+    """The model of :func:`compiled` with sensors disabled (for all but the last substep)."""
+    model = build_model(env, body)
+    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
+    return model
 
 
 def _wiring(specs: Sequence[NetworkSpec], model: mujoco.MjModel, max_in: int, max_mot: int
@@ -102,21 +110,17 @@ def _start(model: mujoco.MjModel, env: Environment, body: BodyConfig) -> mujoco.
     return d
 
 
-def _warning(d: mujoco.MjData) -> str:
-    for w in _WARNINGS:
-        if d.warning[w].number:
-            return f"MuJoCo warning {w.name}"
-    return ""
-
-
 def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: InputSchedule,
                    duration_cycles: int, seeds: Sequence[int],
                    config: SimConfig | None = None,
-                   fitness: str | FitnessSpec = "locomotion") -> list[SimResult]:
+                   fitness: str | FitnessSpec = "locomotion",
+                   observer: Callable[[mujoco.MjData], None] | None = None) -> list[SimResult]:
     """Evaluate several networks at once (one MjData each, one batched CTRNN).
 
     A network's result is bit-identical alone or in any batch. Divergence gives
     ``failed=True`` with a reason; bad names or arguments raise ValueError.
+    ``observer(data)`` is called with each animat's MjData at the start and after each
+    cycle (see :func:`sgoce_dist.sim.loop.run_loop`); it must not change the state.
     """
     cfg = config or SimConfig()
     fit = as_fitness(fitness)
@@ -125,6 +129,8 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
         raise ValueError(f"evaluate_batch got {len(seeds)} seeds for {len(specs)} networks")
     if duration_cycles < 1:
         raise ValueError(f"duration_cycles must be >= 1, got {duration_cycles}")
+    if cfg.substeps < 1:
+        raise ValueError(f"substeps must be >= 1, got {cfg.substeps}")
     if not specs:
         return []
     source = np.array([env.sources[0].x, env.sources[0].y]) if env.sources else None
@@ -132,93 +138,35 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
         raise ValueError(f"fitness {fit.name!r} needs an environment with an odour source")
     model, lay = compiled(env, cfg.body)
     net = CTRNN(specs, dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds)
-    B, T, nu = len(specs), int(duration_cycles), model.nu
-    in_idx, dest, src = _wiring(specs, model, net.max_inputs, net.max_motors)
+    wiring = Wiring(*_wiring(specs, model, net.max_inputs, net.max_motors))
     datas = [_start(model, env, cfg.body) for _ in specs]
-    sd = np.stack([d.sensordata for d in datas])
-    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
-    ch, inp = np.zeros((B, len(CHANNELS))), np.zeros((B, net.max_inputs))
-    mot, ctrl = np.zeros((B, net.max_motors)), np.zeros((B, nu))
-    commands = schedule.table(T)
-    r_com, r_th, r_h = np.zeros((B, T, 3)), np.zeros((B, T, 6)), np.zeros((B, T, 6))
-    r_st, r_sp = np.zeros((B, T), bool), np.zeros((B, T))
-    r_gp, r_col = np.zeros((B, T, 2)), np.zeros((B, T), bool)
-    com0, gp0, head0 = fr.com.copy(), fr.goal_point(), fr.heading
-    th0, h0 = fr.theta.copy(), fr.h.copy()
-    active = np.ones(B, bool)
-    cycles = np.full(B, T)
-    reasons = [""] * B
-    failed = np.zeros(B, bool)
-    pool = ThreadPoolExecutor(cfg.threads) if cfg.threads > 1 and B > 1 else None
-    chunks = [list(range(i, B, cfg.threads)) for i in range(cfg.threads)] if pool else []
+    if observer is not None:
+        for d in datas:
+            observer(d)
+    commands = schedule.table(int(duration_cycles))
+    loop = run_loop(model, quiet_model(env, cfg.body), lay, datas, net, wiring, env,
+                    commands, cfg, fit, source, observer)
+    return [_result(loop, b, lay, env, cfg, fit, commands, source) for b in range(len(specs))]
 
-    # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
-    ctrl_views = [d.ctrl for d in datas]
-    sd_views = [d.sensordata for d in datas]
-    ctrl_rows, sd_rows = list(ctrl), list(sd)
-    step, nstep = mujoco.mj_step, cfg.substeps
 
-    def physics(idx: Sequence[int]) -> None:
-        for i in idx:
-            if active[i]:
-                np.copyto(ctrl_views[i], ctrl_rows[i])
-                step(model, datas[i], nstep=nstep)
-                np.copyto(sd_rows[i], sd_views[i])
-
-    def stop(i: int, t: int, why: str, fail: bool) -> None:
-        active[i], cycles[i], reasons[i], failed[i] = False, t, why, fail
-
-    for t in range(T):
-        channels(fr, env, commands[t], cfg.odour_ref, ch)
-        np.take(ch, in_idx, out=inp.reshape(-1))
-        net.step(inp, out=mot)
-        ctrl.reshape(-1)[dest] = mot.reshape(-1)[src]
-        bad_ctrl = ~np.isfinite(ctrl).all(axis=1)
-        for i in np.flatnonzero(bad_ctrl & active):
-            stop(int(i), t, "diverged: non-finite motor output", True)
-        if pool:
-            list(pool.map(physics, chunks))
-        else:
-            physics(range(B))
-        r_com[:, t], r_th[:, t], r_h[:, t] = fr.com, fr.theta, fr.h
-        r_st[:, t], r_sp[:, t], r_gp[:, t] = fr.stable(), fr.speed(), fr.goal_point()
-        ok = np.isfinite(sd).all(axis=1) & (r_sp[:, t] < cfg.max_speed) & (
-            np.abs(fr.comvel[:, 2]) < cfg.max_speed)
-        for i in np.flatnonzero(active & ~ok):
-            stop(int(i), t, "diverged: non-finite or huge state", True)
-        if (t + 1) % cfg.check_every == 0 or t == T - 1:
-            for i in np.flatnonzero(active):
-                w = _warning(datas[i])
-                if w:
-                    stop(int(i), t, f"diverged: {w}", True)
-        if fit.stops_at_collision and env.obstacles:
-            r_col[:, t] = collided(fr, env)
-            for i in np.flatnonzero(active & r_col[:, t]):
-                stop(int(i), t + 1, "collision", False)
-        if fit.stops_at_goal:
-            gd = np.hypot(r_gp[:, t, 0] - source[0], r_gp[:, t, 1] - source[1])
-            for i in np.flatnonzero(active & (gd <= fit.goal_radius)):
-                stop(int(i), t + 1, "goal", False)
-        if not active.any():
-            break
-    if pool:
-        pool.shutdown()
-
-    results = []
-    for b in range(B):
-        rec = Recording(cfg.control_dt, com0[b], gp0[b], head0[b], th0[b], h0[b], r_com[b],
-                        r_th[b], r_h[b], r_st[b], r_sp[b], r_gp[b], r_col[b], commands,
-                        int(cycles[b]), T).trim()
-        trace = make_trace(rec, cfg.leg_up_height)
-        if failed[b]:
-            results.append(SimResult({}, float("-inf"), True, reasons[b], trace))
-            continue
-        terms, total = score(rec, fit, source)
-        if not np.isfinite(total) or not all(np.isfinite(v) for v in terms.values()):
-            results.append(SimResult(terms, float("-inf"), True, "non-finite fitness", trace))
-        else:
-            results.append(SimResult(terms, float(total), False, reasons[b], trace))
-    return results
+def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: SimConfig,
+            fit: FitnessSpec, commands: np.ndarray, source: np.ndarray | None) -> SimResult:
+    """Derive network ``b``'s recording from the raw sensor rows, score it, trace it."""
+    n, T = int(loop.cycles[b]), len(commands)
+    f0 = Frame(loop.sd0[b:b + 1], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    f = Frame(loop.sd[b, :n], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    col = collided(f, env) if fit.stops_at_collision and env.obstacles else np.zeros(n, bool)
+    rec = Recording(cfg.control_dt, f0.com[0].copy(), f0.goal_point()[0], f0.heading[0],
+                    f0.theta[0].copy(), f0.h[0].copy(), f.com.copy(), f.theta.copy(),
+                    f.h.copy(), f.stable(), f.speed(), f.goal_point(), col, commands[:n],
+                    n, T)
+    trace = make_trace(rec, cfg.leg_up_height)
+    if loop.failed[b]:
+        return SimResult({}, float("-inf"), True, loop.reasons[b], trace)
+    terms, total = score(rec, fit, source)
+    if not np.isfinite(total) or not all(np.isfinite(v) for v in terms.values()):
+        return SimResult(terms, float("-inf"), True, "non-finite fitness", trace)
+    return SimResult(terms, float(total), False, loop.reasons[b], trace)
 
 
 def evaluate(spec: NetworkSpec, env: Environment, schedule: InputSchedule,

@@ -76,3 +76,118 @@ def analyse(trace: Trace, min_fall_cycles: int = 10, skip: int = 0) -> GaitStats
     return GaitStats(speed=speed(trace), distance=trace.distance,
                      stable_fraction=stable_fraction(trace),
                      falls=falls(trace, min_fall_cycles), tripod=tripod_score(trace, skip))
+
+
+# ---------------------------------------------------------------- classification by phase
+GAIT_CLASSES = ("tripod", "wave", "bound", "irregular", "standing")
+"""Labels of :func:`classify`: ``tripod``; ``wave`` (metachronal: each side's legs in
+sequence, the sides not in phase); ``bound`` (left and right in phase: bounds and leaps);
+``irregular`` (steps without a consistent phase pattern); ``standing``."""
+
+
+@dataclass(frozen=True)
+class GaitClass:
+    """A gait described by its legs' relative phases (see :func:`classify`).
+
+    Attributes:
+        label: one of :data:`GAIT_CLASSES`.
+        period: median time between L1's swing onsets, s (nan if L1 steps < 2 times).
+        phases: per leg, circular-mean phase of its swing onsets relative to L1, in [0, 1).
+        locking: per leg, length of that circular mean in [0, 1] (1 = always at the same
+            phase of L1's cycle).
+        steps: per leg, number of swing onsets.
+    """
+
+    label: str
+    period: float
+    phases: dict[str, float]
+    locking: dict[str, float]
+    steps: dict[str, int]
+
+
+def debounce(raised: np.ndarray, min_run: int) -> np.ndarray:
+    """A (T,) raised/down series with down gaps, then raised runs, shorter than
+    ``min_run`` cycles removed (gaps filled first, so a swing with a flicker stays one)."""
+    out = np.asarray(raised, bool).copy()
+    for value in (False, True):
+        edges = np.flatnonzero(np.diff(out.astype(np.int8)) != 0) + 1
+        starts = np.concatenate(([0], edges))
+        ends = np.concatenate((edges, [out.size]))
+        for a, b in zip(starts, ends, strict=True):
+            if out[a] == value and b - a < min_run and a > 0 and b < out.size:
+                out[a:b] = not value
+    return out
+
+
+def swing_onsets(raised: np.ndarray, min_run: int) -> np.ndarray:
+    """Cycles at which a (debounced) leg is lifted: down -> raised transitions."""
+    r = debounce(raised, min_run).astype(np.int8)
+    return np.flatnonzero(np.diff(r) == 1) + 1
+
+
+def _circ_dist(a: float, b: float) -> float:
+    d = abs((a - b) % 1.0)
+    return min(d, 1.0 - d)
+
+
+def _circ_mean(ph: np.ndarray) -> tuple[float, float]:
+    z = np.exp(2j * np.pi * ph).mean() if ph.size else 0j
+    return float(np.angle(z) / (2 * np.pi) % 1.0), float(abs(z))
+
+
+def classify(trace: Trace, skip: int = 0, debounce_s: float = 0.05, tol: float = 0.15,
+             min_steps: int = 3, min_locking: float = 0.5) -> GaitClass:
+    """Classify a gait from its leg-up raster by the legs' phases relative to L1.
+
+    Swing onsets per leg come from the debounced raster (raised runs and gaps shorter
+    than ``debounce_s`` ignored); an onset at cycle t inside L1's cycle [o_k, o_k+1)
+    has phase (t - o_k) / (o_k+1 - o_k). Each leg's phase is the circular mean of its
+    onsets' phases. Classes, in order: ``standing`` (fewer than 3 legs with
+    ``min_steps``); ``irregular`` (a leg with fewer than ``min_steps`` steps, L1 without
+    a period, or a leg locked below ``min_locking``); ``tripod`` (L1, R2, L3 within
+    ``tol`` of one phase, R1, L2, R3 within ``tol`` of the opposite one); ``bound``
+    (each left leg within ``tol`` of its right partner); ``wave`` (on each side the
+    three legs at distinct phases, >= ``tol`` apart, in the same order on both sides);
+    else ``irregular``.
+    """
+    legs = list(trace.legs)
+    up = trace.leg_up[:, skip:]
+    n = max(1, int(round(debounce_s / trace.dt)))
+    onsets = {leg: swing_onsets(up[i], n) for i, leg in enumerate(legs)}
+    steps = {leg: int(o.size) for leg, o in onsets.items()}
+    ref = onsets["L1"]
+    period = float(np.median(np.diff(ref)) * trace.dt) if ref.size >= 2 else float("nan")
+    phases, locking = {}, {}
+    for leg, o in onsets.items():
+        if ref.size < 2:
+            phases[leg], locking[leg] = float("nan"), 0.0
+            continue
+        o = o[(o >= ref[0]) & (o < ref[-1])]
+        k = np.searchsorted(ref, o, side="right") - 1
+        ph = (o - ref[k]) / (ref[k + 1] - ref[k])
+        phases[leg], locking[leg] = _circ_mean(ph)
+    label = _label(phases, locking, steps, min_steps, min_locking, tol)
+    return GaitClass(label, period, phases, locking, steps)
+
+
+def _label(phases: dict[str, float], locking: dict[str, float], steps: dict[str, int],
+           min_steps: int, min_locking: float, tol: float) -> str:
+    if sum(s >= min_steps for s in steps.values()) < 3:
+        return "standing"
+    if min(steps.values()) < min_steps or min(locking.values()) < min_locking:
+        return "irregular"
+    p = phases
+    a = _circ_mean(np.array([p["L1"], p["R2"], p["L3"]]))[0]
+    if all(_circ_dist(p[leg], a) <= tol for leg in ("L1", "R2", "L3")) and all(
+            _circ_dist(p[leg], a + 0.5) <= tol for leg in ("R1", "L2", "R3")):
+        return "tripod"
+    if all(_circ_dist(p[f"L{i}"], p[f"R{i}"]) <= tol for i in (1, 2, 3)):
+        return "bound"
+    orders = []
+    for side in "LR":
+        ph = [p[f"{side}{i}"] for i in (1, 2, 3)]
+        if min(_circ_dist(ph[i], ph[j]) for i, j in ((0, 1), (1, 2), (0, 2))) < tol:
+            return "irregular"
+        d12, d23 = (ph[1] - ph[0]) % 1.0, (ph[2] - ph[1]) % 1.0
+        orders.append(d12 + d23 < 1.0)  # 1 -> 2 -> 3 within one cycle, vs the reverse
+    return "wave" if orders[0] == orders[1] else "irregular"

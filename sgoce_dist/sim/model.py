@@ -57,11 +57,17 @@ class BodyConfig:
         antenna_length: antenna length, m.
         antenna_angle: antenna angle from the body axis, rad (left +, right -).
         start_height: initial torso centre height above the ground, m.
-        timestep: physics timestep, s.
+        timestep: physics timestep, s (the defaults here are the ``fast`` profile of
+            :mod:`sgoce_dist.sim.profiles`; ``reference`` is 2 ms).
         armature: joint armature added for numerical stability, kg m^2.
         contact_timeconst: solref time constant of foot / torso contacts, s (stiff
-            contacts keep feet from sinking; must be >= 2 timesteps).
+            contacts keep feet from sinking; MuJoCo raises it to 2 timesteps unless
+            ``refsafe`` is off, and below 1 timestep the contacts are unstable).
         limit_timeconst: solref time constant of joint limits, s.
+        refsafe: keep MuJoCo's floor of two timesteps on solref time constants. Off (the
+            ``fast`` profile), a time constant of one timestep acts as given, so 5 ms
+            steps keep the 5 ms contacts of the 2 ms reference; it must then be at least
+            one timestep (checked).
     """
 
     torso_size: tuple[float, float, float] = (0.50, 0.16, 0.05)
@@ -87,10 +93,20 @@ class BodyConfig:
     antenna_length: float = 0.12
     antenna_angle: float = 0.45
     start_height: float = 0.115
-    timestep: float = 0.002
+    timestep: float = 0.005
     armature: float = 0.001
     contact_timeconst: float = 0.005
     limit_timeconst: float = 0.005
+    refsafe: bool = False
+
+    def __post_init__(self) -> None:
+        if self.timestep <= 0:
+            raise ValueError(f"BodyConfig.timestep must be > 0, got {self.timestep!r}")
+        floor = self.timestep if not self.refsafe else 0.0
+        for name in ("contact_timeconst", "limit_timeconst"):
+            if getattr(self, name) < floor:
+                raise ValueError(f"BodyConfig.{name} = {getattr(self, name)!r} is below the "
+                                 f"timestep {self.timestep!r}: unstable with refsafe off")
 
     def leg_hip(self, leg: str) -> tuple[float, float]:
         """(x, y) of a leg's hip on the torso side."""
@@ -165,6 +181,8 @@ def build_spec(env: Environment, body: BodyConfig | None = None) -> mujoco.MjSpe
     spec.compiler.degree = False
     spec.option.timestep = body.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    if not body.refsafe:
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
     add_environment(spec, env, body.friction)
     sx, sy, sz = body.torso_size
     torso = spec.worldbody.add_body(name="torso", pos=[0, 0, body.start_height])

@@ -7,15 +7,10 @@ turned into ``failed`` / ``-inf`` as the worker's ``safe`` wrapper does), so its
 bit-identical to the logged one, and additionally records, after every control cycle,
 the world poses of the torso, hips, feet and antenna tips.
 
-How poses are recorded without touching the evaluation: while it runs, the name
-``mujoco`` inside :mod:`sgoce_dist.sim.evaluate` is bound to a proxy that forwards
-everything to the real module except ``MjData`` (remembered) and ``mj_step`` (steps,
-then copies ``xpos``/``xquat``/``site_xpos``). The physics and the network are the
-evaluation's own code; the proxy only reads state after each step, so the numbers are
-unchanged (tests/sim/test_resim.py checks this against ``evaluate_genome``). The binding
-is restored on exit; it is process-global, so don't evaluate concurrently in other
-threads of the same process while a re-simulation runs (the monitor runs it in its own
-spawned process, replay/export in the CLI process).
+How poses are recorded without touching the evaluation: the evaluation's own code runs
+with an ``observer`` (:func:`sgoce_dist.sim.evaluate.evaluate_batch`) that copies
+``xpos``/``xquat``/``site_xpos`` after every cycle; it only reads the state, so the numbers
+are unchanged (tests/sim/test_resim.py checks this against ``evaluate_genome``).
 
 The result is msgpack-ready (lists, scalars and little-endian float64 bytes) so that a
 process without MuJoCo (the coordinator) can receive and draw it with numpy alone; see
@@ -24,11 +19,9 @@ process without MuJoCo (the coordinator) can receive and draw it with numpy alon
 
 from __future__ import annotations
 
-import contextlib
 import math
 import platform
-import sys
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import mujoco
@@ -41,65 +34,35 @@ from sgoce_dist.sim.model import LEGS
 from sgoce_dist.sim.runner import _mean, sim_plan, simulate_genomes
 
 FORMAT = "sgoce-resim/1"
-# the module, not the function that sgoce_dist.sim re-exports under the same name
-_evaluate_mod = sys.modules["sgoce_dist.sim.evaluate"]
 
 
 def _f8(a: np.ndarray) -> bytes:
     return np.ascontiguousarray(a, "<f8").tobytes()
 
 
-class _PoseRecorder:
-    """Stands in for the ``mujoco`` module inside :mod:`sgoce_dist.sim.evaluate`."""
+class PoseRecorder:
+    """Observer of an evaluation: the world poses of each MjData after every cycle."""
 
-    def __init__(self, real: Any) -> None:
-        self._real = real
-        self.runs: list[tuple[Any, list[np.ndarray]]] = []
+    def __init__(self) -> None:
+        self.runs: list[list[np.ndarray]] = []   # one list of frames per MjData seen
         self._by_data: dict[int, list[np.ndarray]] = {}
         self._ids: dict[int, tuple[np.ndarray, int, np.ndarray]] = {}
-        self._data_ids: dict[int, tuple[np.ndarray, int, np.ndarray]] = {}
 
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._real, name)
-
-    def MjData(self, model: Any) -> Any:  # noqa: N802 (mirrors mujoco's name)
-        d = self._real.MjData(model)
-        frames: list[np.ndarray] = []
-        self.runs.append((d, frames))
-        self._by_data[id(d)] = frames
+    def __call__(self, d: Any) -> None:
+        frames = self._by_data.get(id(d))
+        if frames is None:
+            frames = self._by_data[id(d)] = []
+            self.runs.append(frames)
+        model = d.model
         key = id(model)
         if key not in self._ids:
             bodies = np.array([model.body(f"leg.{leg}").id for leg in LEGS]
                               + [model.body(f"foot.{leg}").id for leg in LEGS], np.int64)
             sites = np.array([model.site(f"tip.{s}").id for s in ("left", "right")], np.int64)
             self._ids[key] = (bodies, model.body("torso").id, sites)
-        self._data_ids[id(d)] = self._ids[key]
-        return d
-
-    def _frame(self, d: Any) -> np.ndarray:
-        bodies, torso, sites = self._data_ids[id(d)]
-        return np.concatenate([d.xpos[torso], d.xquat[torso], d.xpos[bodies].ravel(),
-                               d.site_xpos[sites].ravel()])
-
-    def mj_step(self, model: Any, d: Any, nstep: int = 1) -> None:
-        frames = self._by_data.get(id(d))
-        if frames is not None and not frames:
-            frames.append(self._frame(d))  # the start state (t = 0)
-        self._real.mj_step(model, d, nstep=nstep)
-        if frames is not None:
-            frames.append(self._frame(d))
-
-
-@contextlib.contextmanager
-def recording_poses() -> Iterator[_PoseRecorder]:
-    """Bind the pose recorder in :mod:`sgoce_dist.sim.evaluate` for the ``with`` body."""
-    rec = _PoseRecorder(mujoco)
-    old = _evaluate_mod.mujoco
-    _evaluate_mod.mujoco = rec  # type: ignore[assignment]
-    try:
-        yield rec
-    finally:
-        _evaluate_mod.mujoco = old
+        bodies, torso, sites = self._ids[key]
+        frames.append(np.concatenate([d.xpos[torso], d.xquat[torso], d.xpos[bodies].ravel(),
+                                      d.site_xpos[sites].ravel()]))
 
 
 def _poses(frames: list[np.ndarray]) -> dict:
@@ -146,17 +109,16 @@ def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: in
     try:
         spec, plan = experiment_spec(experiment), sim_plan(experiment)
         out["network"] = spec.develop(g).network.to_wire()
-        ctx = recording_poses() if poses else contextlib.nullcontext(None)
-        with ctx as rec:
-            results = simulate_genomes(experiment, [g], [int(seed)])[0]
+        rec = PoseRecorder() if poses else None
+        results = simulate_genomes(experiment, [g], [int(seed)], rec)[0]
         r = _mean(results)
         fitness, terms = float(r.fitness), {str(k): float(v) for k, v in r.terms.items()}
         failed, reason = bool(r.failed), str(r.reason)[:1000]
         for i, (env, sr) in enumerate(zip(plan.envs, results, strict=True)):
             e = {**_env_wire(env), "total": float(sr.total), "failed": bool(sr.failed),
                  "reason": sr.reason, "trace": sr.trace.to_wire()}
-            if rec is not None and i < len(rec.runs):
-                e["poses"] = _poses(rec.runs[i][1])
+            if rec is not None and i < len(rec.runs):  # start + one frame per cycle
+                e["poses"] = _poses(rec.runs[i][:sr.trace.cycles + 1])
             out["envs"].append(e)
     except Exception as exc:  # as the worker's safe(): the evaluation fails
         fitness, terms, failed = -math.inf, {}, True

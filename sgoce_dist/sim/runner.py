@@ -10,6 +10,8 @@ CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]``
 * ``environment`` = ``flat`` | ``rough`` (``terrain_seed``, ``terrain_amplitude``), or
   ``environments`` = a list of tables (``source = [x, y]``, ``terrain_seed``,
   ``circles = [[x, y, r], ...]``, ``walls = [half_x, half_y]``), scored as their mean;
+* ``profile`` = ``fast`` (default) | ``reference``: the physics settings
+  (:mod:`sgoce_dist.sim.profiles`), which explicit keys below override;
 * :class:`~sgoce_dist.sim.evaluate.SimConfig` fields (``noise``, ``neural_dt``, ...) and
   ``body`` = a table of :class:`~sgoce_dist.sim.model.BodyConfig` overrides.
 """
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import msgpack
@@ -31,13 +33,14 @@ from sgoce_dist.sim.environment import Circle, Environment, OdourSource, RoughTe
 from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
+from sgoce_dist.sim.profiles import apply_profile
 from sgoce_dist.sim.schedule import InputSchedule
 from sgoce_dist.sim.trace import SimResult
 
 _FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
 _SIM = {f.name for f in dataclasses.fields(SimConfig)} - {"body"}
 _OWN = {"kind", "fitness", "duration_cycles", "schedule", "environment", "environments",
-        "terrain_seed", "terrain_amplitude", "body"}
+        "terrain_seed", "terrain_amplitude", "body", "profile"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,6 +73,7 @@ def plan_from_evaluator(ev: Mapping[str, Any]) -> SimPlan:
     if unknown:
         raise ExperimentError(f"[evaluator]: unknown key(s) {unknown}")
     try:
+        ev = apply_profile(ev)
         fit = FitnessSpec(str(ev.get("fitness", "locomotion")),
                           **{k: ev[k] for k in _FIT if k in ev})
         body = BodyConfig(**ev.get("body", {}))
@@ -112,12 +116,14 @@ def _mean(results: Sequence[SimResult]) -> EvalResult:
 
 
 def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
-                     seeds: Sequence[int]) -> list[list[SimResult]]:
-    """Develop and simulate genomes; per genome, one :class:`SimResult` per environment."""
+                     seeds: Sequence[int], observer: Callable[[Any], None] | None = None
+                     ) -> list[list[SimResult]]:
+    """Develop and simulate genomes; per genome, one :class:`SimResult` per environment.
+    ``observer`` is passed to :func:`~sgoce_dist.sim.evaluate.evaluate_batch`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
     nets = [spec.develop(g).network for g in genomes]
     per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, list(seeds),
-                              plan.config, plan.fitness) for env in plan.envs]
+                              plan.config, plan.fitness, observer) for env in plan.envs]
     return [[per_env[e][i] for e in range(len(plan.envs))] for i in range(len(genomes))]
 
 

@@ -9,6 +9,7 @@ from sgoce_dist.sim.environment import Circle, Environment, OdourSource, RoughTe
 from sgoce_dist.sim.evaluate import SimConfig, evaluate, evaluate_batch
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
+from sgoce_dist.sim.profiles import profile_config
 from sgoce_dist.sim.reference import sized_network, tripod_cpg
 from sgoce_dist.sim.schedule import InputSchedule
 from sgoce_dist.sim.trace import Trace
@@ -63,13 +64,17 @@ def test_determinism_alone_and_batched():
     assert evaluate(specs[1], FLAT, NONE, 150, 99, cfg).terms != alone[1].terms  # seed matters
 
 
-def test_golden_values():
-    """Hard-coded: these change whenever the model, sensors or CTRNN change."""
-    r = evaluate(tripod_cpg(), FLAT, NONE, 200, 0)
-    assert r.terms == pytest.approx(GOLDEN, rel=1e-9, abs=1e-12)
+@pytest.mark.parametrize("profile", ["reference", "fast"])
+def test_golden_values(profile):
+    """Hard-coded: these change whenever the model, sensors or CTRNN change. The
+    reference value was recorded before the closed loop was restructured for speed (one
+    check block per 10 cycles, sensorless substeps, recording derived afterwards)."""
+    r = evaluate(tripod_cpg(), FLAT, NONE, 200, 0, profile_config(profile))
+    assert r.terms == pytest.approx(GOLDEN[profile], rel=1e-9, abs=1e-12)
 
 
-GOLDEN = {'x': 0.2548756379229555, 'motion': 21.963922262486005}  # mujoco 4.0.1
+GOLDEN = {"reference": {'x': 0.2548756379229555, 'motion': 21.963922262486005},
+          "fast": {'x': 0.25572911696427325, 'motion': 22.232367482344547}}  # mujoco 4.0.1
 
 
 def test_divergence_is_a_failed_result():

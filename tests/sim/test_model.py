@@ -23,7 +23,7 @@ def test_structure(model):
     assert model.nu == 18
     assert {model.actuator(i).name for i in range(model.nu)} == set(MOTORS)
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    assert model.opt.timestep == pytest.approx(0.002)
+    assert model.opt.timestep == pytest.approx(0.005)  # the fast profile
     body = BodyConfig()
     total = body.torso_mass + 6 * (body.leg_mass + body.foot_mass)
     assert model.body_subtreemass[model.body("torso").id] == pytest.approx(total)

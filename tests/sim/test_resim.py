@@ -58,18 +58,12 @@ def test_fitness_is_bit_identical_to_the_worker_and_poses_are_recorded():
         msgpack.packb(r, use_bin_type=True)  # msgpack-able as it is
 
 
-def test_without_poses_same_numbers_and_binding_restored():
-    ev = sys.modules["sgoce_dist.sim.evaluate"]  # the module (the package re-exports a function)
-
+def test_without_poses_same_numbers():
     g = genomes(1, seed=5)[0]
     a = resim.resimulate(EXP, g, 7, poses=True)
     b = resim.resimulate(EXP, g, 7, poses=False)
     assert bits(a["fitness"]) == bits(b["fitness"]) == bits(evaluate_genome(EXP, g, 7).fitness)
     assert "poses" not in b["envs"][0]
-    assert ev.mujoco.__name__ == "mujoco" and not isinstance(ev.mujoco, resim._PoseRecorder)
-    with pytest.raises(RuntimeError), resim.recording_poses():
-        raise RuntimeError("boom")
-    assert not isinstance(ev.mujoco, resim._PoseRecorder)
 
 
 def test_failed_evaluation_matches_the_worker():

@@ -1,0 +1,177 @@
+"""The closed loop of a batch: sensors -> CTRNN -> ctrl -> physics, cycle after cycle.
+
+Per cycle the loop does only what the next cycle needs: the sensory channels, one CTRNN
+step, the motor outputs into ``ctrl``, the physics steps, and a copy of every animat's
+sensor row into the record ``sd`` (B, T, nsensordata). Everything derived from the state
+(stability, speed, the goal point) is computed afterwards on the whole record at once;
+those computations are row-wise, so the values are bit-identical to computing them cycle
+by cycle.
+
+Failures are looked for once every ``check_every`` cycles over the rows of the block just
+simulated (non-finite motor output, non-finite or huge state, MuJoCo warning counters),
+and the *first* failing cycle is recorded, exactly as a per-cycle check would. A failed
+animat is stepped at most until the end of its block; the rows after its failure are
+never read. Early stops that are not failures (goal, collision) are checked every cycle,
+only when the fitness uses them.
+
+Physics of one cycle is ``substeps`` MuJoCo steps; all but the last run on a copy of the
+model with sensors disabled (sensors do not feed back into the dynamics, so the state is
+bit-identical; only the last step's sensor values are ever read).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from sgoce_dist.core.ctrnn import CTRNN
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.fitness import FitnessSpec
+from sgoce_dist.sim.model import SensorLayout
+from sgoce_dist.sim.sensing import CHANNELS, Frame, channels, collided
+
+_WARNING_NAMES = tuple(w.name for w in mujoco.mjtWarning.__members__.values())[:-1]
+
+
+@dataclass
+class LoopRecord:
+    """What the loop leaves behind (index t = state after cycle t).
+
+    Attributes:
+        sd0: (B, nsensordata) sensor rows at t = 0.
+        sd: (B, T, nsensordata) sensor rows after each cycle (valid up to ``cycles``).
+        cycles: (B,) cycles that count for each animat.
+        failed: (B,) the animat's simulation diverged.
+        reasons: why each animat stopped early ("" if it ran to the end).
+    """
+
+    sd0: np.ndarray
+    sd: np.ndarray
+    cycles: np.ndarray
+    failed: np.ndarray
+    reasons: list[str]
+
+
+@dataclass(frozen=True)
+class Wiring:
+    """Index maps between channels, network inputs/motors and actuators (flat, batched)."""
+
+    in_idx: np.ndarray   # (B * max_inputs,) into the flat (B, len(CHANNELS)) channels
+    dest: np.ndarray     # flat (B, nu) ctrl positions
+    src: np.ndarray      # flat (B, max_motors) motor positions
+
+
+def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
+             datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring, env: Environment,
+             commands: np.ndarray, cfg, fit: FitnessSpec, source: np.ndarray | None,
+             observer: Callable[[mujoco.MjData], None] | None = None) -> LoopRecord:
+    """Run ``len(commands)`` cycles of the batch; ``quiet`` = ``model`` without sensors.
+
+    ``cfg`` is the :class:`~sgoce_dist.sim.evaluate.SimConfig`. ``observer(data)``, if
+    given, is called after each cycle's physics of each animat still stepped (it may
+    read, never write; an animat may be stepped a few cycles past its failure).
+    """
+    B, T, nu = len(datas), len(commands), model.nu
+    sd = np.stack([d.sensordata for d in datas])
+    sd0 = sd.copy()
+    rec = np.empty((B, T, sd.shape[1]))
+    mrec = np.empty((B, T, net.max_motors))
+    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    ch, inp = np.zeros((B, len(CHANNELS))), np.zeros((B, net.max_inputs))
+    mot, ctrl = np.zeros((B, net.max_motors)), np.zeros((B, nu))
+    inp_flat, ctrl_flat, mot_flat = inp.reshape(-1), ctrl.reshape(-1), mot.reshape(-1)
+    active = np.ones(B, bool)
+    cycles = np.full(B, T)
+    reasons = [""] * B
+    failed = np.zeros(B, bool)
+    per_cycle_stops = bool(fit.stops_at_collision and env.obstacles) or fit.stops_at_goal
+    # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
+    rows = [(d, d.ctrl, ctrl[i], d.sensordata, sd[i]) for i, d in enumerate(datas)]
+    warnings = [d.warning.number for d in datas]
+    step, n_quiet = mujoco.mj_step, cfg.substeps - 1
+    threads = cfg.threads if cfg.threads > 1 and B > 1 else 1
+    live = [list(range(k, B, threads)) for k in range(threads)]
+
+    def physics(idx: Sequence[int]) -> None:
+        for i in idx:
+            d, c, c_row, s, s_row = rows[i]
+            c[:] = c_row
+            if n_quiet:
+                step(quiet, d, nstep=n_quiet)
+            step(model, d)
+            s_row[:] = s
+            if observer is not None:
+                observer(d)
+
+    def stop(i: int, t: int, why: str, fail: bool) -> None:
+        active[i], cycles[i], reasons[i], failed[i] = False, t, why, fail
+
+    def first_failure(i: int, lo: int, hi: int) -> tuple[int, str] | None:
+        """The first failing cycle of animat ``i`` in ``[lo, hi]``, with its reason."""
+        bad_m = ~np.isfinite(mrec[i, lo:hi + 1]).all(axis=1)
+        r = rec[i, lo:hi + 1]
+        f = Frame(r, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+        ok = np.isfinite(r).all(axis=1) & (f.speed() < cfg.max_speed) & (
+            np.abs(f.comvel[:, 2]) < cfg.max_speed)
+        bad = np.flatnonzero(bad_m | ~ok)
+        if not bad.size:
+            return None
+        k = int(bad[0])
+        why = "non-finite motor output" if bad_m[k] else "non-finite or huge state"
+        return lo + k, f"diverged: {why}"
+
+    pool = ThreadPoolExecutor(threads) if threads > 1 else None
+    lo, n_active = 0, B
+    try:
+        for t in range(T):
+            channels(fr, env, commands[t], cfg.odour_ref, ch)
+            np.take(ch, wiring.in_idx, out=inp_flat)
+            net.step(inp, out=mot)
+            ctrl_flat[wiring.dest] = mot_flat[wiring.src]
+            mrec[:, t] = mot
+            if pool:
+                list(pool.map(physics, live))
+            else:
+                physics(live[0])
+            rec[:, t] = sd
+            if (t + 1) % cfg.check_every == 0 or t == T - 1:
+                for i in np.flatnonzero(active):
+                    f = first_failure(int(i), lo, t)
+                    if f:
+                        stop(int(i), f[0], f[1], True)
+                    elif warnings[i].any():
+                        w = _WARNING_NAMES[int(np.flatnonzero(warnings[i])[0])]
+                        stop(int(i), t, f"diverged: MuJoCo warning {w}", True)
+                lo = t + 1
+            if per_cycle_stops:
+                for i, why in _early_stops(fr, env, fit, source, active):
+                    f = first_failure(i, lo, t)
+                    stop(i, *(f if f else (t + 1, why)), bool(f))
+            if active.sum() != n_active:
+                n_active = int(active.sum())
+                live = [[i for i in idx if active[i]] for idx in live]
+                if not n_active:
+                    break
+    finally:
+        if pool:
+            pool.shutdown()
+    return LoopRecord(sd0, rec, cycles, failed, reasons)
+
+
+def _early_stops(fr: Frame, env: Environment, fit: FitnessSpec, source: np.ndarray | None,
+                 active: np.ndarray) -> list[tuple[int, str]]:
+    """Active animats that end this cycle without failing: collision, then goal."""
+    out = []
+    if fit.stops_at_collision and env.obstacles:
+        out += [(int(i), "collision") for i in np.flatnonzero(active & collided(fr, env))]
+    if fit.stops_at_goal and source is not None:
+        gp = fr.goal_point()
+        gd = np.hypot(gp[:, 0] - source[0], gp[:, 1] - source[1])
+        hit = active & (gd <= fit.goal_radius)
+        hit[[i for i, _ in out]] = False
+        out += [(int(i), "goal") for i in np.flatnonzero(hit)]
+    return out

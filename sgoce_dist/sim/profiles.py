@@ -1,0 +1,61 @@
+"""Named physics profiles: how finely the SWAN body is simulated.
+
+An experiment picks one with ``[evaluator] profile = "<name>"`` (default ``fast``); an
+explicit ``substeps`` or ``body.<field>`` key in the same table still overrides it.
+
+* ``fast`` (the default of :class:`~sgoce_dist.sim.model.BodyConfig` and
+  :class:`~sgoce_dist.sim.evaluate.SimConfig`): 5 ms physics steps, 2 per 10 ms cycle,
+  with the reference's 5 ms contact and joint-limit ``solref`` time constants (MuJoCo's
+  ``refsafe`` floor of two timesteps, which would soften them to 10 ms, is off).
+* ``fine``: 3.33 ms steps, 3 per cycle, 5 ms time constants (closer to the reference,
+  1.6x its speed instead of 2x).
+* ``reference``: 2 ms steps, 5 per cycle, 5 ms time constants: the settings every
+  figure before the throughput work was measured with, kept so that any figure can be
+  re-measured against them (``bench/bench_fidelity.py`` compares profiles on a panel).
+
+``docs/results.md`` (throughput) has the profile of an evaluation and the measured
+effect of each setting on speed and on selection.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any
+
+PROFILES: dict[str, dict[str, Any]] = {
+    "fast": {"substeps": 2, "body": {"timestep": 0.005, "contact_timeconst": 0.005,
+                                     "limit_timeconst": 0.005, "refsafe": False}},
+    "fine": {"substeps": 3, "body": {"timestep": 0.01 / 3, "contact_timeconst": 0.005,
+                                     "limit_timeconst": 0.005, "refsafe": False}},
+    "reference": {"substeps": 5, "body": {"timestep": 0.002, "contact_timeconst": 0.005,
+                                          "limit_timeconst": 0.005, "refsafe": True}},
+}
+DEFAULT_PROFILE = "fast"
+
+
+def apply_profile(evaluator: Mapping[str, Any]) -> dict[str, Any]:
+    """The ``[evaluator]`` table with its profile's settings filled in (explicit keys win).
+
+    Raises ValueError on an unknown profile name.
+    """
+    name = evaluator.get("profile", DEFAULT_PROFILE)
+    if name not in PROFILES:
+        raise ValueError(f"unknown physics profile {name!r}; known: {sorted(PROFILES)}")
+    prof = PROFILES[name]
+    out = {k: v for k, v in evaluator.items() if k != "profile"}
+    out.setdefault("substeps", prof["substeps"])
+    body = dict(prof["body"])
+    body.update(out.get("body", {}))
+    out["body"] = body
+    return out
+
+
+def profile_config(name: str, **sim: Any):
+    """The :class:`~sgoce_dist.sim.evaluate.SimConfig` of a profile (``sim`` overrides)."""
+    from sgoce_dist.sim.evaluate import SimConfig
+    from sgoce_dist.sim.model import BodyConfig
+
+    ev = apply_profile({"profile": name})
+    body = dataclasses.replace(BodyConfig(), **ev["body"])
+    return SimConfig(body=body, **{"substeps": ev["substeps"], **sim})

@@ -1,0 +1,64 @@
+"""The restructured closed loop: block failure checks, sensorless substeps, observer."""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+import pytest
+
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.evaluate import SimConfig, evaluate, evaluate_batch
+from sgoce_dist.sim.model import BodyConfig
+from sgoce_dist.sim.reference import sized_network, tripod_cpg
+from sgoce_dist.sim.schedule import InputSchedule
+from tests.sim.helpers import constant_net
+
+FLAT, NONE = Environment(), InputSchedule()
+evaluate_mod = importlib.import_module("sgoce_dist.sim.evaluate")
+
+
+@pytest.mark.parametrize("bad_cycle", [0, 9, 10, 23, 39])
+def test_block_checks_find_the_first_failing_cycle(bad_cycle):
+    """A NaN command from cycle k makes the motor output non-finite at k: checking every
+    10 cycles must report the same cycle and reason as checking every cycle."""
+    net = constant_net({"PS.L1": 0.0}, ("command.0",), (("command.0", "PS.L1", 1.0),))
+    nan = ((bad_cycle, (float("nan"), 0.0)),)
+    sched = InputSchedule(nan if bad_cycle == 0 else ((0, (0.0, 0.0)), *nan))
+    every = evaluate(net, FLAT, sched, 40, 0, SimConfig(check_every=1))
+    block = evaluate(net, FLAT, sched, 40, 0, SimConfig(check_every=10))
+    for r in (every, block):
+        assert r.failed and r.reason == "diverged: non-finite motor output"
+        assert r.trace.cycles == bad_cycle
+    np.testing.assert_array_equal(every.trace.com, block.trace.com)
+
+
+def test_divergent_state_found_at_the_same_cycle_in_blocks():
+    stiff = SimConfig(body=BodyConfig(muscle_k=1e9, swing_damping=0.0), check_every=1)
+    a = evaluate(tripod_cpg(), FLAT, NONE, 100, 0, stiff)
+    b = evaluate(tripod_cpg(), FLAT, NONE, 100, 0, SimConfig(body=stiff.body, check_every=7))
+    assert a.failed and b.failed and a.reason.startswith("diverged")
+    # a warning counter is only read at block ends; a bad state is found at its cycle
+    if "warning" not in a.reason:
+        assert (a.reason, a.trace.cycles) == (b.reason, b.trace.cycles)
+
+
+def test_sensorless_substeps_change_nothing(monkeypatch):
+    specs = [tripod_cpg(), sized_network(30, 1)]
+    cfg = SimConfig(noise=0.1, substeps=3, body=BodyConfig(timestep=0.01 / 3,
+                                                           contact_timeconst=0.007,
+                                                           limit_timeconst=0.007))
+    quiet = evaluate_batch(specs, FLAT, NONE, 120, [1, 2], cfg)
+    monkeypatch.setattr(evaluate_mod, "quiet_model", lambda env, body:
+                        evaluate_mod.compiled(env, body)[0])
+    loud = evaluate_batch(specs, FLAT, NONE, 120, [1, 2], cfg)
+    for a, b in zip(quiet, loud, strict=True):
+        assert a.terms == b.terms
+        np.testing.assert_array_equal(a.trace.com, b.trace.com)
+
+
+def test_observer_sees_start_and_every_cycle():
+    seen: list[float] = []
+    r = evaluate_batch([tripod_cpg()], FLAT, NONE, 25, [0], observer=lambda d: seen.append(d.time))
+    assert len(seen) == 26 and r[0].trace.cycles == 25
+    np.testing.assert_allclose(np.diff(seen), 0.01)
