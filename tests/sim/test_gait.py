@@ -1,0 +1,79 @@
+"""Gait classification by relative phase, on constructed rasters and a real tripod."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sgoce_dist.sim import gait
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.evaluate import evaluate
+from sgoce_dist.sim.model import LEGS
+from sgoce_dist.sim.reference import tripod_cpg
+from sgoce_dist.sim.schedule import InputSchedule
+from sgoce_dist.sim.trace import Trace
+
+
+def raster(phase: dict[str, float], period: int = 100, duty: float = 0.4, T: int = 1000,
+           jitter: int = 0, seed: int = 0) -> Trace:
+    """Leg raised during [phase, phase + duty) of each period (in cycles of 10 ms)."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    up = np.zeros((6, T), bool)
+    for i, leg in enumerate(LEGS):
+        for k in range(-1, T // period + 1):
+            a = int(round((k + phase[leg]) * period)) + int(rng.integers(-jitter, jitter + 1))
+            up[i, max(a, 0):max(a + int(duty * period), 0)] = True
+    return Trace(dt=0.01, leg_up=up, com=np.zeros((T, 3)), stable=np.ones(T, bool),
+                 speed=0.0, distance=0.0)
+
+
+TRIPOD = {"L1": 0.0, "R2": 0.0, "L3": 0.0, "R1": 0.5, "L2": 0.5, "R3": 0.5}
+WAVE = {"L3": 0.0, "L2": 1 / 3, "L1": 2 / 3, "R3": 0.5, "R2": 5 / 6, "R1": 1 / 6}
+BOUND = {"L1": 0.0, "R1": 0.0, "L2": 1 / 3, "R2": 1 / 3, "L3": 2 / 3, "R3": 2 / 3}
+PRONK = dict.fromkeys(LEGS, 0.0)
+
+
+@pytest.mark.parametrize(("phases", "label"), [(TRIPOD, "tripod"), (WAVE, "wave"),
+                                                (BOUND, "bound"), (PRONK, "bound")])
+def test_constructed_gaits(phases, label):
+    for jitter in (0, 3):
+        g = gait.classify(raster(phases, jitter=jitter, seed=jitter))
+        assert g.label == label, (jitter, g)
+        assert g.period == pytest.approx(1.0, abs=0.05)
+        for leg in LEGS:  # phases are relative to L1
+            want = (phases[leg] - phases["L1"]) % 1.0
+            assert gait._circ_dist(g.phases[leg], want) < 0.05
+
+
+def test_tripod_tolerance_is_015():
+    assert gait.classify(raster({**TRIPOD, "R3": 0.64})).label == "tripod"
+    assert gait.classify(raster({**TRIPOD, "R3": 0.70})).label != "tripod"
+
+
+def test_standing_irregular_and_too_few_steps():
+    T = 1000
+    still = Trace(0.01, np.zeros((6, T), bool), np.zeros((T, 3)), np.ones(T, bool), 0.0, 0.0)
+    assert gait.classify(still).label == "standing"
+    rng = np.random.Generator(np.random.PCG64(3))
+    noisy = np.repeat(rng.random((6, T // 20)) < 0.5, 20, axis=1)
+    assert gait.classify(Trace(0.01, noisy, np.zeros((T, 3)), np.ones(T, bool), 0.0,
+                               0.0)).label == "irregular"
+    short = raster(TRIPOD, T=250)  # L1 lifts at most 3 times, some legs twice
+    assert gait.classify(short).label in ("irregular", "standing")
+
+
+def test_debounce_drops_flickers_but_keeps_swings():
+    x = np.zeros(40, bool)
+    x[5:15] = True
+    x[9] = False          # a 1-cycle gap inside a swing: filled
+    x[25:27] = True       # a 2-cycle blip: dropped
+    d = gait.debounce(x, 5)
+    assert d[5:15].all() and not d[20:].any()
+    np.testing.assert_array_equal(gait.swing_onsets(x, 5), [5])
+
+
+def test_hand_written_tripod_is_a_tripod():
+    r = evaluate(tripod_cpg(), Environment(), InputSchedule(), 1000, 0)
+    g = gait.classify(r.trace)
+    assert g.label == "tripod" and min(g.steps.values()) >= 6
+    assert g.period == pytest.approx(1.3, abs=0.15)
