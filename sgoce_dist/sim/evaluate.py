@@ -72,14 +72,6 @@ def compiled(env: Environment, body: BodyConfig) -> tuple[mujoco.MjModel, Sensor
     return model, SensorLayout.of(model)
 
 
-@functools.lru_cache(maxsize=32)
-def quiet_model(env: Environment, body: BodyConfig) -> mujoco.MjModel:
-    """The model of :func:`compiled` with sensors disabled (for all but the last substep)."""
-    model = build_model(env, body)
-    model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_SENSOR)
-    return model
-
-
 def _wiring(specs: Sequence[NetworkSpec], model: mujoco.MjModel, max_in: int, max_mot: int
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     nch, nu = len(CHANNELS), model.nu
@@ -144,8 +136,7 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
         for d in datas:
             observer(d)
     commands = schedule.table(int(duration_cycles))
-    loop = run_loop(model, quiet_model(env, cfg.body), lay, datas, net, wiring, env,
-                    commands, cfg, fit, source, observer)
+    loop = run_loop(model, lay, datas, net, wiring, env, commands, cfg, fit, source, observer)
     return [_result(loop, b, lay, env, cfg, fit, commands, source) for b in range(len(specs))]
 
 

@@ -14,9 +14,7 @@ animat is stepped at most until the end of its block; the rows after its failure
 never read. Early stops that are not failures (goal, collision) are checked every cycle,
 only when the fitness uses them.
 
-Physics of one cycle is ``substeps`` MuJoCo steps; all but the last run on a copy of the
-model with sensors disabled (sensors do not feed back into the dynamics, so the state is
-bit-identical; only the last step's sensor values are ever read).
+Physics of one cycle is one ``mj_step(nstep=substeps)`` call per animat.
 """
 
 from __future__ import annotations
@@ -65,11 +63,11 @@ class Wiring:
     src: np.ndarray      # flat (B, max_motors) motor positions
 
 
-def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
+def run_loop(model: mujoco.MjModel, lay: SensorLayout,
              datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring, env: Environment,
              commands: np.ndarray, cfg, fit: FitnessSpec, source: np.ndarray | None,
              observer: Callable[[mujoco.MjData], None] | None = None) -> LoopRecord:
-    """Run ``len(commands)`` cycles of the batch; ``quiet`` = ``model`` without sensors.
+    """Run ``len(commands)`` cycles of the batch.
 
     ``cfg`` is the :class:`~sgoce_dist.sim.evaluate.SimConfig`. ``observer(data)``, if
     given, is called after each cycle's physics of each animat still stepped (it may
@@ -92,7 +90,7 @@ def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
     # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
     rows = [(d, d.ctrl, ctrl[i], d.sensordata, sd[i]) for i, d in enumerate(datas)]
     warnings = [d.warning.number for d in datas]
-    step, n_quiet = mujoco.mj_step, cfg.substeps - 1
+    step, nstep = mujoco.mj_step, cfg.substeps
     threads = cfg.threads if cfg.threads > 1 and B > 1 else 1
     live = [list(range(k, B, threads)) for k in range(threads)]
 
@@ -100,9 +98,7 @@ def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
         for i in idx:
             d, c, c_row, s, s_row = rows[i]
             c[:] = c_row
-            if n_quiet:
-                step(quiet, d, nstep=n_quiet)
-            step(model, d)
+            step(model, d, nstep=nstep)
             s_row[:] = s
             if observer is not None:
                 observer(d)
@@ -110,19 +106,19 @@ def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
     def stop(i: int, t: int, why: str, fail: bool) -> None:
         active[i], cycles[i], reasons[i], failed[i] = False, t, why, fail
 
+    def bad_rows(idx: np.ndarray, lo: int, hi: int) -> tuple[np.ndarray, np.ndarray]:
+        """(bad motor, bad state) flags of animats ``idx`` over cycles ``[lo, hi]``."""
+        r = rec[idx, lo:hi + 1]
+        bad_m = ~np.isfinite(mrec[idx, lo:hi + 1]).all(axis=2)
+        v = r[:, :, lay.comvel]  # Frame.speed's formula, row-wise
+        ok = np.isfinite(r).all(axis=2) & (np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
+                                           < cfg.max_speed) & (np.abs(v[..., 2]) < cfg.max_speed)
+        return bad_m, bad_m | ~ok
+
     def first_failure(i: int, lo: int, hi: int) -> tuple[int, str] | None:
         """The first failing cycle of animat ``i`` in ``[lo, hi]``, with its reason."""
-        bad_m = ~np.isfinite(mrec[i, lo:hi + 1]).all(axis=1)
-        r = rec[i, lo:hi + 1]
-        f = Frame(r, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
-        ok = np.isfinite(r).all(axis=1) & (f.speed() < cfg.max_speed) & (
-            np.abs(f.comvel[:, 2]) < cfg.max_speed)
-        bad = np.flatnonzero(bad_m | ~ok)
-        if not bad.size:
-            return None
-        k = int(bad[0])
-        why = "non-finite motor output" if bad_m[k] else "non-finite or huge state"
-        return lo + k, f"diverged: {why}"
+        bad_m, bad = bad_rows(np.array([i]), lo, hi)
+        return _first_failure(bad_m[0], bad[0], lo)
 
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
     lo, n_active = 0, B
@@ -139,11 +135,12 @@ def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
                 physics(live[0])
             rec[:, t] = sd
             if (t + 1) % cfg.check_every == 0 or t == T - 1:
-                for i in np.flatnonzero(active):
-                    f = first_failure(int(i), lo, t)
-                    if f:
-                        stop(int(i), f[0], f[1], True)
-                    elif warnings[i].any():
+                idx = np.flatnonzero(active)
+                bad_m, bad = bad_rows(idx, lo, t)
+                for j in np.flatnonzero(bad.any(axis=1)):
+                    stop(int(idx[j]), *_first_failure(bad_m[j], bad[j], lo), True)
+                for i in idx:
+                    if active[i] and warnings[i].any():
                         w = _WARNING_NAMES[int(np.flatnonzero(warnings[i])[0])]
                         stop(int(i), t, f"diverged: MuJoCo warning {w}", True)
                 lo = t + 1
@@ -160,6 +157,15 @@ def run_loop(model: mujoco.MjModel, quiet: mujoco.MjModel, lay: SensorLayout,
         if pool:
             pool.shutdown()
     return LoopRecord(sd0, rec, cycles, failed, reasons)
+
+
+def _first_failure(bad_m: np.ndarray, bad: np.ndarray, lo: int) -> tuple[int, str] | None:
+    """(cycle, reason) of the first flagged row (row 0 = cycle ``lo``), or None."""
+    k = np.flatnonzero(bad)
+    if not k.size:
+        return None
+    why = "non-finite motor output" if bad_m[k[0]] else "non-finite or huge state"
+    return lo + int(k[0]), f"diverged: {why}"
 
 
 def _early_stops(fr: Frame, env: Environment, fit: FitnessSpec, source: np.ndarray | None,

@@ -68,6 +68,10 @@ class BodyConfig:
             ``fast`` profile), a time constant of one timestep acts as given, so 5 ms
             steps keep the 5 ms contacts of the 2 ms reference; it must then be at least
             one timestep (checked).
+        warmstart: start the constraint solver from the previous step's accelerations
+            (MuJoCo's default). Off, it starts from the unconstrained ones: the solver
+            converges to the same tolerance, the run differs only numerically, and it
+            is faster here (docs/results.md, throughput).
     """
 
     torso_size: tuple[float, float, float] = (0.50, 0.16, 0.05)
@@ -98,6 +102,7 @@ class BodyConfig:
     contact_timeconst: float = 0.005
     limit_timeconst: float = 0.005
     refsafe: bool = False
+    warmstart: bool = True
 
     def __post_init__(self) -> None:
         if self.timestep <= 0:
@@ -183,6 +188,8 @@ def build_spec(env: Environment, body: BodyConfig | None = None) -> mujoco.MjSpe
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     if not body.refsafe:
         spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
+    if not body.warmstart:
+        spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_WARMSTART)
     add_environment(spec, env, body.friction)
     sx, sy, sz = body.torso_size
     torso = spec.worldbody.add_body(name="torso", pos=[0, 0, body.start_height])

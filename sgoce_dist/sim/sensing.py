@@ -126,7 +126,10 @@ def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: fl
     rng = frame.body.swing_range
     np.clip((frame.theta + rng) / (2 * rng), 0.0, 1.0, out=out[:, 0:6])
     out[:, 6:12] = frame.contact
-    out[:, 12:14] = env.odour(frame.tips[:, :, :2], odour_ref)
+    if env.sources:
+        out[:, 12:14] = env.odour(frame.tips[:, :, :2], odour_ref)
+    else:
+        out[:, 12:14] = 0.0
     if env.obstacles:
         out[:, 14:16] = env.inside_obstacle(frame.antenna_points()).any(axis=2)
     else:

@@ -68,7 +68,7 @@ def test_determinism_alone_and_batched():
 def test_golden_values(profile):
     """Hard-coded: these change whenever the model, sensors or CTRNN change. The
     reference value was recorded before the closed loop was restructured for speed (one
-    check block per 10 cycles, sensorless substeps, recording derived afterwards)."""
+    check block per 10 cycles, recording derived afterwards)."""
     r = evaluate(tripod_cpg(), FLAT, NONE, 200, 0, profile_config(profile))
     assert r.terms == pytest.approx(GOLDEN[profile], rel=1e-9, abs=1e-12)
 

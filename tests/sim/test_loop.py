@@ -1,8 +1,6 @@
-"""The restructured closed loop: block failure checks, sensorless substeps, observer."""
+"""The restructured closed loop: block failure checks, observer."""
 
 from __future__ import annotations
-
-import importlib
 
 import numpy as np
 import pytest
@@ -10,12 +8,11 @@ import pytest
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.evaluate import SimConfig, evaluate, evaluate_batch
 from sgoce_dist.sim.model import BodyConfig
-from sgoce_dist.sim.reference import sized_network, tripod_cpg
+from sgoce_dist.sim.reference import tripod_cpg
 from sgoce_dist.sim.schedule import InputSchedule
 from tests.sim.helpers import constant_net
 
 FLAT, NONE = Environment(), InputSchedule()
-evaluate_mod = importlib.import_module("sgoce_dist.sim.evaluate")
 
 
 @pytest.mark.parametrize("bad_cycle", [0, 9, 10, 23, 39])
@@ -41,20 +38,6 @@ def test_divergent_state_found_at_the_same_cycle_in_blocks():
     # a warning counter is only read at block ends; a bad state is found at its cycle
     if "warning" not in a.reason:
         assert (a.reason, a.trace.cycles) == (b.reason, b.trace.cycles)
-
-
-def test_sensorless_substeps_change_nothing(monkeypatch):
-    specs = [tripod_cpg(), sized_network(30, 1)]
-    cfg = SimConfig(noise=0.1, substeps=3, body=BodyConfig(timestep=0.01 / 3,
-                                                           contact_timeconst=0.007,
-                                                           limit_timeconst=0.007))
-    quiet = evaluate_batch(specs, FLAT, NONE, 120, [1, 2], cfg)
-    monkeypatch.setattr(evaluate_mod, "quiet_model", lambda env, body:
-                        evaluate_mod.compiled(env, body)[0])
-    loud = evaluate_batch(specs, FLAT, NONE, 120, [1, 2], cfg)
-    for a, b in zip(quiet, loud, strict=True):
-        assert a.terms == b.terms
-        np.testing.assert_array_equal(a.trace.com, b.trace.com)
 
 
 def test_observer_sees_start_and_every_cycle():
