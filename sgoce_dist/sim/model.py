@@ -69,9 +69,9 @@ class BodyConfig:
             steps keep the 5 ms contacts of the 2 ms reference; it must then be at least
             one timestep (checked).
         warmstart: start the constraint solver from the previous step's accelerations
-            (MuJoCo's default). Off, it starts from the unconstrained ones: the solver
-            converges to the same tolerance, the run differs only numerically, and it
-            is faster here (docs/results.md, throughput).
+            (MuJoCo's default; the reference profile). Off (the ``fast`` profile), it
+            starts from the unconstrained ones: the solver converges to the same
+            tolerance (results differ by ~1e-11) and a step is ~10 % cheaper here.
     """
 
     torso_size: tuple[float, float, float] = (0.50, 0.16, 0.05)
@@ -102,7 +102,7 @@ class BodyConfig:
     contact_timeconst: float = 0.005
     limit_timeconst: float = 0.005
     refsafe: bool = False
-    warmstart: bool = True
+    warmstart: bool = False
 
     def __post_init__(self) -> None:
         if self.timestep <= 0:

@@ -6,7 +6,8 @@ explicit ``substeps`` or ``body.<field>`` key in the same table still overrides 
 * ``fast`` (the default of :class:`~sgoce_dist.sim.model.BodyConfig` and
   :class:`~sgoce_dist.sim.evaluate.SimConfig`): 5 ms physics steps, 2 per 10 ms cycle,
   with the reference's 5 ms contact and joint-limit ``solref`` time constants (MuJoCo's
-  ``refsafe`` floor of two timesteps, which would soften them to 10 ms, is off).
+  ``refsafe`` floor of two timesteps, which would soften them to 10 ms, is off), and the
+  constraint solver started cold (no warmstart: same converged forces, ~10 % faster).
 * ``fine``: 3.33 ms steps, 3 per cycle, 5 ms time constants (closer to the reference,
   1.6x its speed instead of 2x).
 * ``reference``: 2 ms steps, 5 per cycle, 5 ms time constants: the settings every
@@ -25,11 +26,14 @@ from typing import Any
 
 PROFILES: dict[str, dict[str, Any]] = {
     "fast": {"substeps": 2, "body": {"timestep": 0.005, "contact_timeconst": 0.005,
-                                     "limit_timeconst": 0.005, "refsafe": False}},
+                                     "limit_timeconst": 0.005, "refsafe": False,
+                                     "warmstart": False}},
     "fine": {"substeps": 3, "body": {"timestep": 0.01 / 3, "contact_timeconst": 0.005,
-                                     "limit_timeconst": 0.005, "refsafe": False}},
+                                     "limit_timeconst": 0.005, "refsafe": False,
+                                     "warmstart": False}},
     "reference": {"substeps": 5, "body": {"timestep": 0.002, "contact_timeconst": 0.005,
-                                          "limit_timeconst": 0.005, "refsafe": True}},
+                                          "limit_timeconst": 0.005, "refsafe": True,
+                                          "warmstart": True}},
 }
 DEFAULT_PROFILE = "fast"
 

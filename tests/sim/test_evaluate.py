@@ -74,7 +74,7 @@ def test_golden_values(profile):
 
 
 GOLDEN = {"reference": {'x': 0.2548756379229555, 'motion': 21.963922262486005},
-          "fast": {'x': 0.25572911696427325, 'motion': 22.232367482344547}}  # mujoco 4.0.1
+          "fast": {'x': 0.25572911696427336, 'motion': 22.23236748234457}}  # mujoco 4.0.1
 
 
 def test_divergence_is_a_failed_result():
