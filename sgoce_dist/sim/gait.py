@@ -140,49 +140,59 @@ def classify(trace: Trace, skip: int = 0, debounce_s: float = 0.05, tol: float =
     """Classify a gait from its leg-up raster by the legs' phases relative to L1.
 
     Swing onsets per leg come from the debounced raster (raised runs and gaps shorter
-    than ``debounce_s`` ignored); an onset at cycle t inside L1's cycle [o_k, o_k+1)
-    has phase (t - o_k) / (o_k+1 - o_k). Each leg's phase is the circular mean of its
-    onsets' phases. Classes, in order: ``standing`` (fewer than 3 legs with
-    ``min_steps``); ``irregular`` (a leg with fewer than ``min_steps`` steps, L1 without
-    a period, or a leg locked below ``min_locking``); ``tripod`` (L1, R2, L3 within
-    ``tol`` of one phase, R1, L2, R3 within ``tol`` of the opposite one); ``bound``
-    (each left leg within ``tol`` of its right partner); ``wave`` (on each side the
-    three legs at distinct phases, >= ``tol`` apart, in the same order on both sides);
-    else ``irregular``.
+    than ``debounce_s`` ignored); a leg *steps* if it has ``min_steps`` onsets. The
+    reference leg is L1, or the first stepping leg of L1 R1 L2 R2 L3 R3 when L1 does not
+    step; an onset at cycle t inside its cycle [o_k, o_k+1) has phase
+    (t - o_k) / (o_k+1 - o_k), and a leg's phase is the circular mean of its onsets'
+    phases (``locking`` = the mean's length). Labels, first match wins: ``standing``
+    (fewer than 3 legs step); ``irregular`` (a stepping leg locked below
+    ``min_locking``); ``tripod`` (all six step; L1, R2, L3 within ``tol`` of one phase,
+    R1, L2, R3 within ``tol`` of the opposite one); ``bound`` (every left/right pair
+    either both idle or in phase within ``tol``, at least two pairs stepping: bounds,
+    pronks and leaps with the front legs held up); ``wave`` (all six step, each side's
+    three legs at phases >= ``tol`` apart, in the same order on both sides); else
+    ``irregular``.
     """
     legs = list(trace.legs)
     up = trace.leg_up[:, skip:]
     n = max(1, int(round(debounce_s / trace.dt)))
     onsets = {leg: swing_onsets(up[i], n) for i, leg in enumerate(legs)}
     steps = {leg: int(o.size) for leg, o in onsets.items()}
-    ref = onsets["L1"]
+    stepping = {leg for leg, k in steps.items() if k >= min_steps}
+    ref_leg = next((leg for leg in ("L1", "R1", "L2", "R2", "L3", "R3") if leg in stepping),
+                   "L1")
+    ref = onsets[ref_leg]
     period = float(np.median(np.diff(ref)) * trace.dt) if ref.size >= 2 else float("nan")
     phases, locking = {}, {}
     for leg, o in onsets.items():
-        if ref.size < 2:
+        o = o[(o >= ref[0]) & (o < ref[-1])] if ref.size >= 2 else o[:0]
+        if leg not in stepping or not o.size:
             phases[leg], locking[leg] = float("nan"), 0.0
             continue
-        o = o[(o >= ref[0]) & (o < ref[-1])]
         k = np.searchsorted(ref, o, side="right") - 1
-        ph = (o - ref[k]) / (ref[k + 1] - ref[k])
-        phases[leg], locking[leg] = _circ_mean(ph)
-    label = _label(phases, locking, steps, min_steps, min_locking, tol)
+        phases[leg], locking[leg] = _circ_mean((o - ref[k]) / (ref[k + 1] - ref[k]))
+    label = _label(phases, locking, stepping, min_locking, tol)
     return GaitClass(label, period, phases, locking, steps)
 
 
-def _label(phases: dict[str, float], locking: dict[str, float], steps: dict[str, int],
-           min_steps: int, min_locking: float, tol: float) -> str:
-    if sum(s >= min_steps for s in steps.values()) < 3:
+def _label(p: dict[str, float], locking: dict[str, float], stepping: set[str],
+           min_locking: float, tol: float) -> str:
+    if len(stepping) < 3:
         return "standing"
-    if min(steps.values()) < min_steps or min(locking.values()) < min_locking:
+    if min(locking[leg] for leg in stepping) < min_locking:
         return "irregular"
-    p = phases
-    a = _circ_mean(np.array([p["L1"], p["R2"], p["L3"]]))[0]
-    if all(_circ_dist(p[leg], a) <= tol for leg in ("L1", "R2", "L3")) and all(
-            _circ_dist(p[leg], a + 0.5) <= tol for leg in ("R1", "L2", "R3")):
-        return "tripod"
-    if all(_circ_dist(p[f"L{i}"], p[f"R{i}"]) <= tol for i in (1, 2, 3)):
+    if len(stepping) == 6:
+        a = _circ_mean(np.array([p["L1"], p["R2"], p["L3"]]))[0]
+        if all(_circ_dist(p[leg], a) <= tol for leg in ("L1", "R2", "L3")) and all(
+                _circ_dist(p[leg], a + 0.5) <= tol for leg in ("R1", "L2", "R3")):
+            return "tripod"
+    pairs = [(f"L{i}", f"R{i}") for i in (1, 2, 3)]
+    both = [(lft, rgt) for lft, rgt in pairs if lft in stepping and rgt in stepping]
+    if len(both) >= 2 and all((lft in stepping) == (rgt in stepping) for lft, rgt in pairs) \
+            and all(_circ_dist(p[lft], p[rgt]) <= tol for lft, rgt in both):
         return "bound"
+    if len(stepping) < 6:
+        return "irregular"
     orders = []
     for side in "LR":
         ph = [p[f"{side}{i}"] for i in (1, 2, 3)]

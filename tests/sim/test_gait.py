@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -12,6 +14,8 @@ from sgoce_dist.sim.model import LEGS
 from sgoce_dist.sim.reference import tripod_cpg
 from sgoce_dist.sim.schedule import InputSchedule
 from sgoce_dist.sim.trace import Trace
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def raster(phase: dict[str, float], period: int = 100, duty: float = 0.4, T: int = 1000,
@@ -70,6 +74,39 @@ def test_debounce_drops_flickers_but_keeps_swings():
     d = gait.debounce(x, 5)
     assert d[5:15].all() and not d[20:].any()
     np.testing.assert_array_equal(gait.swing_onsets(x, 5), [5])
+
+
+def test_leap_with_front_legs_held_up_is_a_bound():
+    held = {**BOUND}
+    t = raster(held)
+    t.leg_up[[0, 3]] = False  # L1 and R1 never lift; phases then relative to L2
+    g = gait.classify(t)
+    assert g.label == "bound" and np.isnan(g.phases["L1"]) and g.steps["L1"] == 0
+    t.leg_up[4] = False       # R2 idle too: the pairs no longer match
+    assert gait.classify(t).label == "irregular"
+
+
+def test_committed_leaping_champion_is_no_tripod():
+    """The 20 000-event leaper: front legs held up, the other four stepping in pairs.
+    Its two sides run at slightly different rates (L2 every 0.53 s, R2 every 0.50 s on
+    noise seed 12), so their phases drift: a bound on some noise seeds, irregular (locking
+    below 0.5) on others. It is never a tripod, and the front legs never step."""
+    from sgoce_dist.core.grammar import parse_genome
+    from sgoce_dist.sim.runner import simulate_genomes
+
+    exp = {"experiment": {"name": "leaper"}, "setup": {"builder": "locomotion"},
+           "evolution": {"pop_size": 4},
+           "evaluator": {"kind": "sim", "fitness": "locomotion", "noise": 0.1}}
+    text = (ROOT / "docs" / "figures" / "locomotion_seed0_20k_champion.genome").read_text()
+    for seed in (11, 12):
+        r = simulate_genomes(exp, [parse_genome(text)], [seed])[0][0]
+        g = gait.classify(r.trace)
+        assert g.label in ("bound", "irregular"), g
+        assert g.steps["L1"] < 3 and g.steps["R1"] < 3
+        assert min(g.steps[k] for k in ("L2", "L3", "R2", "R3")) >= 10
+        assert r.trace.distance > 0.6
+        if g.label == "bound":  # pairs in phase
+            assert gait._circ_dist(g.phases["L2"], g.phases["R2"]) <= 0.15
 
 
 def test_hand_written_tripod_is_a_tripod():
