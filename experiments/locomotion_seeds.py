@@ -60,7 +60,9 @@ def run_seed(args: tuple) -> dict:
     dev = spec.develop(genome)
     res = simulate_genomes(d, [genome], [0])[0][0]
     g = gait.analyse(res.trace)
-    title = f"seed {seed}: x = {res.terms.get('x', float('nan')):.2f} m, tripod {g.tripod:.2f}"
+    cls = gait.classify(res.trace)
+    title = (f"seed {seed}: x = {res.terms.get('x', float('nan')):.2f} m, {cls.label}, "
+             f"stable {g.stable_fraction:.0%}")
     figures.gait_raster(res.trace, out / "gait_raster.png", title)
     figures.distance_plot(res.trace, out / "distance.png")
     figures.trajectory_plot(res.trace, out / "trajectory.png")
@@ -70,6 +72,8 @@ def run_seed(args: tuple) -> dict:
                "evaluations": ev.integrated, "wall_s": round(wall, 1), "fitness": fit,
                "terms": dict(res.terms), "distance": g.distance, "speed": g.speed,
                "stable_fraction": g.stable_fraction, "falls": g.falls, "tripod": g.tripod,
+               "gait": cls.label, "period_s": None if cls.period != cls.period else cls.period,
+               "phases": {k: None if v != v else v for k, v in cls.phases.items()},
                "interneurons": dev.sizes.interneurons_after,
                "connections": dev.sizes.connections_after, "digest": ev.state_digest()}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
@@ -90,7 +94,7 @@ def main() -> int:
     with mp.get_context("spawn").Pool(a.jobs) as pool:
         for s in pool.imap_unordered(run_seed, jobs):
             print(f"seed {s['seed']}: fitness {s['fitness']:.3f} distance {s['distance']:.3f} m "
-                  f"stable {s['stable_fraction']:.2f} falls {s['falls']} tripod {s['tripod']:.2f}"
+                  f"stable {s['stable_fraction']:.2f} falls {s['falls']} gait {s['gait']}"
                   f" evals {s['evaluations']} wall {s['wall_s']:.0f} s", flush=True)
     return 0
 
