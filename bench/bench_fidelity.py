@@ -79,7 +79,7 @@ def main() -> None:
     a = ap.parse_args()
     from sgoce_dist.config import load_experiment
     from sgoce_dist.core.grammar import parse_genome
-    from sgoce_dist.sim.gait import classify
+    from sgoce_dist.sim.gait import classify, stable_fraction
 
     panel = [json.loads(line) for line in Path(a.panel).read_text().splitlines()][:a.limit]
     genomes = [parse_genome(p["genome"]) for p in panel]
@@ -124,6 +124,15 @@ def main() -> None:
                   f"{spearman(fa[~run], fn_[~run]):.4f} random")
         fails = (sum(r.failed for r in ref_a), sum(r.failed for r in new_a))
         print(f"  failed evaluations: reference {fails[0]}, {label} {fails[1]}")
+        for cls in ("tripod", "bound"):
+            sel = [i for i, c in zip(idx, cls_a, strict=True) if c == cls]
+            if sel:
+                sr = np.mean([stable_fraction(ref_a[i].trace) for i in sel])
+                sn = np.mean([stable_fraction(new_a[i].trace) for i in sel])
+                dr = np.mean([ref_a[i].trace.distance for i in sel])
+                dn = np.mean([new_a[i].trace.distance for i in sel])
+                print(f"  run genomes classed {cls} ({len(sel)}): distance {dr:.3f} -> {dn:.3f} m,"
+                      f" stable fraction {sr:.3f} -> {sn:.3f}")
         tripod(label, over, base)
         cls_n = [classify(new_a[i].trace).label for i in idx]
         changed = [(panel[i]["source"], x, y) for i, x, y in zip(idx, cls_a, cls_n, strict=True)

@@ -205,8 +205,8 @@ class CTRNN:
         if inputs.shape != (self.batch_size, self.max_inputs):
             raise ValueError(f"CTRNN.step inputs have shape {inputs.shape}, expected "
                              f"({self.batch_size}, {self.max_inputs})")
-        np.take(inputs, self._in_idx, out=self._inputs)
-        np.take(self._src, self._pre, out=self._contrib)
+        inputs.take(self._in_idx, out=self._inputs)  # the method: no Python wrapper
+        self._src.take(self._pre, out=self._contrib)
         self._contrib *= self._w
         if self._w.size:
             drive = np.bincount(self._post, weights=self._contrib, minlength=self._total)
@@ -231,7 +231,7 @@ class CTRNN:
                                  f"shape ({self.batch_size}, {self.max_motors})")
             if self._has_padding:
                 out.fill(0.0)
-        np.take(self._x, self._mot_g, out=self._motor_buf)
+        self._x.take(self._mot_g, out=self._motor_buf)
         out.reshape(-1)[self._mot_pos] = self._motor_buf
         return out
 

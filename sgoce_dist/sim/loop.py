@@ -22,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -31,6 +32,9 @@ from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import SensorLayout
 from sgoce_dist.sim.sensing import CHANNELS, Frame, channels, collided
+
+if TYPE_CHECKING:
+    from sgoce_dist.sim.evaluate import SimConfig
 
 _WARNING_NAMES = tuple(w.name for w in mujoco.mjtWarning.__members__.values())[:-1]
 
@@ -65,13 +69,14 @@ class Wiring:
 
 def run_loop(model: mujoco.MjModel, lay: SensorLayout,
              datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring, env: Environment,
-             commands: np.ndarray, cfg, fit: FitnessSpec, source: np.ndarray | None,
+             commands: np.ndarray, cfg: SimConfig, fit: FitnessSpec,
+             source: np.ndarray | None,
              observer: Callable[[mujoco.MjData], None] | None = None) -> LoopRecord:
     """Run ``len(commands)`` cycles of the batch.
 
-    ``cfg`` is the :class:`~sgoce_dist.sim.evaluate.SimConfig`. ``observer(data)``, if
-    given, is called after each cycle's physics of each animat still stepped (it may
-    read, never write; an animat may be stepped a few cycles past its failure).
+    ``observer(data)``, if given, is called after each cycle's physics of each animat
+    still stepped (it may read, never write; an animat may be stepped a few cycles past
+    its failure).
     """
     B, T, nu = len(datas), len(commands), model.nu
     sd = np.stack([d.sensordata for d in datas])
@@ -121,11 +126,11 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
         return _first_failure(bad_m[0], bad[0], lo)
 
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
-    lo, n_active = 0, B
+    lo, n_active, every = 0, B, cfg.check_every
     try:
         for t in range(T):
             channels(fr, env, commands[t], cfg.odour_ref, ch)
-            np.take(ch, wiring.in_idx, out=inp_flat)
+            ch.take(wiring.in_idx, out=inp_flat)
             net.step(inp, out=mot)
             ctrl_flat[wiring.dest] = mot_flat[wiring.src]
             mrec[:, t] = mot
@@ -134,7 +139,7 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
             else:
                 physics(live[0])
             rec[:, t] = sd
-            if (t + 1) % cfg.check_every == 0 or t == T - 1:
+            if (t + 1) % every == 0 or t == T - 1:
                 idx = np.flatnonzero(active)
                 bad_m, bad = bad_rows(idx, lo, t)
                 for j in np.flatnonzero(bad.any(axis=1)):
@@ -148,7 +153,7 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
                 for i, why in _early_stops(fr, env, fit, source, active):
                     f = first_failure(i, lo, t)
                     stop(i, *(f if f else (t + 1, why)), bool(f))
-            if active.sum() != n_active:
+            if (lo == t + 1 or per_cycle_stops) and active.sum() != n_active:
                 n_active = int(active.sum())
                 live = [[i for i in idx if active[i]] for idx in live]
                 if not n_active:

@@ -22,8 +22,12 @@ CHANNELS: tuple[str, ...] = (
 """Every sensory input a network may name, in the column order of :func:`channels`."""
 CHANNEL_INDEX = {name: i for i, name in enumerate(CHANNELS)}
 _TRIANGLES = np.array(list(itertools.combinations(range(len(LEGS)), 3)), dtype=np.int64)
-_EDGE_FROM = _TRIANGLES
-_EDGE_TO = _TRIANGLES[:, [1, 2, 0]]
+# Triangle edges a->b, b->c, c->a; each distinct directed edge is computed once.
+_EDGES = sorted({(int(t[k]), int(t[(k + 1) % 3])) for t in _TRIANGLES for k in range(3)})
+_EDGE_FROM = np.array([e[0] for e in _EDGES], np.int64)
+_EDGE_TO = np.array([e[1] for e in _EDGES], np.int64)
+_TRIANGLE_EDGES = np.array([[_EDGES.index((int(t[k]), int(t[(k + 1) % 3]))) for k in range(3)]
+                            for t in _TRIANGLES], np.int64)
 ANTENNA_SAMPLES = np.array([0.25, 0.5, 0.75, 1.0])
 """Fractions along each antenna (base to tip) tested for obstacle overlap."""
 _TORSO_OUTLINE = np.array([(a, b) for a in (-1.0, -0.5, 0.0, 0.5, 1.0) for b in (-1.0, 1.0)]
@@ -102,10 +106,11 @@ class Frame:
         supporting feet" (fewer than three -> unstable).
         """
         p = self.feet[:, :, :2]
-        u, v = p[:, _EDGE_FROM], p[:, _EDGE_TO]          # (B, 20, 3, 2) triangle edges
-        q = self.com[:, None, None, :2]
+        u, v = p[:, _EDGE_FROM], p[:, _EDGE_TO]          # (B, 30, 2) directed edges
+        q = self.com[:, None, :2]
         c = (v[..., 0] - u[..., 0]) * (q[..., 1] - u[..., 1]) - (
             v[..., 1] - u[..., 1]) * (q[..., 0] - u[..., 0])
+        c = c[:, _TRIANGLE_EDGES]                         # (B, 20, 3) per triangle
         inside = (c >= 0).all(axis=2) | (c <= 0).all(axis=2)
         support = self.contact & (self.h < self.leg_up_height)
         on = support[:, _TRIANGLES].all(axis=2)
@@ -124,7 +129,9 @@ def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: fl
         out: output array, returned.
     """
     rng = frame.body.swing_range
-    np.clip((frame.theta + rng) / (2 * rng), 0.0, 1.0, out=out[:, 0:6])
+    angle = out[:, 0:6]
+    np.divide(frame.theta + rng, 2 * rng, out=angle)
+    np.minimum(np.maximum(angle, 0.0, out=angle), 1.0, out=angle)  # = clip, as ufuncs
     out[:, 6:12] = frame.contact
     if env.sources:
         out[:, 12:14] = env.odour(frame.tips[:, :, :2], odour_ref)
