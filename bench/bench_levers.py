@@ -27,7 +27,7 @@ from bench_fidelity import spearman  # noqa: E402
 from sgoce_dist.config import load_experiment  # noqa: E402
 from sgoce_dist.core.runner import experiment_spec  # noqa: E402
 from sgoce_dist.sim.environment import Environment  # noqa: E402
-from sgoce_dist.sim.model import SensorLayout, build_model  # noqa: E402
+from sgoce_dist.sim.model import SensorLayout, build_spec  # noqa: E402
 from sgoce_dist.sim.profiles import profile_config  # noqa: E402
 from sgoce_dist.sim.reference import tripod_cpg  # noqa: E402
 from sgoce_dist.sim.schedule import InputSchedule  # noqa: E402
@@ -59,6 +59,14 @@ def ground_pairs_only(m: mujoco.MjModel) -> None:
             m.geom_contype[i], m.geom_conaffinity[i] = 2, 1
 
 
+def arena(nbytes: int):
+    """A spec lever: the MjData arena size (MuJoCo's default here: 14 MB)."""
+    def tweak(spec: mujoco.MjSpec) -> None:
+        spec.memory = nbytes
+    return tweak
+
+
+SPEC_LEVERS = {"MjData arena 64 kB": arena(1 << 16)}
 LEVERS = {
     "Newton, tolerance 1e-6": opt(tolerance=1e-6),
     "Newton, tolerance 1e-4": opt(tolerance=1e-4),
@@ -88,8 +96,11 @@ def main() -> None:
     env, sched = Environment(), InputSchedule()
     real = evaluate.compiled
 
-    def run(tweak) -> tuple[np.ndarray, float, float]:
-        m = build_model(env, cfg.body)
+    def run(tweak, spec_tweak=None) -> tuple[np.ndarray, float, float]:
+        sp = build_spec(env, cfg.body)
+        if spec_tweak:
+            spec_tweak(sp)
+        m = sp.compile()
         tweak(m)
         lay = SensorLayout.of(m)
         evaluate.compiled = lambda e, b: (m, lay)
@@ -109,9 +120,12 @@ def main() -> None:
     base, r0, d0 = run(lambda m: None)
     print(f"profile {a.profile}: {r0:.2f} evaluations/s ({len(nets)} networks, batches of 16, "
           f"best of {a.repeats}); tripod {d0:.3f} m")
-    for name, tweak in LEVERS.items():
-        f, r, d = run(tweak)
-        print(f"  {name:28s} {r:6.2f}/s  x{r / r0:.3f}  rho {spearman(base, f):.4f}  "
+    levers = [(n, t, None) for n, t in LEVERS.items()] + [
+        (n, lambda m: None, t) for n, t in SPEC_LEVERS.items()]
+    for name, tweak, spec_tweak in levers:
+        f, r, d = run(tweak, spec_tweak)
+        rho = spearman(base, f) if np.ptp(f) > 0 else float("nan")
+        print(f"  {name:28s} {r:6.2f}/s  x{r / r0:.3f}  rho {rho:.4f}  "
               f"tripod {d:.3f} m", flush=True)
 
 
