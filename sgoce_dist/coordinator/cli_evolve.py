@@ -228,6 +228,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     is_sim = (experiment.get("evaluator") or {}).get("kind") == "sim"
     if is_sim and summary.get("done") and not getattr(args, "no_figures", False):
         champion_figures(log_path, out / "champion")
+        with contextlib.suppress(OSError, ValueError, KeyError):
+            summary["champion_gait"] = json.loads((out / "champion" / "eval.json")
+                                                  .read_text())["gait"]
     summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in summary.items()}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))

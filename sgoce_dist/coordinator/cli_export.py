@@ -11,7 +11,8 @@ Writes into ``DIR`` (default ``<log dir>/export-eval<ID>``):
   time), ``trajectory.png`` (from above), drawn by :mod:`sgoce_dist.sim.figures` from a
   re-simulation (needs MuJoCo; without it the figures are skipped with a message);
 * ``eval.json``: eval id, island, seed, logged and re-simulated fitness, terms, whether
-  they are bit-identical, library versions.
+  they are bit-identical, library versions, and ``gait`` (first environment: class by
+  relative phase, period, phases, steps, distance, stable fraction, falls).
 
 ``--eval champion`` takes the best logged result. Like ``replay``, this command imports
 the simulator lazily (figures need it); the genome and network files need only ``core``.
@@ -42,6 +43,19 @@ def _json_num(v: float | None) -> float | str | None:
     if v is None or math.isfinite(v):
         return v
     return str(v)
+
+
+def gait_summary(env_result: dict) -> dict:
+    """Gait of one re-simulated environment (JSON-ready; needs the simulator)."""
+    from ..sim.gait import analyse, classify
+    from ..sim.resim import trace_of
+
+    trace = trace_of(env_result)
+    c, a = classify(trace), analyse(trace)
+    return {"class": c.label, "period_s": c.period if math.isfinite(c.period) else None,
+            "phases": {k: v if math.isfinite(v) else None for k, v in c.phases.items()},
+            "steps": c.steps, "distance": a.distance, "stable_fraction": a.stable_fraction,
+            "falls": a.falls}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -102,6 +116,11 @@ def main(argv: list[str] | None = None) -> int:
             meta.update(resim_fitness=_json_num(res["fitness"]), identical=identical,
                         resim_terms=res.get("terms"), versions=res.get("versions"))
             title = f"eval {rec.eval_id} (fitness {res['fitness']:.4g})"
+            if res.get("envs"):
+                meta["gait"] = gait_summary(res["envs"][0])
+                g = meta["gait"]
+                title = (f"eval {rec.eval_id}: fitness {res['fitness']:.4g}, {g['class']}, "
+                         f"{g['distance']:.2f} m, stable {g['stable_fraction']:.0%}")
             try:
                 pngs = write_pngs(res, exp, out, "", title)
                 written += pngs

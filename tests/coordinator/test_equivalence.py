@@ -63,3 +63,5 @@ def test_distributed_ordered_run_equals_in_process(tmp_path) -> None:
     assert (out / "champion.genome").read_text().startswith("0: JP(k=6)")
     assert json.loads((out / "champion.network.json").read_text())["network"]["motor_names"]
     assert (out / "champion" / "raster.png").stat().st_size > 1000
+    eval_json = json.loads((out / "champion" / "eval.json").read_text())
+    assert summary["champion_gait"] == eval_json["gait"]  # class by relative phase

@@ -146,6 +146,11 @@ def test_export_files_parse_back(run_log, tmp_path):
     assert parse_genome(text.strip()).to_text() == Genome.from_wire(wire).to_text()
     meta = json.loads((out / "eval.json").read_text())
     assert meta["identical"] is True and meta["resim_fitness"] == meta["logged_fitness"]
+    from sgoce_dist.sim.gait import GAIT_CLASSES
+
+    g = meta["gait"]
+    assert g["class"] in GAIT_CLASSES and sorted(g["steps"]) == sorted(g["phases"])
+    assert len(g["steps"]) == 6 and 0.0 <= g["stable_fraction"] <= 1.0
     for name in ("raster", "distance", "trajectory"):
         w, h = png_size(out / f"{name}.png")
         assert 200 < w < 2000 and 100 < h < 1500
