@@ -6,6 +6,8 @@ port>``, no router, no multicast scouting), prints a progress line, writes the M
 (``run.mcap``) and the champion (``champion.json``) into ``--out``, and stops its workers
 on exit or Ctrl-C. ``--listen`` / ``--connect`` open it to remote workers or coordinators
 (see docs/runtime.md and docs/security.md before listening on anything but loopback).
+A pipeline file (``[[stage]]`` tables) runs its stages one after another, each seeded
+with the previous stage's champion (:mod:`sgoce_dist.coordinator.cli_pipeline`).
 """
 
 from __future__ import annotations
@@ -267,6 +269,10 @@ def champion_figures(log_path: Path, out: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    from .cli_pipeline import is_pipeline, pipeline_main
+
+    if is_pipeline(args.experiment):
+        return pipeline_main(args, Path(args.out) if args.out else None)
     experiment = load_experiment_file(args.experiment)
     if args.init:
         from ..config import add_initial_genomes

@@ -1,4 +1,5 @@
-"""``sgoce resume RUN.mcap``: continue a run whose coordinator stopped or was killed.
+"""``sgoce resume RUN.mcap|PIPELINE_DIR``: continue a run whose coordinator stopped or
+was killed (a pipeline folder continues its unfinished stages: ``cli_pipeline``).
 
 Reads the log with a streaming reader (a killed coordinator leaves no footer), re-creates
 the Evolver from the logged header (experiment, seed, budget, mode, window) and feeds it
@@ -25,7 +26,7 @@ REPLAYED = ("/request", "/result", "/failure", "/migration")
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="sgoce resume", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("log", help="MCAP log of the interrupted run")
+    p.add_argument("log", help="MCAP log of the interrupted run, or a pipeline folder")
     p.add_argument("--out", default=None, help="output directory (default: the log's)")
     p.add_argument("--log-name", default=None, help="name of the continued log")
     add_runtime_args(p)
@@ -45,12 +46,12 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict]]]:
     return header, records
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    src = Path(args.log)
+def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
+               name: str | None) -> int:
+    """Continue the run logged in ``src`` into ``out / name`` (defaults: the log's folder,
+    ``<stem>.r<k>.mcap``)."""
     header, records = load_for_resume(str(src))
-    out = Path(args.out) if args.out else src.parent
-    name = args.log_name
+    out = out or src.parent
     if name is None:
         stem = src.stem.split(".r")[0]
         k = 1
@@ -66,6 +67,20 @@ def main(argv: list[str] | None = None) -> int:
                   budget=int(header["budget"]), mode=header.get("mode", "ordered"),
                   window=int(header.get("window", 0)), out=out, run=header["run"],
                   replay=records, header_extra={"continues": str(src)}, log_name=name)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    src = Path(args.log)
+    if src.is_dir():
+        from .cli_pipeline import resume_pipeline
+
+        if not (src / "pipeline.json").exists():
+            print(f"sgoce resume: {src} is a folder without pipeline.json (give a run.mcap)",
+                  file=sys.stderr)
+            return 2
+        return resume_pipeline(args, src)
+    return resume_log(args, src, Path(args.out) if args.out else None, args.log_name)
 
 
 if __name__ == "__main__":

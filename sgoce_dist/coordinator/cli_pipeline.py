@@ -1,0 +1,171 @@
+"""Incremental pipelines: experiments run one after another, each stage seeded with the
+champion of the stage before (``sgoce evolve PIPELINE.toml --seed S``).
+
+A pipeline file has an ``[experiment]`` table (``name``, ``description``) and
+``[[stage]]`` tables: ``name``, ``experiment`` (a TOML path relative to the pipeline
+file), optional ``budget`` (default: the stage experiment's) and ``init = "previous"``
+(the previous stage's champion takes the first slot of the initial population). The seed
+applies to every stage. Output, in ``--out DIR``:
+
+* ``pipeline.json``: the stages with their experiments inlined (the folder is
+  self-contained: continuing never rereads the TOML files);
+* ``<k>-<name>/``: one folder per stage with its log, champion and summary, exactly as
+  ``sgoce evolve`` writes them.
+
+Continuing: ``sgoce resume DIR`` (or the same ``sgoce evolve`` command with the same
+``--out``) skips the finished stages (``summary.json`` with ``done``), resumes an
+interrupted one from its latest log (``sgoce resume``'s replay: ordered mode ends in the
+state of an uninterrupted run), then runs the rest.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..core.experiment import ExperimentError
+
+FORMAT = "sgoce-pipeline/1"
+
+
+def is_pipeline(path: str | Path) -> bool:
+    """Whether ``path`` is a pipeline file (it has ``[[stage]]`` tables)."""
+    try:
+        with open(path, "rb") as f:
+            return "stage" in tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError):
+        return False  # the experiment loader reports these with its own clear line
+
+
+def load_pipeline(path: str | Path, seed: int) -> dict:
+    """The pipeline plan: ``{format, name, seed, stages: [{name, experiment, budget,
+    init}]}`` with every stage experiment loaded and validated."""
+    from ..config import load_experiment
+
+    path = Path(path)
+    with open(path, "rb") as f:
+        d = tomllib.load(f)
+    unknown = sorted(set(d) - {"experiment", "stage"})
+    if unknown:
+        raise ExperimentError(f"{path}: unknown table(s) {unknown} in a pipeline file")
+    stages, names = [], set()
+    for k, st in enumerate(d["stage"]):
+        where = f"{path}: stage {k + 1}"
+        bad = sorted(set(st) - {"name", "experiment", "budget", "init"})
+        if bad or "name" not in st or "experiment" not in st:
+            raise ExperimentError(f"{where}: needs name and experiment (optional budget, "
+                                  f"init); unknown keys {bad}")
+        name = str(st["name"])
+        if name in names or not name.replace("-", "").replace("_", "").isalnum():
+            raise ExperimentError(f"{where}: stage name {name!r} must be unique and "
+                                  "alphanumeric (- and _ allowed)")
+        names.add(name)
+        init = st.get("init")
+        if init not in (None, "previous") or (init and k == 0):
+            raise ExperimentError(f"{where}: init must be \"previous\" (not on stage 1)")
+        exp = load_experiment(path.parent / str(st["experiment"]))
+        budget = st.get("budget", exp.get("evolution", {}).get("budget", 1000))
+        if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
+            raise ExperimentError(f"{where}: budget must be a positive integer, got {budget!r}")
+        stages.append({"name": name, "experiment": exp, "budget": budget, "init": init})
+    if not stages:
+        raise ExperimentError(f"{path}: a pipeline needs at least one [[stage]]")
+    name = str(d.get("experiment", {}).get("name", path.stem))
+    return {"format": FORMAT, "name": name, "seed": int(seed), "stages": stages}
+
+
+def stage_dir(out: Path, k: int, stage: dict) -> Path:
+    return out / f"{k + 1}-{stage['name']}"
+
+
+def _done(d: Path) -> bool:
+    try:
+        return bool(json.loads((d / "summary.json").read_text()).get("done"))
+    except (OSError, ValueError):
+        return False
+
+
+def _latest_log(d: Path) -> Path | None:
+    logs = sorted(d.glob("run*.mcap"), key=lambda p: (len(p.name), p.name))
+    return logs[-1] if logs else None
+
+
+def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
+    """Run (or continue) every stage of ``plan`` into ``out``; the first non-zero exit
+    status of a stage stops the pipeline and is returned."""
+    from ..config import add_initial_genomes
+    from .cli_evolve import launch, sanitize
+    from .cli_resume import resume_log
+
+    out.mkdir(parents=True, exist_ok=True)
+    saved = out / "pipeline.json"
+    if saved.exists():
+        if json.loads(saved.read_text()) != json.loads(json.dumps(plan)):
+            print(f"sgoce: {out} holds another pipeline (stages or seed differ); "
+                  "choose another --out", file=sys.stderr)
+            return 2
+    else:
+        saved.write_text(json.dumps(plan, indent=1))
+    seed = plan["seed"]
+    for k, st in enumerate(plan["stages"]):
+        d = stage_dir(out, k, st)
+        label = f"stage {k + 1}/{len(plan['stages'])} ({st['name']})"
+        if _done(d):
+            print(f"{label}: done, skipped", file=sys.stderr)
+            continue
+        log = _latest_log(d)
+        if log is not None:
+            print(f"{label}: resuming {log}", file=sys.stderr)
+            rc = resume_log(args, log, d, None)
+        else:
+            exp = st["experiment"]
+            if st["init"] == "previous":
+                prev = stage_dir(out, k - 1, plan["stages"][k - 1]) / "champion.genome"
+                try:
+                    exp = add_initial_genomes(exp, [prev])
+                except ExperimentError as exc:
+                    print(f"sgoce: {label}: {exc}", file=sys.stderr)
+                    return 2
+            window = int(exp.get("evolution", {}).get("window", 64))
+            print(f"{label}: {st['budget']} events, seed {seed}, into {d}", file=sys.stderr)
+            rc = launch(args, exp, seed=seed, budget=st["budget"], mode="ordered",
+                        window=window, out=d,
+                        run=sanitize(f"{plan['name']}-{st['name']}-s{seed}"))
+        if rc != 0:
+            return rc
+    print(f"pipeline {plan['name']} done: stages in {out}/", file=sys.stderr)
+    return 0
+
+
+def pipeline_main(args: argparse.Namespace, out: Path | None) -> int:
+    """``sgoce evolve PIPELINE.toml``: refuse per-run options, then run the pipeline."""
+    import time
+
+    bad = [opt for opt, v in (("--budget", args.budget), ("--init", args.init),
+                              ("--unordered", args.unordered), ("--window", args.window))
+           if v not in (None, False)]
+    if bad:
+        print(f"sgoce evolve: {', '.join(bad)} cannot be used with a pipeline "
+              "(set budgets per stage in the pipeline file)", file=sys.stderr)
+        return 2
+    seed = 0 if args.seed is None else int(args.seed)
+    try:
+        plan = load_pipeline(args.experiment, seed)
+    except ExperimentError as exc:
+        print(f"sgoce evolve: {exc}", file=sys.stderr)
+        return 2
+    out = out or Path(f"runs/{plan['name']}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}")
+    return run_pipeline(args, plan, out)
+
+
+def resume_pipeline(args: argparse.Namespace, folder: Path) -> int:
+    """``sgoce resume DIR`` on a pipeline folder."""
+    plan: Any = json.loads((folder / "pipeline.json").read_text())
+    if plan.get("format") != FORMAT:
+        print(f"sgoce resume: {folder}/pipeline.json is not an sgoce pipeline", file=sys.stderr)
+        return 2
+    return run_pipeline(args, plan, folder)
