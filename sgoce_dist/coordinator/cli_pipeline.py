@@ -3,9 +3,9 @@ champion of the stage before (``sgoce evolve PIPELINE.toml --seed S``).
 
 A pipeline file has an ``[experiment]`` table (``name``, ``description``) and
 ``[[stage]]`` tables: ``name``, ``experiment`` (a TOML path relative to the pipeline
-file), optional ``budget`` (default: the stage experiment's) and ``init = "previous"``
-(the previous stage's champion takes the first slot of the initial population). The seed
-applies to every stage. Output, in ``--out DIR``:
+file), optional ``budget`` and ``window`` (defaults: the stage experiment's; window 64
+when it has none) and ``init = "previous"`` (the previous stage's champion takes the
+first slot of the initial population). The seed applies to every stage. Output, in ``--out DIR``:
 
 * ``pipeline.json``: the stages with their experiments inlined (the folder is
   self-contained: continuing never rereads the TOML files);
@@ -43,7 +43,7 @@ def is_pipeline(path: str | Path) -> bool:
 
 def load_pipeline(path: str | Path, seed: int) -> dict:
     """The pipeline plan: ``{format, name, seed, stages: [{name, experiment, budget,
-    init}]}`` with every stage experiment loaded and validated."""
+    window, init}]}`` with every stage experiment loaded and validated."""
     from ..config import load_experiment
 
     path = Path(path)
@@ -55,10 +55,10 @@ def load_pipeline(path: str | Path, seed: int) -> dict:
     stages, names = [], set()
     for k, st in enumerate(d["stage"]):
         where = f"{path}: stage {k + 1}"
-        bad = sorted(set(st) - {"name", "experiment", "budget", "init"})
+        bad = sorted(set(st) - {"name", "experiment", "budget", "window", "init"})
         if bad or "name" not in st or "experiment" not in st:
             raise ExperimentError(f"{where}: needs name and experiment (optional budget, "
-                                  f"init); unknown keys {bad}")
+                                  f"window, init); unknown keys {bad}")
         name = str(st["name"])
         if name in names or not name.replace("-", "").replace("_", "").isalnum():
             raise ExperimentError(f"{where}: stage name {name!r} must be unique and "
@@ -68,10 +68,14 @@ def load_pipeline(path: str | Path, seed: int) -> dict:
         if init not in (None, "previous") or (init and k == 0):
             raise ExperimentError(f"{where}: init must be \"previous\" (not on stage 1)")
         exp = load_experiment(path.parent / str(st["experiment"]))
-        budget = st.get("budget", exp.get("evolution", {}).get("budget", 1000))
-        if not isinstance(budget, int) or isinstance(budget, bool) or budget < 1:
-            raise ExperimentError(f"{where}: budget must be a positive integer, got {budget!r}")
-        stages.append({"name": name, "experiment": exp, "budget": budget, "init": init})
+        evo = exp.get("evolution", {})
+        budget = st.get("budget", evo.get("budget", 1000))
+        window = st.get("window", evo.get("window", 64))
+        for key, v in (("budget", budget), ("window", window)):
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ExperimentError(f"{where}: {key} must be a positive integer, got {v!r}")
+        stages.append({"name": name, "experiment": exp, "budget": budget, "window": window,
+                       "init": init})
     if not stages:
         raise ExperimentError(f"{path}: a pipeline needs at least one [[stage]]")
     name = str(d.get("experiment", {}).get("name", path.stem))
@@ -130,10 +134,10 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
                 except ExperimentError as exc:
                     print(f"sgoce: {label}: {exc}", file=sys.stderr)
                     return 2
-            window = int(exp.get("evolution", {}).get("window", 64))
-            print(f"{label}: {st['budget']} events, seed {seed}, into {d}", file=sys.stderr)
+            print(f"{label}: {st['budget']} events, seed {seed}, W = {st['window']}, into {d}",
+                  file=sys.stderr)
             rc = launch(args, exp, seed=seed, budget=st["budget"], mode="ordered",
-                        window=window, out=d,
+                        window=st["window"], out=d,
                         run=sanitize(f"{plan['name']}-{st['name']}-s{seed}"))
         if rc != 0:
             return rc
