@@ -10,7 +10,8 @@ first slot of the initial population). The seed applies to every stage. Output, 
 * ``pipeline.json``: the stages with their experiments inlined (the folder is
   self-contained: continuing never rereads the TOML files);
 * ``<k>-<name>/``: one folder per stage with its log, champion and summary, exactly as
-  ``sgoce evolve`` writes them.
+  ``sgoce evolve`` writes them; the stage's run name is ``<--run or pipeline
+  name>-<stage>-s<seed>``.
 
 Continuing: ``sgoce resume DIR`` (or the same ``sgoce evolve`` command with the same
 ``--out``) skips the finished stages (``summary.json`` with ``done``), resumes an
@@ -138,7 +139,8 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
                   file=sys.stderr)
             rc = launch(args, exp, seed=seed, budget=st["budget"], mode="ordered",
                         window=st["window"], out=d,
-                        run=sanitize(f"{plan['name']}-{st['name']}-s{seed}"))
+                        run=sanitize(f"{getattr(args, 'run', None) or plan['name']}-"
+                                     f"{st['name']}-s{seed}"))
         if rc != 0:
             return rc
     print(f"pipeline {plan['name']} done: stages in {out}/", file=sys.stderr)
