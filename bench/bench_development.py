@@ -4,7 +4,7 @@ Usage: ``.venv/bin/python bench/bench_development.py [--n 1000] [--seed 0] [--re
 
 Prints ms/genome (best of ``--repeat`` passes over freshly built genomes, so no compiled
 block is reused across passes; pruning on) and the
-mean network sizes before / after pruning. Target (DESIGN.md §9): <= 1 ms per genome.
+mean network sizes before / after pruning. Target: <= 1 ms per genome.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Batched continuous-time recurrent neural network (leaky integrators), paper §2.
 
-Model (DESIGN §3.3)::
+Model (docs/core.md)::
 
     tau_i dm_i/dt = -m_i + sum_j w_ij x_j          x_j = sigma(m_j + B_j)
 

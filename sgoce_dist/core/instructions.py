@@ -1,6 +1,6 @@
 """The SGOCE developmental instruction set: names, arities and parameters.
 
-Arity rules (DESIGN.md §3.2, docs/core.md):
+Arity rules (docs/core.md):
 
 * ``DIVIDE`` has two children (mother continues with child 1, daughter with child 2).
 * ``SIMULT3`` / ``SIMULT4`` / ``SIMULT8`` have 3 / 4 / 8 children executed in one step.
