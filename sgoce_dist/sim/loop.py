@@ -115,9 +115,10 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
         """(bad motor, bad state) flags of animats ``idx`` over cycles ``[lo, hi]``."""
         r = rec[idx, lo:hi + 1]
         bad_m = ~np.isfinite(mrec[idx, lo:hi + 1]).all(axis=2)
-        v = r[:, :, lay.comvel]  # Frame.speed's formula, row-wise
-        ok = np.isfinite(r).all(axis=2) & (np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
-                                           < cfg.max_speed) & (np.abs(v[..., 2]) < cfg.max_speed)
+        f = Frame(r.reshape(-1, r.shape[2]), lay, cfg.body, cfg.contact_threshold,
+                  cfg.leg_up_height)
+        ok = np.isfinite(r).all(axis=2) & (f.speed() < cfg.max_speed).reshape(r.shape[:2]) & (
+            np.abs(f.comvel[:, 2]) < cfg.max_speed).reshape(r.shape[:2])
         return bad_m, bad_m | ~ok
 
     def first_failure(i: int, lo: int, hi: int) -> tuple[int, str] | None:

@@ -71,7 +71,7 @@ class BodyConfig:
         warmstart: start the constraint solver from the previous step's accelerations
             (MuJoCo's default; the reference profile). Off (the ``fast`` profile), it
             starts from the unconstrained ones: the solver converges to the same
-            tolerance (results differ by ~1e-11) and a step is ~10 % cheaper here.
+            tolerance (results differ by ~1e-11) and a step is ~5-10 % cheaper here.
     """
 
     torso_size: tuple[float, float, float] = (0.50, 0.16, 0.05)

@@ -7,9 +7,9 @@ explicit ``substeps`` or ``body.<field>`` key in the same table still overrides 
   :class:`~sgoce_dist.sim.evaluate.SimConfig`): 5 ms physics steps, 2 per 10 ms cycle,
   with the reference's 5 ms contact and joint-limit ``solref`` time constants (MuJoCo's
   ``refsafe`` floor of two timesteps, which would soften them to 10 ms, is off), and the
-  constraint solver started cold (no warmstart: same converged forces, ~10 % faster).
+  constraint solver started cold (no warmstart: same converged forces, ~5-10 % faster).
 * ``fine``: 3.33 ms steps, 3 per cycle, 5 ms time constants (closer to the reference,
-  1.6x its speed instead of 2x).
+  1.5x its speed instead of 2.2x).
 * ``reference``: 2 ms steps, 5 per cycle, 5 ms time constants: the settings every
   figure before the throughput work was measured with, kept so that any figure can be
   re-measured against them (``bench/bench_fidelity.py`` compares profiles on a panel).

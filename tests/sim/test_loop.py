@@ -34,10 +34,11 @@ def test_divergent_state_found_at_the_same_cycle_in_blocks():
     stiff = SimConfig(body=BodyConfig(muscle_k=1e9, swing_damping=0.0), check_every=1)
     a = evaluate(tripod_cpg(), FLAT, NONE, 100, 0, stiff)
     b = evaluate(tripod_cpg(), FLAT, NONE, 100, 0, SimConfig(body=stiff.body, check_every=7))
-    assert a.failed and b.failed and a.reason.startswith("diverged")
-    # a warning counter is only read at block ends; a bad state is found at its cycle
-    if "warning" not in a.reason:
-        assert (a.reason, a.trace.cycles) == (b.reason, b.trace.cycles)
+    assert a.failed and b.failed and a.reason == b.reason
+    if "warning" in a.reason:  # warning counters are read at block ends only
+        assert b.trace.cycles == (a.trace.cycles // 7 + 1) * 7 - 1
+    else:                      # a bad state is found at its own cycle
+        assert b.trace.cycles == a.trace.cycles
 
 
 def test_observer_sees_start_and_every_cycle():
