@@ -35,15 +35,11 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def load_experiment_file(path: str) -> dict:
-    try:
-        from ..config import load_experiment
-    except ImportError:  # pragma: no cover - before core.experiment landed
-        import tomllib
+def load_experiment_file(path: str, sets: list[str] | None = None) -> dict:
+    """The experiment file with ``--set`` overrides applied (validated)."""
+    from ..config import load_experiment, parse_sets
 
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    return load_experiment(path)
+    return load_experiment(path, parse_sets(sets or []))
 
 
 def add_runtime_args(p: argparse.ArgumentParser) -> None:
@@ -92,6 +88,10 @@ def build_parser() -> argparse.ArgumentParser:
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("experiment", help="experiment TOML file")
     p.add_argument("--budget", type=int, default=None, help="offspring events (overrides file)")
+    p.add_argument("--set", dest="sets", action="append", default=None,
+                   metavar="SECTION.KEY=VALUE",
+                   help="override one experiment key, e.g. --set evaluator.body_model=upright "
+                        "(repeatable; VALUE is a TOML value)")
     p.add_argument("--seed", type=int, default=None, help="run seed (overrides file)")
     p.add_argument("--init", nargs="+", action="extend", default=None, metavar="GENOME",
                    help="genome files (e.g. an earlier champion.genome) that take the first "
@@ -224,6 +224,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                  "run": run, "seed": seed, "budget": budget}
         (out / "champion.json").write_text(json.dumps(champ, indent=1, default=str))
         (out / "champion.genome").write_text(genome.to_text() + "\n")
+        write_population(evolver, out / "population.json")
         write_champion_network(experiment, genome, out / "champion.network.json")
     except Exception as e:
         log.warning("no champion written: %s", e)
@@ -239,6 +240,19 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     print(f"done: {summary.get('integrated')} evaluations, best {summary.get('best')}, "
           f"log {log_path}", file=sys.stderr)
     return 0 if summary.get("done") else 1
+
+
+def write_population(evolver: Any, path: Path) -> None:
+    """The final population, best first: ``{format, individuals: [{island, slot,
+    fitness, genome}]}`` (text form; failed individuals have fitness null)."""
+    rows = [{"island": i, "slot": j, "fitness": f if math.isfinite(f) else None,
+             "genome": g.to_text()}
+            for i, ring in enumerate(evolver.rings)
+            for j, (g, f) in enumerate(zip(ring.genomes, ring.fitness, strict=True))
+            if g is not None]
+    rows.sort(key=lambda r: (-(r["fitness"] if r["fitness"] is not None else -math.inf),
+                             r["island"], r["slot"]))
+    path.write_text(json.dumps({"format": "sgoce-population/1", "individuals": rows}))
 
 
 def write_champion_network(experiment: dict, genome: Any, path: Path) -> None:
@@ -273,11 +287,17 @@ def main(argv: list[str] | None = None) -> int:
 
     if is_pipeline(args.experiment):
         return pipeline_main(args, Path(args.out) if args.out else None)
-    experiment = load_experiment_file(args.experiment)
-    if args.init:
-        from ..config import add_initial_genomes
+    from ..core.experiment import ExperimentError
 
-        experiment = add_initial_genomes(experiment, args.init)
+    try:
+        experiment = load_experiment_file(args.experiment, args.sets)
+        if args.init:
+            from ..config import add_initial_genomes
+
+            experiment = add_initial_genomes(experiment, args.init)
+    except ExperimentError as exc:
+        print(f"sgoce evolve: {exc}", file=sys.stderr)
+        return 2
     evo = experiment.get("evolution", {})
     seed = args.seed if args.seed is not None else int(evo.get("seed", 0))
     budget = args.budget if args.budget is not None else int(evo.get("budget", 1000))

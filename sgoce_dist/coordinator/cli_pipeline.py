@@ -4,8 +4,12 @@ champion of the stage before (``sgoce evolve PIPELINE.toml --seed S``).
 A pipeline file has an ``[experiment]`` table (``name``, ``description``) and
 ``[[stage]]`` tables: ``name``, ``experiment`` (a TOML path relative to the pipeline
 file), optional ``budget`` and ``window`` (defaults: the stage experiment's; window 64
-when it has none) and ``init = "previous"`` (the previous stage's champion takes the
-first slot of the initial population). The seed applies to every stage. Output, in ``--out DIR``:
+when it has none), ``set`` (a table of experiment overrides, ``{section: {key: value}}``,
+e.g. ``[stage.set.evaluator] body_model = "upright"``), ``init = "previous"`` (the
+previous stage's best genomes take the first slots of the initial population) and
+``init_count`` (how many: the champion and the next best distinct genomes of the previous
+stage's final population, default 1). The seed applies to every stage. Output, in
+``--out DIR``:
 
 * ``pipeline.json``: the stages with their experiments inlined (the folder is
   self-contained: continuing never rereads the TOML files);
@@ -56,10 +60,11 @@ def load_pipeline(path: str | Path, seed: int) -> dict:
     stages, names = [], set()
     for k, st in enumerate(d["stage"]):
         where = f"{path}: stage {k + 1}"
-        bad = sorted(set(st) - {"name", "experiment", "budget", "window", "init"})
+        bad = sorted(set(st) - {"name", "experiment", "budget", "window", "init",
+                                "init_count", "set"})
         if bad or "name" not in st or "experiment" not in st:
             raise ExperimentError(f"{where}: needs name and experiment (optional budget, "
-                                  f"window, init); unknown keys {bad}")
+                                  f"window, set, init, init_count); unknown keys {bad}")
         name = str(st["name"])
         if name in names or not name.replace("-", "").replace("_", "").isalnum():
             raise ExperimentError(f"{where}: stage name {name!r} must be unique and "
@@ -68,15 +73,22 @@ def load_pipeline(path: str | Path, seed: int) -> dict:
         init = st.get("init")
         if init not in (None, "previous") or (init and k == 0):
             raise ExperimentError(f"{where}: init must be \"previous\" (not on stage 1)")
-        exp = load_experiment(path.parent / str(st["experiment"]))
+        sets = st.get("set", {})
+        if not isinstance(sets, dict) or not all(isinstance(v, dict) for v in sets.values()):
+            raise ExperimentError(f"{where}: set must be a table of tables "
+                                  "({section: {key: value}})")
+        exp = load_experiment(path.parent / str(st["experiment"]), sets)
         evo = exp.get("evolution", {})
         budget = st.get("budget", evo.get("budget", 1000))
         window = st.get("window", evo.get("window", 64))
-        for key, v in (("budget", budget), ("window", window)):
+        count = st.get("init_count", 1)
+        if "init_count" in st and not init:
+            raise ExperimentError(f"{where}: init_count needs init = \"previous\"")
+        for key, v in (("budget", budget), ("window", window), ("init_count", count)):
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ExperimentError(f"{where}: {key} must be a positive integer, got {v!r}")
         stages.append({"name": name, "experiment": exp, "budget": budget, "window": window,
-                       "init": init})
+                       "init": init, "init_count": count})
     if not stages:
         raise ExperimentError(f"{path}: a pipeline needs at least one [[stage]]")
     name = str(d.get("experiment", {}).get("name", path.stem))
@@ -97,6 +109,30 @@ def _done(d: Path) -> bool:
 def _latest_log(d: Path) -> Path | None:
     logs = sorted(d.glob("run*.mcap"), key=lambda p: (len(p.name), p.name))
     return logs[-1] if logs else None
+
+
+def best_genomes(stage_out: Path, count: int) -> list[str]:
+    """The champion of a finished stage and, for ``count`` > 1, the next best distinct
+    genomes of its final population (``population.json``), as genome texts."""
+    try:
+        texts = [(stage_out / "champion.genome").read_text()]
+    except FileNotFoundError:
+        raise ExperimentError(f"no champion in {stage_out}") from None
+    if count > 1:
+        try:
+            rows = json.loads((stage_out / "population.json").read_text())["individuals"]
+        except (OSError, ValueError, KeyError, TypeError):
+            raise ExperimentError(f"{stage_out}/population.json is missing or unreadable "
+                                  f"(needed for init_count = {count})") from None
+        seen = {texts[0].strip()}
+        for row in rows:
+            t = str(row.get("genome", "")).strip()
+            if len(texts) >= count:
+                break
+            if t and t not in seen and row.get("fitness") is not None:
+                seen.add(t)
+                texts.append(t + "\n")
+    return texts
 
 
 def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
@@ -129,9 +165,10 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
         else:
             exp = st["experiment"]
             if st["init"] == "previous":
-                prev = stage_dir(out, k - 1, plan["stages"][k - 1]) / "champion.genome"
+                prev = stage_dir(out, k - 1, plan["stages"][k - 1])
                 try:
-                    exp = add_initial_genomes(exp, [prev])
+                    texts = best_genomes(prev, st.get("init_count", 1))
+                    exp = add_initial_genomes(exp, texts=texts)
                 except ExperimentError as exc:
                     print(f"sgoce: {label}: {exc}", file=sys.stderr)
                     return 2
@@ -152,11 +189,12 @@ def pipeline_main(args: argparse.Namespace, out: Path | None) -> int:
     import time
 
     bad = [opt for opt, v in (("--budget", args.budget), ("--init", args.init),
+                              ("--set", getattr(args, "sets", None)),
                               ("--unordered", args.unordered), ("--window", args.window))
            if v not in (None, False)]
     if bad:
         print(f"sgoce evolve: {', '.join(bad)} cannot be used with a pipeline "
-              "(set budgets per stage in the pipeline file)", file=sys.stderr)
+              "(set budgets and overrides per stage in the pipeline file)", file=sys.stderr)
         return 2
     seed = 0 if args.seed is None else int(args.seed)
     try:

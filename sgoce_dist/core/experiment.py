@@ -80,10 +80,21 @@ def experiment_hash(d: Mapping[str, Any]) -> str:
     return hashlib.sha256(packed).hexdigest()[:32]
 
 
+def _merge(into: dict, values: Mapping[str, Any]) -> None:
+    """Deep update: tables merge key by key, any other value replaces."""
+    for k, v in values.items():
+        if isinstance(v, Mapping) and isinstance(into.get(k), dict):
+            _merge(into[k], v)
+        else:
+            into[k] = dict(v) if isinstance(v, Mapping) else v
+
+
 def parse_experiment(text: str, read: Callable[[str], str] | None = None,
                      overrides: Mapping[str, Mapping[str, Any]] | None = None,
                      origin: str = "<experiment>") -> dict:
-    """Parse and validate experiment TOML text, applying ``{section: {key: value}}`` overrides.
+    """Parse and validate experiment TOML text, applying ``{section: {key: value}}`` overrides
+    (tables merge key by key: ``{"evaluator": {"body": {"foot_travel": 0.05}}}`` keeps the
+    file's other body keys).
 
     Keys of ``[setup]`` ending in ``_file`` name files (read with ``read``, which the caller
     provides, so this module does no I/O); each is replaced by the file's text under the key
@@ -96,7 +107,7 @@ def parse_experiment(text: str, read: Callable[[str], str] | None = None,
     except tomllib.TOMLDecodeError as exc:
         raise ExperimentError(f"{origin}: invalid TOML: {exc}") from exc
     for sec, values in (overrides or {}).items():
-        d.setdefault(sec, {}).update(values)
+        _merge(d.setdefault(sec, {}), values)
     setup = d.get("setup", {})
     for key in [k for k in setup if k.endswith("_file")]:
         if read is None:

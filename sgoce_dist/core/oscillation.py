@@ -29,10 +29,18 @@ Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a consta
   unrelated phases, 0 for all legs in phase (a deep trap otherwise: identical leg
   networks started from the same state stay in phase unless their coupling pushes them
   apart);
-- ``ps_rs``: mean of ``g_ij (1 - r_ij) / 2`` over the 6 (PS, RS) pairs of a leg.
+- ``ps_rs``: mean of ``g_ij (1 - r_ij) / 2`` over the 6 (PS, RS) pairs of a leg;
+- ``forward``: does a raised foot swing forward? Per leg, ``phi`` = the phase by which
+  ``UP`` leads the swing target ``RS - PS`` (the angle of their cross-spectrum summed
+  over positive frequencies); a foot raised while the target is forward (``phi = 0``) or
+  moving forward (``phi = +90 deg``) walks forward, one raised in phase with PS
+  (``phi = 180 deg``) walks backward; credit ``g (1 + cos(phi - 45 deg)) / 2`` (about 0.85
+  at both forward phases, 0.15 backward), ``g`` the pair gate of UP and the target.
 
-``total = (hopf + oscillation + rhythm + 2 tripod + ps_rs) / 6`` in ``[0, 1]``: a silent
-network scores 0, a perfect tripod CPG 1. History (``docs/results.md``): the first score
+``total = (hopf + oscillation + rhythm + 2 tripod + ps_rs + w forward) / (6 + w)`` in
+``[0, 1]`` with ``w = forward_weight`` (default 0: the demo's score, blind to direction,
+so a CPG may walk backwards in physics): a silent network scores 0, a perfect tripod
+CPG 1. History (``docs/results.md``): the first score
 (mean of five terms, in/anti-phase credited separately by ``clip(+-r, 0, 1)``) was won
 by slow monotone drifts; gating it by rhythm left 5/5 seeds without any oscillation;
 this version evolves tripods. Diagnostics (not in the total): ``mu`` (floored at -100),
@@ -45,6 +53,7 @@ for a sine) and ``cycles >= cycles_ref``, and ``corr_within >= 0.8``,
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,6 +83,7 @@ class OscillationConfig:
     hopf_min_freq: float = 0.05  # smallest angular frequency counted as an oscillatory mode
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
+    forward_weight: float = 0.0  # weight of the ``forward`` term in the total (0: unscored)
 
 
 DEFAULT_CONFIG = OscillationConfig()
@@ -106,6 +116,15 @@ def _pairs(cols: dict[str, int], a: list[str], b: list[str], same: bool) -> tupl
             ia.append(cols[u])
             ib.append(cols[v])
     return np.array(ia, dtype=np.int64), np.array(ib, dtype=np.int64)
+
+
+def lead_phase(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Per column: the phase (rad, in (-pi, pi]) by which ``x`` (T, M) leads ``y``
+    (T, M), from their cross-spectrum summed over positive frequencies (0 when either
+    column is constant)."""
+    fx = np.fft.rfft(x - x.mean(axis=0), axis=0)[1:]
+    fy = np.fft.rfft(y - y.mean(axis=0), axis=0)[1:]
+    return np.angle(np.sum(fx * np.conj(fy), axis=0))
 
 
 def moving_average(x: np.ndarray, k: int) -> np.ndarray:
@@ -154,20 +173,29 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     t_in, c_in = term(within, 1.0)
     t_anti, c_between = term(between, -1.0)
     t_psrs, c_psrs = term(ps_rs, -1.0)
+    up_i = np.array([cols[f"UP.{leg}"] for leg in LEGS])
+    target = x[:, ps_rs[1]] - x[:, ps_rs[0]]
+    amp_t = np.minimum(1.0, target.std(axis=0) / config.std_ref)
+    phi = lead_phase(x[:, up_i], target)
+    forward = float(np.mean(np.sqrt(amp[up_i] * amp_t) * (1.0 + np.cos(phi - np.pi / 4)) / 2))
     rhythm = float(rho.mean())
     hopf = 1.0 if float(np.mean(amp * rho)) >= config.hopf_rhythm else float(
         np.clip(1.0 + max(mu, MU_FLOOR) / config.hopf_span, 0.0, 1.0))
     terms = {"hopf": hopf, "oscillation": float(amp.mean()), "rhythm": rhythm,
              "in_phase": t_in, "anti_phase": t_anti, "tripod": t_in * t_anti,
-             "ps_rs": t_psrs}
-    total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] + t_psrs) / 6.0
+             "ps_rs": t_psrs, "forward": forward}
+    w = config.forward_weight
+    total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] + t_psrs
+             + w * forward) / (6.0 + w)
     sc = config.success_corr
     success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
                and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
     return {**terms, "total": float(total), "success": float(success),
             "mu": max(float(mu), MU_FLOOR),
             "corr_within": c_in, "corr_between": c_between, "corr_ps_rs": c_psrs,
-            "min_std": float(std.min()), "min_cycles": float(cycles.min())}
+            "min_std": float(std.min()), "min_cycles": float(cycles.min()),
+            "phase_up_min": float(np.degrees(phi.min())),
+            "phase_up_max": float(np.degrees(phi.max()))}
 
 
 def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
@@ -190,6 +218,7 @@ def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_D
 def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0, init_spread: float = 0.0,
+                               forward_weight: float | None = None,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
     """Run ``spec`` open loop and score its tripod rhythm (see the module docstring).
 
@@ -202,10 +231,11 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         input_value: constant value of every sensory cell.
         init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
             from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
+        forward_weight: weight of the ``forward`` term (None: ``config``'s).
         config: score constants.
 
     Returns:
-        Terms ``hopf, oscillation, rhythm, in_phase, anti_phase, tripod, ps_rs``,
+        Terms ``hopf, oscillation, rhythm, in_phase, anti_phase, tripod, ps_rs, forward``,
         ``total`` (in [0, 1], see the module docstring), ``success`` (1.0 / 0.0) and raw
         diagnostics (``mu`` floored at :data:`MU_FLOOR`).
     """
@@ -214,4 +244,6 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     traces, m = run_open_loop(spec, steps=steps, dt=dt, noise=noise, seed=seed,
                               input_value=input_value, init_spread=init_spread)
     mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
+    if forward_weight is not None:
+        config = dataclasses.replace(config, forward_weight=float(forward_weight))
     return score_motor_traces(traces[transient:], spec.motor_names, dt, config, mu)

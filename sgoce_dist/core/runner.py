@@ -18,7 +18,8 @@ from .experiment import ExperimentSpec, build_experiment, canonical
 from .oscillation import tripod_oscillation_fitness
 from .tree import Genome
 
-_OSC_KEYS = ("steps", "dt", "noise", "transient", "input_value", "init_spread")
+_OSC_KEYS = ("steps", "dt", "noise", "transient", "input_value", "init_spread",
+             "forward_weight")
 
 
 @functools.lru_cache(maxsize=16)

@@ -38,6 +38,9 @@ class BodyConfig:
         torso_mass: torso mass, kg (high, so symmetric leaps are unstable, paper §5.1).
         leg_x: hip x positions of front/middle/hind legs, m.
         leg_length: hip-to-foot-centre length with the foot slide at 0, m.
+        hip_z: height of the hips above the torso centre, m (> 0: the torso hangs low
+            between the legs, so a torso without support drops onto the ground while
+            fully raised feet stay clear of it).
         leg_mass: mass of one leg segment, kg.
         foot_mass: mass of one foot, kg.
         foot_radius: radius of the foot sphere, m.
@@ -78,6 +81,7 @@ class BodyConfig:
     torso_mass: float = 1.0
     leg_x: tuple[float, float, float] = (0.18, 0.0, -0.18)
     leg_length: float = 0.10
+    hip_z: float = 0.0
     leg_mass: float = 0.02
     foot_mass: float = 0.01
     foot_radius: float = 0.012
@@ -129,7 +133,7 @@ def antenna_tips(body: BodyConfig) -> np.ndarray:
 def _add_leg(spec: mujoco.MjSpec, torso: mujoco._specs.MjsBody, leg: str,
              body: BodyConfig) -> None:
     x, y = body.leg_hip(leg)
-    hip = torso.add_body(name=f"leg.{leg}", pos=[x, y, 0.0])
+    hip = torso.add_body(name=f"leg.{leg}", pos=[x, y, body.hip_z])
     hip.add_joint(name=f"lateral.{leg}", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[1, 0, 0],
                   range=[-body.lateral_range, body.lateral_range], limited=True,
                   stiffness=body.lateral_k, damping=body.lateral_damping,
@@ -208,6 +212,8 @@ def build_spec(env: Environment, body: BodyConfig | None = None) -> mujoco.MjSpe
         torso.add_site(name=f"tip.{side}", pos=list(tip), size=[0.005, 0, 0])
     for leg in LEGS:
         _add_leg(spec, torso, leg, body)
+        # Feet collide with the ground and obstacles, never with the torso they hang from.
+        spec.add_exclude(bodyname1="torso", bodyname2=f"foot.{leg}")
     S, O = mujoco.mjtSensor, mujoco.mjtObj
     for leg in LEGS:
         _sensor(spec, f"theta.{leg}", S.mjSENS_JOINTPOS, O.mjOBJ_JOINT, f"swing.{leg}")

@@ -10,8 +10,9 @@ CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]``
 * ``environment`` = ``flat`` | ``rough`` (``terrain_seed``, ``terrain_amplitude``), or
   ``environments`` = a list of tables (``source = [x, y]``, ``terrain_seed``,
   ``circles = [[x, y, r], ...]``, ``walls = [half_x, half_y]``), scored as their mean;
-* ``profile`` = ``fast`` (default) | ``reference``: the physics settings
-  (:mod:`sgoce_dist.sim.profiles`), which explicit keys below override;
+* ``profile`` = ``fast`` (default) | ``fine`` | ``reference``: the physics settings, and
+  ``body_model`` = ``upright`` (default) | ``slung``: the animat
+  (:mod:`sgoce_dist.sim.profiles`), both overridden by explicit keys below;
 * :class:`~sgoce_dist.sim.evaluate.SimConfig` fields (``noise``, ``neural_dt``, ...) and
   ``body`` = a table of :class:`~sgoce_dist.sim.model.BodyConfig` overrides.
 """
@@ -40,7 +41,7 @@ from sgoce_dist.sim.trace import SimResult
 _FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
 _SIM = {f.name for f in dataclasses.fields(SimConfig)} - {"body"}
 _OWN = {"kind", "fitness", "duration_cycles", "schedule", "environment", "environments",
-        "terrain_seed", "terrain_amplitude", "body", "profile"}
+        "terrain_seed", "terrain_amplitude", "body", "profile", "body_model"}
 
 
 @dataclasses.dataclass(frozen=True)

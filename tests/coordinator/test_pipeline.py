@@ -142,3 +142,30 @@ def test_per_run_options_and_bad_stages_are_one_clear_error(tmp_path):
     assert r.returncode == 2 and "init must be" in r.stderr and "Traceback" not in r.stderr
     r = sgoce("resume", str(tmp_path))
     assert r.returncode == 2 and "without pipeline.json" in r.stderr
+
+
+def test_init_count_seeds_the_best_distinct_genomes_and_set_overrides_a_stage(tmp_path):
+    p = pipeline(tmp_path, 6)
+    p.write_text(p.read_text() + 'init_count = 3\n[stage.set.evaluator]\nbody_model = "slung"\n'
+                 "[stage.set.evolution]\npop_size = 5\n")
+    out = tmp_path / "out"
+    r = sgoce("evolve", str(p), "--seed", "2", "--out", str(out), "--workers", "1",
+              "--quiet", "--no-figures")
+    assert r.returncode == 0, r.stderr
+    pop = json.loads((out / "1-cpg" / "population.json").read_text())["individuals"]
+    assert len(pop) == 8  # the cpg stage's pop_size
+    fits = [row["fitness"] for row in pop]
+    assert fits == sorted(fits, reverse=True)
+    champ = (out / "1-cpg" / "champion.genome").read_text()
+    distinct = [champ]
+    for row in pop:
+        if row["genome"].strip() not in {t.strip() for t in distinct}:
+            distinct.append(row["genome"] + "\n")
+    header = next(m for t, m, _ in read_log(out / "2-walk" / "run.mcap") if t == "/run")
+    assert header["experiment"]["evolution"]["initial_genomes"] == distinct[:3]
+    assert header["experiment"]["evaluator"]["body_model"] == "slung"
+    assert header["experiment"]["evolution"]["pop_size"] == 5
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[[stage]]\nname = "a"\nexperiment = "cpg.toml"\ninit_count = 2\n')
+    r = sgoce("evolve", str(bad), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "init_count needs init" in r.stderr

@@ -139,3 +139,29 @@ def test_more_initial_genomes_than_slots_is_refused() -> None:
         "seed = 3", "seed = 3\ninitial_genomes = " + repr([g.to_text()] * 3).replace("'", '"')))
     with pytest.raises(ValueError, match="3 initial genomes for an initial population of 2"):
         evolver_from_experiment(d, seed=0, budget=1)
+
+
+def test_overrides_merge_tables_key_by_key() -> None:
+    text = MIN.replace('kind = "null"', 'kind = "null"\n[evaluator.body]\nfoot_travel = 0.04\n'
+                                        'hip_z = 0.0')
+    d = parse_experiment(text, overrides={"evaluator": {"body": {"hip_z": 0.05}, "noise": 0.1},
+                                          "evolution": {"seed": 9}})
+    assert d["evaluator"]["body"] == {"foot_travel": 0.04, "hip_z": 0.05}
+    assert d["evaluator"]["noise"] == 0.1 and d["evolution"]["seed"] == 9
+    assert d["evolution"]["pop_size"] == 12
+
+
+def test_set_items_parse_as_toml_values() -> None:
+    from sgoce_dist.config import parse_sets
+
+    got = parse_sets(["evaluator.body_model=slung", "evaluator.noise=0.2",
+                      "evaluator.body.hip_z = 0.05", 'experiment.name="x y"',
+                      "evaluator.schedule=[[0, 1.0, 0.0]]", "development.prune=false"])
+    assert got == {"evaluator": {"body_model": "slung", "noise": 0.2, "body": {"hip_z": 0.05},
+                                 "schedule": [[0, 1.0, 0.0]]},
+                   "experiment": {"name": "x y"}, "development": {"prune": False}}
+    for bad in ("evaluator", "noise=1", "evaluator.=1", ".x=1"):
+        with pytest.raises(ExperimentError, match="expected SECTION.KEY=VALUE"):
+            parse_sets([bad])
+    with pytest.raises(ExperimentError, match="as a value and a table"):
+        parse_sets(["evaluator.body=1", "evaluator.body.hip_z=2"])

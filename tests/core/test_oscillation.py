@@ -9,7 +9,10 @@ from sgoce_dist.core.network import NetworkSpec
 from sgoce_dist.core.oscillation import (
     MOTOR_NAMES,
     TRIPOD_A,
+    OscillationConfig,
     count_cycles,
+    lead_phase,
+    score_motor_traces,
     tripod_oscillation_fitness,
 )
 
@@ -133,3 +136,46 @@ def test_hopf_term_rewards_closeness_to_oscillation():
     assert weak["hopf"] == pytest.approx(1.0 + weak["mu"])
     assert tripod_oscillation_fitness(silent())["hopf"] == 0.0
     assert tripod_oscillation_fitness(silent())["mu"] == -100.0
+
+
+def _sine_motors(phi: float, n: int = 4000, dt: float = 0.01, period: float = 2.0):
+    """Motor traces: RS = 0.5 + 0.4 sin wt, PS = 0.5 - 0.4 sin wt (target RS - PS =
+    0.8 sin wt) and UP = 0.5 + 0.4 sin(wt + phi), the same for every leg."""
+    t = np.arange(n) * dt
+    w = 2 * np.pi / period
+    cols = {"RS": 0.5 + 0.4 * np.sin(w * t), "PS": 0.5 - 0.4 * np.sin(w * t),
+            "UP": 0.5 + 0.4 * np.sin(w * t + phi)}
+    return np.stack([cols[name.split(".")[0]] for name in MOTOR_NAMES], axis=1), dt
+
+
+@pytest.mark.parametrize("phi", [0.0, np.pi / 2, np.pi, -np.pi / 2, np.pi / 4])
+def test_forward_term_is_the_cosine_of_the_up_lead_minus_45_degrees(phi):
+    """UP leading the swing target by phi scores (1 + cos(phi - 45 deg)) / 2 with full
+    amplitude gates: 0.85 in phase and at +90 deg (foot raised while the target is or
+    moves forward), 0.15 raised with PS (backward), 1 at +45 deg."""
+    traces, dt = _sine_motors(phi)
+    r = score_motor_traces(traces, MOTOR_NAMES, dt)
+    assert r["forward"] == pytest.approx((1 + np.cos(phi - np.pi / 4)) / 2, abs=2e-3)
+    err = np.angle(np.exp(1j * (np.radians(r["phase_up_min"]) - phi)))  # on the circle
+    assert abs(err) < np.radians(0.5)
+
+
+def test_forward_weight_enters_the_total_as_a_weighted_mean():
+    traces, dt = _sine_motors(np.pi)
+    base = score_motor_traces(traces, MOTOR_NAMES, dt)
+    w = 2.0
+    cfg = OscillationConfig(forward_weight=w)
+    r = score_motor_traces(traces, MOTOR_NAMES, dt, cfg)
+    assert r["total"] == pytest.approx((6 * base["total"] + w * base["forward"]) / (6 + w))
+    spec = half_centre_cpg()
+    a = tripod_oscillation_fitness(spec, forward_weight=w)
+    b = tripod_oscillation_fitness(spec, config=cfg)
+    assert a == b
+
+
+def test_lead_phase_of_shifted_sines():
+    t = np.arange(1000) * 0.01
+    x = np.stack([np.sin(t + 0.7), np.cos(3 * t)], axis=1)
+    y = np.stack([np.sin(t), np.sin(3 * t)], axis=1)
+    np.testing.assert_allclose(lead_phase(x, y), [0.7, np.pi / 2], atol=0.05)
+    assert lead_phase(np.ones((50, 1)), y[:50, :1])[0] == 0.0

@@ -46,3 +46,18 @@ def test_time_constant_below_the_timestep_is_refused_without_refsafe():
         plan_from_evaluator({"body": {"timestep": 0.01}})
     cfg = plan_from_evaluator({"body": {"timestep": 0.01, "refsafe": True}}).config
     assert cfg.body.timestep == 0.01  # MuJoCo raises the time constants itself
+
+
+def test_body_model_presets_and_their_overrides():
+    from sgoce_dist.sim.profiles import BODY_MODELS
+
+    assert plan_from_evaluator({}).config.body == plan_from_evaluator(
+        {"body_model": "upright"}).config.body
+    slung = plan_from_evaluator({"body_model": "slung", "profile": "reference"}).config
+    assert slung.body.hip_z == BODY_MODELS["slung"]["hip_z"] > 0
+    assert slung.body.timestep == 0.002  # the profile still applies
+    own = plan_from_evaluator({"body_model": "slung", "body": {"foot_travel": 0.05}}).config
+    assert own.body.foot_travel == 0.05 and own.body.hip_z == slung.body.hip_z
+    assert profile_config("fast", "slung") == plan_from_evaluator({"body_model": "slung"}).config
+    with pytest.raises(ExperimentError, match="unknown body model 'tall'"):
+        plan_from_evaluator({"body_model": "tall"})
