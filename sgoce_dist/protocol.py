@@ -21,7 +21,8 @@ Key expressions (``<run>``, ``<id>`` are ``[A-Za-z0-9_.-]{1,64}``)::
     sgoce/<run>/alive/coordinator/<cid>     coordinator liveliness token
 
 Liveliness tokens have no payload in Zenoh, so the worker token's key carries kind,
-slots and protocol version after the ``alive/worker/<wid>`` prefix.
+slots and protocol version after the ``alive/worker/<wid>`` prefix. A worker's ``<wid>``
+names one process: its ``--id`` label, ``.``, and 8 hex digits of its Zenoh session id.
 """
 
 from __future__ import annotations
@@ -40,7 +41,7 @@ import msgpack
 log = logging.getLogger("sgoce.protocol")
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1
 VERSION = (PROTOCOL_MAJOR, PROTOCOL_MINOR)
 
 # ---------------------------------------------------------------- size limits (bytes)
@@ -226,10 +227,14 @@ def make_eval_result(run: str, coord: str, worker: str, items: list[dict]) -> di
     return _envelope("eval_res", run=run, coord=coord, worker=worker, items=items)
 
 
-def make_eval_nack(run: str, coord: str, worker: str, items: list[dict]) -> dict:
+def make_eval_nack(run: str, coord: str, worker: str, items: list[dict],
+                   leaving: bool = False) -> dict:
     """The worker could not evaluate (no config, overloaded...): ``items`` = eval_id, attempt,
-    reason. Not a fitness: the coordinator re-issues the evaluation elsewhere."""
-    return _envelope("eval_nack", run=run, coord=coord, worker=worker, items=items)
+    reason. Not a fitness: the coordinator re-issues the evaluation elsewhere. ``leaving``
+    (protocol 1.1): the worker is shutting down, send it nothing more (``items`` may then
+    be empty)."""
+    extra = {"leaving": True} if leaving else {}
+    return _envelope("eval_nack", run=run, coord=coord, worker=worker, items=items, **extra)
 
 
 def make_config(h: str, experiment: dict) -> dict:
@@ -383,11 +388,15 @@ def _check_nack(msg: dict) -> None:
     w = "eval_nack"
     for k in ("run", "coord", "worker"):
         _ident(msg, k, w)
+    if msg.get("leaving") is True and msg.get("items") == []:
+        return  # "I am leaving", with nothing to hand back
     for i, it in enumerate(_items(msg, w)):
         wi = f"{w}.items[{i}]"
         _int(it, "eval_id", wi)
         _int(it, "attempt", wi, 1, 1000)
         _str(it, "reason", wi)
+    if "leaving" in msg and not isinstance(msg["leaving"], bool):
+        raise _Bad("wrong_type", f"{w}.leaving is not a bool")
 
 
 def _check_config(msg: dict) -> None:

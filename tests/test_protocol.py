@@ -99,9 +99,11 @@ def test_config_hash_checked():
 
 
 def test_worker_token_keys():
-    k = P.key_alive_worker("r", "w1", "sim", 4)
-    assert k == "sgoce/r/alive/worker/w1/sim/4/1.0"
-    assert P.parse_worker_token("r", k) == P.WorkerToken("w1", "sim", 4, (1, 0))
+    k = P.key_alive_worker("r", "w1.0a1b2c3d", "sim", 4)
+    assert k == "sgoce/r/alive/worker/w1.0a1b2c3d/sim/4/1.1"
+    assert P.parse_worker_token("r", k) == P.WorkerToken("w1.0a1b2c3d", "sim", 4, (1, 1))
+    old = P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/4/1.0")  # minor: accepted
+    assert old == P.WorkerToken("w1", "sim", 4, (1, 0))
     assert P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/4/2.0").reason == "version"
     assert P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/x/1.0").reason == "bad_key"
     assert P.parse_worker_token("r", "sgoce/q/alive/worker/w1/sim/1/1.0").reason == "bad_key"
@@ -147,3 +149,15 @@ def test_decode_never_raises_on_maps(d):
         if r and t == "eval_res":
             for it in r["items"]:
                 P.check_result_item(it)
+
+
+def test_leaving_nack_may_be_empty_and_leaving_must_be_a_bool():
+    ok = P.decode(P.pack(P.make_eval_nack("r", "c0", "w.0000abcd", [], leaving=True)),
+                  "eval_nack", run="r")
+    assert ok and ok["leaving"] is True and ok["items"] == []
+    empty = P.decode(P.pack(P.make_eval_nack("r", "c0", "w", [])), "eval_nack", run="r")
+    assert not empty and empty.reason == "empty"
+    item = [{"eval_id": 1, "attempt": 1, "reason": "x"}]
+    bad = {**P.make_eval_nack("r", "c0", "w", item), "leaving": "yes"}
+    rej = P.decode(P.pack(bad), "eval_nack", run="r")
+    assert not rej and rej.reason == "wrong_type"

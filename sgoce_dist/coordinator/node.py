@@ -63,11 +63,13 @@ class _Worker:
     alive: bool = True
     ewma_eval: float = 0.0       # seconds per evaluation (worker side)
     ewma_overhead: float = 0.0   # round trip minus time held by the worker
-    expired_streak: int = 0      # attempts expired since the last accepted result
+    expired_streak: int = 0      # deadline incidents since the last valid result
+    incident_until: float = 0.0  # expiries before this belong to the current incident
     quarantined: bool = False
+    leaving: bool = False        # it said it is shutting down: no new work
 
     def free(self, now: float) -> int:
-        if not self.alive or now < self.penalty_until:
+        if not self.alive or self.leaving or now < self.penalty_until:
             return 0
         return self.credits - len(self.outstanding)
 
@@ -377,6 +379,13 @@ class Coordinator:
             self._reject(P.Rejection("wrong_coordinator", f"for {msg['coord']}"), wid)
             return
         if msg["t"] == "eval_nack":
+            w = self.workers.get(wid)
+            if msg.get("leaving") and w is not None and not w.leaving:
+                w.leaving = True
+                log.info("coordinator %s: worker %s is leaving", self.cid, wid)
+                if self.log:
+                    self.log.write("/worker", {"worker": wid, "event": "leaving",
+                                               "in_flight": len(w.outstanding)})
             for it in msg["items"]:
                 eid, att = it["eval_id"], it["attempt"]
                 ev = self.open.get(eid)
@@ -406,6 +415,8 @@ class Coordinator:
                 if eid in self.done_ids:
                     self.stats.duplicates += 1
                     self._release(wid, eid, att)
+                    if w is not None:
+                        self._cleared(w)  # a valid result, even late: it works again
                     if self.log:
                         self.log.write("/dropped", {"eval_id": eid, "attempt": att,
                                                     "worker": wid, "why": "duplicate"})
@@ -424,9 +435,7 @@ class Coordinator:
             del self.open[eid]
             if w is not None:
                 w.n_results += 1
-                w.expired_streak = 0
-                w.penalty_until = 0.0
-                w.quarantined = False
+                self._cleared(w)
                 self._adapt(w, ev, att, it, now)
             rec = {"eval_id": eid, "attempt": att, "worker": wid, "fitness": float(it["fitness"]),
                    "terms": it["terms"], "failed": it["failed"], "reason": it["reason"],
@@ -451,13 +460,32 @@ class Coordinator:
         except Exception as e:
             self._reject(P.Rejection("migrants_refused", f"migrants: {e}"[:300]), msg["coord"])
 
+    def _cleared(self, w: _Worker) -> None:
+        """A valid result from ``w``: its incidents are forgiven, quarantine lifted."""
+        w.expired_streak = 0
+        w.penalty_until = 0.0
+        w.incident_until = 0.0
+        if w.quarantined:
+            w.quarantined = False
+            log.info("coordinator %s: worker %s answers again: quarantine lifted", self.cid,
+                     w.wid)
+            if self.log:
+                self.log.write("/worker", {"worker": w.wid, "event": "released"})
+
     def _check_deadlines(self, now: float) -> None:
+        """Expire attempts past their deadline. Expiries within one deadline of a worker's
+        first expiry are one incident (one stall of a worker holding many items); the
+        worker gets no new work for min(deadline, 5 s) after each expiry, and after
+        ``quarantine_after`` incidents without a valid result in between, for
+        ``quarantine_s`` (unless nobody else is available)."""
         for w in list(self.workers.values()):
             expired = [k for k, dl in w.outstanding.items() if dl < now]
             for eid, att in expired:
                 del w.outstanding[(eid, att)]
                 self.stats.expired += 1
-                w.expired_streak += 1
+                if now >= w.incident_until:
+                    w.expired_streak += 1
+                    w.incident_until = now + self.deadline_s
                 others = any(o is not w and o.alive and o.penalty_until <= now
                              for o in self.workers.values())
                 if w.expired_streak >= self.quarantine_after and others:
@@ -467,7 +495,7 @@ class Coordinator:
                     if not w.quarantined:
                         w.quarantined = True
                         log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
-                                    "expired attempts", self.cid, w.wid, self.quarantine_s,
+                                    "deadline incidents", self.cid, w.wid, self.quarantine_s,
                                     w.expired_streak)
                         if self.log:
                             self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})

@@ -18,7 +18,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also listen on this endpoint (default: none)")
     p.add_argument("--slots", type=int, default=1, help="evaluations run concurrently")
     p.add_argument("--run", default="default", help="run namespace (key prefix sgoce/<run>)")
-    p.add_argument("--id", dest="wid", default=None, help="worker id (default w-<host>-<pid>)")
+    p.add_argument("--id", dest="wid", default=None,
+                   help="worker label (default w-<host>-<pid>); the worker's address adds "
+                        "'.' and 8 hex digits of its session, so each process is its own worker")
     p.add_argument("--kind", default="sim", help="worker kind announced in liveliness")
     p.add_argument("--pool", choices=["auto", "inline", "thread", "process"], default="auto",
                    help="how slots run evaluations (auto: processes for CPU-bound kinds)")
@@ -30,6 +32,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="extra Zenoh config value, e.g. transport/auth/usrpwd/user='\"w\"'")
     p.add_argument("--parent-pid", type=int, default=None,
                    help="exit when this parent process is gone (embedded mode)")
+    p.add_argument("--drain-s", type=float, default=10.0,
+                   help="on SIGTERM/SIGINT: seconds running evaluations may take to finish "
+                        "(queued ones are handed back at once; a second signal exits now)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -44,14 +49,17 @@ def main(argv: list[str] | None = None) -> int:
     for kv in args.zenoh_set:
         k, _, v = kv.partition("=")
         extra[k] = json.loads(v)
-    w = Worker(run=args.run, connect=args.connect or None, listen=args.listen, slots=args.slots,
-               wid=args.wid, kind=args.kind, pool=args.pool, lease_ms=args.lease_ms,
-               zenoh_config_file=args.zenoh_config, zenoh_extra=extra,
-               parent_pid=args.parent_pid)
+    try:
+        w = Worker(run=args.run, connect=args.connect or None, listen=args.listen,
+                   slots=args.slots, wid=args.wid, kind=args.kind, pool=args.pool,
+                   lease_ms=args.lease_ms, zenoh_config_file=args.zenoh_config,
+                   zenoh_extra=extra, parent_pid=args.parent_pid, drain_s=args.drain_s)
+    except ValueError as exc:
+        print(f"sgoce worker: {exc}", file=sys.stderr)
+        return 2
 
     def stop(signum, frame):  # noqa: ARG001
-        w.stop_event.set()
-        w.inbox.put(None)  # wake the main loop now
+        w.stop()  # the first signal leaves gracefully, a second one at once
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)

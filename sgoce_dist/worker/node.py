@@ -1,5 +1,10 @@
 """The stateless evaluation worker.
 
+Identity: a worker is a process. Its address ``wid`` is its label (``--id``, default
+``w-<host>-<pid>``) plus ``.`` and the first 8 hex digits of its Zenoh session id, so two
+processes started with the same ``--id`` are two workers, and a token that vanishes (a
+killed or hung process's lease) only ever removes the process that held it.
+
 A worker subscribes to ``sgoce/<run>/worker/<wid>/eval``, then declares its liveliness
 token (``alive/worker/<wid>/<kind>/<slots>/<version>``), so a coordinator that sees the
 token can already reach it. Each request message carries one or more evaluations
@@ -11,6 +16,13 @@ Zenoh callbacks only enqueue bytes; decoding, config fetches and dispatch happen
 worker's main loop; evaluations run inline (``null`` evaluator), in threads (``sleep``,
 or evaluators that release the GIL) or in a spawned process pool (CPU-bound kinds).
 Malformed messages are counted and logged (``RejectionCounter``), never fatal.
+
+Leaving (``stop()``: SIGTERM / SIGINT): the worker hands back at once, as a nack marked
+``leaving``, every evaluation it holds that has not started and every request that
+arrives afterwards (the coordinator re-issues them elsewhere and sends it nothing more),
+lets the running ones finish for up to ``drain_s`` (default 10 s) and sends their
+results, nacks what is still running then, and exits. ``abort()`` (a second signal)
+exits at once; the coordinator re-issues what was lost when the token vanishes.
 """
 
 from __future__ import annotations
@@ -29,6 +41,7 @@ from .. import protocol as P
 from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
 
 log = logging.getLogger("sgoce.worker")
+LABEL_MAX = 55  # --id length: the address adds "." and 8 hex digits (ids are <= 64)
 
 
 def default_worker_id() -> str:
@@ -41,9 +54,14 @@ class Worker:
                  listen: list[str] | None = None, slots: int = 1, wid: str | None = None,
                  kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
                  zenoh_config_file: str | None = None, zenoh_extra: dict | None = None,
-                 parent_pid: int | None = None, config_timeout_s: float = 5.0):
+                 parent_pid: int | None = None, config_timeout_s: float = 5.0,
+                 drain_s: float = 10.0):
         self.run = P.check_id(run, "run")
-        self.wid = P.check_id(wid or default_worker_id(), "worker id")
+        self.label = P.check_id(wid or default_worker_id(), "worker id")
+        if len(self.label) > LABEL_MAX:
+            raise ValueError(f"invalid worker id {self.label!r}: at most {LABEL_MAX} "
+                             "characters (the process suffix takes the rest of 64)")
+        self.wid = self.label  # + ".<session>" once the Zenoh session is open
         self.kind = P.check_id(kind, "kind")
         self.slots = max(1, int(slots))
         self.pool_mode = pool
@@ -59,6 +77,12 @@ class Worker:
         self.evaluators: dict[str, Any] = {}
         self.executors: dict[str, Executor] = {}
         self.stop_event = threading.Event()
+        self.abort_event = threading.Event()
+        self.drain_s = float(drain_s)
+        self.leaving = False
+        self._running: dict[Future, tuple[str, list[dict]]] = {}  # submitted chunks
+        self._coords: set[str] = set()  # coordinators that sent requests (told on leaving)
+        self._lock = threading.Lock()
         self.n_done = 0
         self._session = None
 
@@ -114,6 +138,13 @@ class Worker:
     def _wake(self) -> None:
         self.inbox.put(None)
 
+    def stop(self) -> None:
+        """Leave gracefully (see the module docstring); a second call aborts."""
+        if self.stop_event.is_set():
+            self.abort_event.set()
+        self.stop_event.set()
+        self._wake()
+
     def _handle(self, data: bytes) -> None:
         msg = P.decode(data, "eval_req", run=self.run)
         if not msg:
@@ -122,6 +153,10 @@ class Worker:
         if msg["worker"] != self.wid:
             self.rejections.add(P.Rejection("wrong_worker", f"addressed to {msg['worker']}"))
             return
+        if self.leaving:
+            self._nack(msg["coord"], msg["items"], "worker leaving", leaving=True)
+            return
+        self._coords.add(msg["coord"])
         t_recv = time.time()
         coord, h = msg["coord"], msg["config"]
         exp = self.configs.get(h)
@@ -157,6 +192,8 @@ class Worker:
                 fut = ex.submit(pool_evaluate, h, exp, genomes, seeds)
             else:
                 fut = ex.submit(self._timed, ev, genomes, seeds)
+            with self._lock:
+                self._running[fut] = (coord, chunk)
             fut.add_done_callback(self._pool_done(coord, chunk, t_recv))
 
     @staticmethod
@@ -167,6 +204,11 @@ class Worker:
 
     def _pool_done(self, coord: str, chunk: list[dict], t_recv: float):
         def cb(fut: Future) -> None:
+            with self._lock:
+                held = self._running.pop(fut, None)
+            if held is None or fut.cancelled():  # handed back by _leave
+                self._wake()
+                return
             try:
                 rs, t0, t1 = fut.result()
             except Exception as e:  # a crashed pool process: report, coordinator decides
@@ -185,11 +227,57 @@ class Worker:
             "failed": r["failed"], "reason": r["reason"],
             "t_recv": t_recv, "t_start": t0, "t_end": t1}))
 
-    def _nack(self, coord: str, items: list[dict], reason: str) -> None:
+    def _nack(self, coord: str, items: list[dict], reason: str, leaving: bool = False) -> None:
         log.warning("worker %s: nack %d evaluations: %s", self.wid, len(items), reason)
         for it in items:
-            self.outbox.put((coord, "nack", {"eval_id": it["eval_id"], "attempt": it["attempt"],
-                                             "reason": reason}))
+            self.outbox.put((coord, "nack" if not leaving else "leave",
+                             {"eval_id": it["eval_id"], "attempt": it["attempt"],
+                              "reason": reason}))
+
+    def _hand_back(self, started_too: bool) -> int:
+        """Nack (leaving) the chunks not yet started, and with ``started_too`` the rest."""
+        with self._lock:
+            held = list(self._running.items())
+        n = 0
+        for fut, (coord, chunk) in held:
+            if fut.cancel() or started_too:
+                with self._lock:
+                    if self._running.pop(fut, None) is None:
+                        continue  # finished meanwhile: its results are on their way
+                reason = "worker leaving" if not started_too else \
+                    f"worker leaving: not finished within {self.drain_s:g} s"
+                self._nack(coord, chunk, reason, leaving=True)
+                n += len(chunk)
+        return n
+
+    def _drain(self) -> None:
+        """The graceful leave: hand back what waits, let the rest finish (bounded)."""
+        self.leaving = True
+        queued = self._hand_back(started_too=False)
+        for coord in sorted(self._coords):  # "send me nothing more", even with nothing queued
+            try:
+                self._session.put(P.key_results(self.run, coord), P.pack(P.make_eval_nack(
+                    self.run, coord, self.wid, [], leaving=True)), congestion_control=self._block)
+            except Exception as e:
+                log.warning("worker %s: cannot tell %s it leaves: %s", self.wid, coord, e)
+        with self._lock:
+            running = sum(len(c) for _, c in self._running.values())
+        log.info("worker %s leaving: %d evaluations handed back, %d running (up to %g s)",
+                 self.wid, queued, running, self.drain_s)
+        end = time.monotonic() + self.drain_s
+        while not self.abort_event.is_set() and time.monotonic() < end:
+            with self._lock:
+                if not self._running:
+                    break
+            try:
+                data = self.inbox.get(timeout=0.1)
+            except queue.Empty:
+                data = None
+            if data is not None:
+                self._handle(data)  # nacked: leaving
+            self._flush()
+        self._hand_back(started_too=True)
+        self._flush()
 
     def _flush(self) -> None:
         batches: dict[tuple[str, str], list[dict]] = {}
@@ -206,7 +294,8 @@ class Worker:
                     self.n_done += len(chunk)
                     m = P.make_eval_result(self.run, coord, self.wid, chunk)
                 else:
-                    m = P.make_eval_nack(self.run, coord, self.wid, chunk)
+                    m = P.make_eval_nack(self.run, coord, self.wid, chunk,
+                                         leaving=k == "leave")
                 try:
                     self._session.put(P.key_results(self.run, coord), P.pack(m),
                                       congestion_control=self._block)
@@ -222,6 +311,8 @@ class Worker:
         self._block = zenoh.CongestionControl.BLOCK
         with zenoh.open(cfg) as session:
             self._session = session
+            self.wid = f"{self.label}.{str(session.info.zid())[:8]}"
+            self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
             sub = session.declare_subscriber(P.key_worker_eval(self.run, self.wid),
                                              self._on_request)
             token = session.liveliness().declare_token(
@@ -254,7 +345,10 @@ class Worker:
                         if os.getppid() != self.parent_pid:
                             log.warning("worker %s: parent %d gone, exiting", self.wid,
                                         self.parent_pid)
+                            self.abort_event.set()
                             break
+                if not self.abort_event.is_set():
+                    self._drain()
             finally:
                 for ex in self.executors.values():
                     ex.shutdown(wait=False, cancel_futures=True)

@@ -96,6 +96,11 @@ def wait_for(pred, timeout: float, what: str = "condition", step: float = 0.05):
     raise AssertionError(f"timed out after {timeout}s waiting for {what}")
 
 
+def label(wid: str) -> str:
+    """A worker address's ``--id`` label (the address adds ``.`` + 8 hex digits)."""
+    return wid.rsplit(".", 1)[0]
+
+
 def records(path: Path) -> list[tuple[str, dict]]:
     return [(t, m) for t, m, _ in read_log(path)]
 
@@ -122,5 +127,6 @@ def check_complete(path: Path, total: int | None = None) -> dict:
 
 
 def dispatched(recs: list[tuple[str, dict]]) -> list[tuple[str, int, int]]:
-    """(worker, eval id, attempt) of every evaluation sent, from the /dispatch records."""
-    return [(m["worker"], e, a) for t, m in recs if t == "/dispatch" for e, a in m["items"]]
+    """(worker label, eval id, attempt) of every evaluation sent (the /dispatch records)."""
+    return [(label(m["worker"]), e, a) for t, m in recs if t == "/dispatch"
+            for e, a in m["items"]]

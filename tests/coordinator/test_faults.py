@@ -19,6 +19,7 @@ from .helpers import (
     dispatched,
     env,
     free_port,
+    label,
     records,
     wait_for,
     write_experiment,
@@ -51,11 +52,11 @@ def test_worker_sigkill_mid_run(procs, tmp_path):
     assert coord.wait(timeout=40) == 0, log_text(coord)
     f = check_complete(mcap, 158)
     left = [m for t, m in f["records"] if t == "/worker" and m["event"] == "left"]
-    assert [m["worker"] for m in left] == ["wa"]
+    assert [label(m["worker"]) for m in left] == ["wa"]
     reissued = [d for d in dispatched(f["records"]) if d[2] >= 2]
     assert len(reissued) == left[0]["in_flight"] > 0   # what wa held was re-issued
     assert all(w == "wb" for w, _, _ in reissued)
-    assert "worker wa left" in log_text(coord)
+    assert f"worker {left[0]['worker']} left" in log_text(coord)
 
 
 def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
@@ -72,7 +73,7 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
     os.kill(wa.pid, signal.SIGCONT)
     assert coord.wait(timeout=40) == 0, log_text(coord)
     f = check_complete(mcap, 258)
-    ev = [(m["worker"], m["event"]) for t, m in f["records"] if t == "/worker"]
+    ev = [(label(m["worker"]), m["event"]) for t, m in f["records"] if t == "/worker"]
     assert ("wa", "left") in ev
     assert any(a >= 2 for _, _, a in dispatched(f["records"]))
     assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
@@ -81,21 +82,22 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
 def test_worker_hung_deadline_reissue(procs, tmp_path):
     """Long lease: a SIGSTOPped worker is only caught by the evaluation deadline."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
-    coord, ep, mcap = start_coord(procs, tmp_path, exp, "dl", 150, "--deadline", "1.0")
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "dl", 400, "--deadline", "1.0")
     wa = procs.worker(ep, "dl", "wa", tmp_path / "wa.log")
     procs.worker(ep, "dl", "wb", tmp_path / "wb.log")
     wait_for(lambda: mcap.exists() and count_results(mcap) > 30, 20, "first results")
     os.kill(wa.pid, signal.SIGSTOP)
     assert coord.wait(timeout=40) == 0, log_text(coord)
-    f = check_complete(mcap, 158)
+    f = check_complete(mcap, 408)
     dl = [m for t, m in f["records"] if t == "/worker" and m["event"] == "deadline"]
-    assert dl and all(m["worker"] == "wa" for m in dl)
+    assert dl and all(label(m["worker"]) == "wa" for m in dl)
     assert f["summary"]["expired"] == len(dl)
-    # after 3 expired attempts the silent worker gets no more work while wb serves
+    # after 3 deadline incidents (each one stall, whatever it held) the silent worker
+    # gets no more work while wb serves
     recs = f["records"]
     q = [i for i, (t, m) in enumerate(recs) if t == "/worker" and m["event"] == "quarantined"]
-    assert q and recs[q[0]][1]["worker"] == "wa"
-    assert not any(t == "/dispatch" and m["worker"] == "wa" for t, m in recs[q[0]:])
+    assert q and label(recs[q[0]][1]["worker"]) == "wa"
+    assert not any(t == "/dispatch" and label(m["worker"]) == "wa" for t, m in recs[q[0]:])
     os.kill(wa.pid, signal.SIGCONT)
 
 
@@ -183,7 +185,7 @@ def test_standalone_workers_survive_a_coordinator_crash(procs, tmp_path):
                          timeout=60)
     assert res.returncode == 0, res.stderr.decode()
     f = check_complete(mcap.parent / "run.r1.mcap", 308)
-    assert {m["worker"] for t, m in f["records"] if t == "/worker"} == {"wa", "wb"}
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa", "wb"}
 
 
 def test_ordered_run_is_independent_of_workers_and_faults(procs, tmp_path):
@@ -208,3 +210,57 @@ def test_ordered_run_is_independent_of_workers_and_faults(procs, tmp_path):
         return [m for t, m in records(p) if t == "/snapshot"][-1]["state"]
 
     assert final(mcap)["digest"] == final(tmp_path / "ref" / "run.mcap")["digest"]
+
+
+def _joined(recs) -> list[str]:
+    return [m["worker"] for t, m in recs if t == "/worker" and m["event"] == "joined"]
+
+
+def test_replacement_with_the_same_id_is_its_own_worker(procs, tmp_path):
+    """A worker hangs (SIGSTOP) and a replacement is started with the same --id: the
+    replacement joins at once, the hung process leaves at its lease, nobody is quarantined;
+    continued, the hung process is a worker again and gets no copy of the other's work."""
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "same", 400, "--deadline", "30",
+                                  "--lease-ms", "1000")
+    old = procs.worker(ep, "same", "wa", tmp_path / "wa1.log", "--lease-ms", "1000")
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 30, 20, "first results")
+    os.kill(old.pid, signal.SIGSTOP)
+    procs.worker(ep, "same", "wa", tmp_path / "wa2.log", "--lease-ms", "1000")
+    wait_for(lambda: len(set(_joined(records(mcap)))) == 2, 10, "the replacement joined")
+    first = _joined(records(mcap))[0]
+    wait_for(lambda: any(t == "/worker" and m["event"] == "left" and m["worker"] == first
+                         for t, m in records(mcap)), 10, "lease expiry of the hung process")
+    os.kill(old.pid, signal.SIGCONT)
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 408)
+    recs = f["records"]
+    wids = set(_joined(recs))
+    assert len(wids) == 2 and {label(w) for w in wids} == {"wa"}
+    second = (wids - {first}).pop()
+    assert not any(t == "/worker" and m["event"] == "quarantined" for t, m in recs)
+    assert f["summary"]["expired"] == 0
+    assert any(t == "/result" and m["worker"] == second for t, m in recs)
+    left = next(m for t, m in recs if t == "/worker" and m["event"] == "left")
+    # at most the hung process's own in-flight evaluations come back twice
+    assert f["summary"]["duplicates"] <= left["in_flight"]
+
+
+def test_sigterm_worker_hands_back_and_finishes_within_its_drain_time(procs, tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.2)
+    coord, ep, mcap = start_coord(procs, tmp_path, exp, "leave", 60, "--deadline", "30")
+    wa = procs.worker(ep, "leave", "wa", tmp_path / "wa.log", "--drain-s", "5")
+    procs.worker(ep, "leave", "wb", tmp_path / "wb.log")
+    wait_for(lambda: mcap.exists() and any(t == "/result" and label(m["worker"]) == "wa"
+                                           for t, m in records(mcap)), 20, "wa serving")
+    wa.send_signal(signal.SIGTERM)
+    assert wa.wait(timeout=10) == 0
+    assert coord.wait(timeout=40) == 0, log_text(coord)
+    f = check_complete(mcap, 68)
+    recs = f["records"]
+    i = next(i for i, (t, m) in enumerate(recs) if t == "/worker" and m["event"] == "leaving")
+    wid = recs[i][1]["worker"]
+    assert label(wid) == "wa"
+    assert not any(t == "/dispatch" and m["worker"] == wid for t, m in recs[i + 1:])
+    assert f["summary"]["expired"] == 0          # nothing was left to its deadline
+    assert "leaving:" in log_text(wa) and "handed back" in log_text(wa)

@@ -10,7 +10,15 @@ import subprocess
 
 import pytest
 
-from .helpers import check_complete, count_results, dispatched, records, wait_for, write_experiment
+from .helpers import (
+    check_complete,
+    count_results,
+    dispatched,
+    label,
+    records,
+    wait_for,
+    write_experiment,
+)
 
 pytestmark = pytest.mark.timeout(60)
 
@@ -63,24 +71,24 @@ def test_partitioned_worker(procs, tmp_path, netns):
     procs.worker(ep, "ns", "remote", tmp_path / "remote.log", "--lease-ms", "1000", prefix=in_w)
     procs.worker(ep, "ns", "local", tmp_path / "local.log", "--lease-ms", "1000", prefix=in_c)
     mcap = out / "run.mcap"
-    wait_for(lambda: mcap.exists() and len({m["worker"] for t, m in records(mcap)
+    wait_for(lambda: mcap.exists() and len({label(m["worker"]) for t, m in records(mcap)
                                             if t == "/result"}) == 2, 20, "both workers serve")
     nw, dev = netns["link"]
     assert sh("ip", "-n", nw, "link", "set", dev, "down").returncode == 0   # cut the link
-    wait_for(lambda: any(t == "/worker" and m["event"] == "left" and m["worker"] == "remote"
+    wait_for(lambda: any(t == "/worker" and m["event"] == "left" and label(m["worker"]) == "remote"
                          for t, m in records(mcap)), 10, "partitioned worker dropped")
     n_cut = count_results(mcap)
     assert sh("ip", "-n", nw, "link", "set", dev, "up").returncode == 0     # heal it
     # the worker keeps retrying its connection: it comes back as a new transport
     wait_for(lambda: sum(1 for t, m in records(mcap) if t == "/worker" and m["event"] == "joined"
-                         and m["worker"] == "remote") == 2, 15, "remote worker rejoined")
+                         and label(m["worker"]) == "remote") == 2, 15, "remote worker rejoined")
     assert coord.wait(timeout=40) == 0, (tmp_path / "coord.log").read_text()
     f = check_complete(mcap, 308)
-    ev = [(m["worker"], m["event"]) for t, m in f["records"] if t == "/worker"]
+    ev = [(label(m["worker"]), m["event"]) for t, m in f["records"] if t == "/worker"]
     assert ("remote", "left") in ev
     assert any(a >= 2 for _, _, a in dispatched(f["records"]))
     assert n_cut < 308
     recs = f["records"]
     rejoin = [i for i, (t, m) in enumerate(recs) if t == "/worker" and m["event"] == "joined"
-              and m["worker"] == "remote"][1]
-    assert any(t == "/result" and m["worker"] == "remote" for t, m in recs[rejoin:])
+              and label(m["worker"]) == "remote"][1]
+    assert any(t == "/result" and label(m["worker"]) == "remote" for t, m in recs[rejoin:])

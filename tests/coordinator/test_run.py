@@ -22,6 +22,7 @@ from .helpers import (
     count_results,
     env,
     free_port,
+    label,
     records,
     wait_for,
     write_experiment,
@@ -104,8 +105,11 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     item = {"eval_id": 0, "attempt": 1, "fitness": 0.5, "terms": {}, "failed": False,
             "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
 
+    wa_wid = next(m["worker"] for t, m in records(mcap)            # its process address
+                  if t == "/worker" and label(m["worker"]) == "wa")
+
     def res(items, **over):
-        m = P.make_eval_result("inj", "c0", "wa", items)
+        m = P.make_eval_result("inj", "c0", wa_wid, items)
         m.update(over)
         return P.pack(m)
 
@@ -124,7 +128,7 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
         for g in garbage:
             s.put(P.key_results("inj", "c0"), g)
         for g in (b"\xc1", P.pack({"v": [1, 0], "t": "eval_req"}), b"\x00" * 100):
-            s.put(P.key_worker_eval("inj", "wa"), g)
+            s.put(P.key_worker_eval("inj", wa_wid), g)
         s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants")
         time.sleep(1.0)  # let the session deliver everything before it closes (slow CI)
         assert coord.poll() is None, "the run ended before the injection: make it longer"
@@ -187,7 +191,7 @@ def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_pat
     assert f["header"]["mode"] == "unordered"
     assert f["summary"]["rejections"].get("version") == 1
     text = (tmp_path / "c.log").read_text()
-    assert "worker future speaks protocol 2.0, we speak 1.0: refused" in text
+    assert "worker future speaks protocol 2.0, we speak 1.1: refused" in text
 
 
 def test_sim_evaluator_end_to_end(tmp_path):

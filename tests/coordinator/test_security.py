@@ -16,7 +16,15 @@ import zenoh
 
 from sgoce_dist import protocol as P
 
-from .helpers import REPO, check_complete, count_results, free_port, wait_for, write_experiment
+from .helpers import (
+    REPO,
+    check_complete,
+    count_results,
+    free_port,
+    label,
+    wait_for,
+    write_experiment,
+)
 
 pytestmark = pytest.mark.timeout(60)
 DEPLOY = REPO / "deploy" / "zenoh"
@@ -67,9 +75,9 @@ def run_secure(procs, tmp_path, ep, coord_cfg, worker_cfg, injectors, run):
     assert coord.wait(timeout=40) == 0, (tmp_path / "coord.log").read_text()
     f = check_complete(mcap, 128)
     assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
-    workers = {m["worker"] for t, m in f["records"] if t == "/worker"}
+    workers = {label(m["worker"]) for t, m in f["records"] if t == "/worker"}
     assert workers == {"wa"}
-    assert {m["worker"] for t, m in f["records"] if t == "/result"} == {"wa"}
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/result"} == {"wa"}
     return f
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import queue
+import re
 import signal
 import subprocess
 import sys
@@ -74,7 +75,9 @@ def harness(tmp_path):
                              stdout=logf, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             tok = tokens.get(timeout=15)
-            yield {"s": s, "results": results, "hash": h, "token": tok, "proc": p,
+            wid = tok.split("/")[4]
+            WID[0] = wid
+            yield {"s": s, "results": results, "hash": h, "token": tok, "proc": p, "wid": wid,
                    "queries": queries, "log": tmp_path / "worker.log"}
         finally:
             p.send_signal(signal.SIGTERM)
@@ -88,15 +91,18 @@ def harness(tmp_path):
             logf.close()
 
 
-def send(s, msg_or_bytes, wid="w1"):
+WID = ["w1"]  # the harness worker's address (its label "w1" + "." + its session)
+
+
+def send(s, msg_or_bytes, wid=None):
     data = msg_or_bytes if isinstance(msg_or_bytes, bytes) else P.pack(msg_or_bytes)
-    s.put(P.key_worker_eval("r", wid), data)
+    s.put(P.key_worker_eval("r", wid or WID[0]), data)
 
 
 def request(h, ids, attempt=1, **over):
     items = [{"eval_id": i, "attempt": attempt, "seed": i, "genome": GENOME, "deadline": 1e12}
              for i in ids]
-    m = P.make_eval_request("r", "c0", "w1", h, items)
+    m = P.make_eval_request("r", "c0", WID[0], h, items)
     m.update(over)
     return m
 
@@ -114,13 +120,15 @@ def get_results(q, n, timeout=10):
 
 
 def test_worker_announces_fetches_config_once_and_evaluates(harness):
-    assert harness["token"] == "sgoce/r/alive/worker/w1/sim/2/1.0"
+    wid = harness["wid"]
+    assert re.fullmatch(r"w1\.[0-9a-f]{8}", wid)  # the label and this process's session
+    assert harness["token"] == f"sgoce/r/alive/worker/{wid}/sim/2/1.1"
     s, h = harness["s"], harness["hash"]
     send(s, request(h, [0, 1, 2]))
     send(s, request(h, [3, 4], attempt=2))
     out = get_results(harness["results"], 5)
     assert sorted(it["eval_id"] for _, _, it in out) == [0, 1, 2, 3, 4]
-    assert all(t == "eval_res" and w == "w1" for t, w, _ in out)
+    assert all(t == "eval_res" and w == wid for t, w, _ in out)
     it = next(it for _, _, it in out if it["eval_id"] == 3)
     assert it["attempt"] == 2 and it["t_recv"] <= it["t_start"] <= it["t_end"]
     ref = make_evaluator(EXP)(GENOME, 3)
