@@ -177,6 +177,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     n_workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     evolver, result_cls = make_evolver(experiment, seed=seed, budget=budget, mode=mode,
                                        window=window)
+    frozen = frozen_modules(experiment)
+    if frozen:  # what the evolved module is built on, by content (the header has the text)
+        header_extra = {**(header_extra or {}), "frozen": frozen}
     log_path = out / log_name
     runlog: Any = RunLog(log_path, flush_s=args.flush_s)
     progress = None if args.quiet else progress_printer()
@@ -240,6 +243,15 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     print(f"done: {summary.get('integrated')} evaluations, best {summary.get('best')}, "
           f"log {log_path}", file=sys.stderr)
     return 0 if summary.get("done") else 1
+
+
+def frozen_modules(experiment: dict) -> dict[str, str]:
+    """sha256 of each frozen module of the experiment's setup ({} for a first stage)."""
+    if "setup" not in experiment:
+        return {}
+    from ..core.experiment import frozen_hashes
+
+    return frozen_hashes(experiment)
 
 
 def write_population(evolver: Any, path: Path) -> None:

@@ -24,7 +24,7 @@ import msgpack
 
 from .development import Development, develop
 from .evolve import EAConfig, Evolver
-from .grammar import grammar_by_name, parse_genome
+from .grammar import GRAM1, GRAM2, GrammarError, grammar_by_name, parse_genome
 from .operators import GenomeSpec
 from .setups import SETUPS, GenomeTemplate
 from .substrate import DevConfig, Setup
@@ -162,6 +162,15 @@ class ExperimentSpec:
 
 
 _RUN_KEYS = ("budget", "seed")
+FROZEN_GRAMMARS = {"locomotion": GRAM1, "goal_seeking": GRAM2}
+"""The grammar each frozen module was evolved under (checked when an experiment is built)."""
+
+
+def frozen_hashes(d: Mapping[str, Any]) -> dict[str, str]:
+    """sha256 of each frozen module's tree text, by ``[setup]`` key (for the run log)."""
+    spec = build_experiment(d)
+    return {role: hashlib.sha256(spec.template.fixed[i].to_text().encode()).hexdigest()
+            for i in spec.template.frozen for role in [spec.template.role(i)]}
 
 
 def _frozen_tree(text: str, key: str, index: int) -> Tree:
@@ -217,6 +226,13 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
     for key in [k for k in setup_d if not k.endswith("_index")]:
         index = int(setup_d.pop(f"{key}_index", 6))
         kwargs[key] = _frozen_tree(str(setup_d.pop(key)), key, index)
+        grammar = FROZEN_GRAMMARS.get(key)
+        if grammar is not None:
+            try:
+                grammar.annotate(kwargs[key])
+            except GrammarError as exc:
+                raise ExperimentError(f"[setup].{key}: the frozen module is not a "
+                                      f"{grammar.name} program: {exc}") from exc
     if setup_d:
         raise ExperimentError(f"[setup]: unused key(s) {sorted(setup_d)}")
     try:

@@ -37,10 +37,13 @@ Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a consta
   (``phi = 180 deg``) walks backward; credit ``g (1 + cos(phi - 45 deg)) / 2`` (about 0.85
   at both forward phases, 0.15 backward), ``g`` the pair gate of UP and the target.
 
-``total = (hopf + oscillation + rhythm + 2 tripod + ps_rs + w forward) / (6 + w)`` in
-``[0, 1]`` with ``w = forward_weight`` (default 0: the demo's score, blind to direction,
-so a CPG may walk backwards in physics): a silent network scores 0, a perfect tripod
-CPG 1. History (``docs/results.md``): the first score
+``total = (hopf + oscillation + rhythm + 2 tripod (1 - w + w forward) + ps_rs) / 6`` in
+``[0, 1]`` with ``w = forward_weight`` in ``[0, 1]`` (default 0: the demo's score, blind
+to direction, so a CPG may walk backwards in physics): a silent network scores 0, a
+perfect tripod CPG 1. Direction scales the tripod term rather than adding a term of its
+own: added, it paid slow drifts of UP with the swing target (seed 0: forward 0.99,
+rhythm 0.22, tripod 0.15 at 50 000 events); as a factor it only ranks tripods.
+History (``docs/results.md``): the first score
 (mean of five terms, in/anti-phase credited separately by ``clip(+-r, 0, 1)``) was won
 by slow monotone drifts; gating it by rhythm left 5/5 seeds without any oscillation;
 this version evolves tripods. Diagnostics (not in the total): ``mu`` (floored at -100),
@@ -83,7 +86,7 @@ class OscillationConfig:
     hopf_min_freq: float = 0.05  # smallest angular frequency counted as an oscillatory mode
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
-    forward_weight: float = 0.0  # weight of the ``forward`` term in the total (0: unscored)
+    forward_weight: float = 0.0  # share of the tripod term that needs ``forward`` (0: none)
 
 
 DEFAULT_CONFIG = OscillationConfig()
@@ -185,8 +188,8 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
              "in_phase": t_in, "anti_phase": t_anti, "tripod": t_in * t_anti,
              "ps_rs": t_psrs, "forward": forward}
     w = config.forward_weight
-    total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] + t_psrs
-             + w * forward) / (6.0 + w)
+    total = (hopf + terms["oscillation"] + rhythm
+             + 2.0 * terms["tripod"] * (1.0 - w + w * forward) + t_psrs) / 6.0
     sc = config.success_corr
     success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
                and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
@@ -231,7 +234,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         input_value: constant value of every sensory cell.
         init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
             from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
-        forward_weight: weight of the ``forward`` term (None: ``config``'s).
+        forward_weight: share of the tripod term scaled by ``forward``, in [0, 1]
+            (None: ``config``'s).
         config: score constants.
 
     Returns:
@@ -245,5 +249,7 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
                               input_value=input_value, init_spread=init_spread)
     mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
     if forward_weight is not None:
+        if not 0.0 <= float(forward_weight) <= 1.0:
+            raise ValueError(f"forward_weight must be in [0, 1], got {forward_weight!r}")
         config = dataclasses.replace(config, forward_weight=float(forward_weight))
     return score_motor_traces(traces[transient:], spec.motor_names, dt, config, mu)

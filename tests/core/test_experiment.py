@@ -59,23 +59,43 @@ def test_broken_configs_name_what_is_wrong(text: str, needle: str) -> None:
     assert needle in str(info.value)
 
 
-def test_frozen_module_is_required_and_taken_from_tree_text() -> None:
+LOCO = ROOT / "docs" / "figures" / "locomotion_seed0_20k_champion.genome"  # a GRAM1 genome
+
+
+def test_frozen_module_is_required_checked_and_taken_from_tree_text() -> None:
     text = MIN.replace('builder = "locomotion"', 'builder = "speed_control"')
     with pytest.raises(ExperimentError, match="frozen subprogram"):
         build_experiment(parse_experiment(text))
-    loco = "DIVIDE(a=0.5,r=0.5)[DIE DIE]"
+    loco = LOCO.read_text().splitlines()[6].partition(":")[2].strip()
     spec = build_experiment(parse_experiment(text.replace(
         'builder = "speed_control"', f'builder = "speed_control"\nlocomotion = "{loco}"')))
     assert dict(spec.genome_spec.evolved) == {13: GRAMT}
     assert spec.template.fixed[12].to_text() == loco
+    bad = "DIVIDE(a=0.5,r=0.5)[DIE DIE]"  # a tree, but not one GRAM1 derives
+    with pytest.raises(ExperimentError, match=r"\[setup\].locomotion: .*not a GRAM1 program"):
+        build_experiment(parse_experiment(text.replace(
+            'builder = "speed_control"', f'builder = "speed_control"\nlocomotion = "{bad}"')))
+
+
+def test_frozen_hashes_name_each_frozen_module_by_content() -> None:
+    import hashlib
+
+    from sgoce_dist.core.experiment import frozen_hashes
+
+    assert frozen_hashes(parse_experiment(MIN)) == {}
+    loco = LOCO.read_text().splitlines()[6].partition(":")[2].strip()
+    d = parse_experiment(MIN.replace('builder = "locomotion"',
+                                     f'builder = "speed_control"\nlocomotion = "{loco}"'))
+    want = hashlib.sha256(loco.encode()).hexdigest()
+    assert frozen_hashes(d) == {"locomotion (frozen)": want}
 
 
 def test_setup_files_are_inlined(tmp_path) -> None:
-    (tmp_path / "loco.genome").write_text("0: DIVIDE(a=0.5,r=0.5)[DIE DIE]\n")
+    (tmp_path / "loco.genome").write_text(LOCO.read_text())
     exp = tmp_path / "e.toml"
     exp.write_text(MIN.replace('builder = "locomotion"',
                                'builder = "speed_control"\nlocomotion_file = "loco.genome"\n'
-                               'locomotion_index = 0'))
+                               'locomotion_index = 6'))
     d = load_experiment(exp)
     assert "DIVIDE" in d["setup"]["locomotion"] and "locomotion_file" not in d["setup"]
     build_experiment(d)

@@ -160,17 +160,20 @@ def test_forward_term_is_the_cosine_of_the_up_lead_minus_45_degrees(phi):
     assert abs(err) < np.radians(0.5)
 
 
-def test_forward_weight_enters_the_total_as_a_weighted_mean():
-    traces, dt = _sine_motors(np.pi)
+def test_forward_weight_scales_the_tripod_term():
+    traces, dt = _sine_motors(np.pi)  # every leg in phase: tripod 0, direction irrelevant
     base = score_motor_traces(traces, MOTOR_NAMES, dt)
-    w = 2.0
-    cfg = OscillationConfig(forward_weight=w)
-    r = score_motor_traces(traces, MOTOR_NAMES, dt, cfg)
-    assert r["total"] == pytest.approx((6 * base["total"] + w * base["forward"]) / (6 + w))
-    spec = half_centre_cpg()
-    a = tripod_oscillation_fitness(spec, forward_weight=w)
-    b = tripod_oscillation_fitness(spec, config=cfg)
-    assert a == b
+    assert score_motor_traces(traces, MOTOR_NAMES, dt, OscillationConfig(forward_weight=1.0)
+                              )["total"] == base["total"]
+    spec = half_centre_cpg()  # a tripod CPG
+    plain = tripod_oscillation_fitness(spec)
+    w = 0.5
+    r = tripod_oscillation_fitness(spec, forward_weight=w)
+    scale = 1 - w + w * plain["forward"]
+    assert r["total"] == pytest.approx(plain["total"] - 2 * plain["tripod"] * (1 - scale) / 6)
+    assert r == tripod_oscillation_fitness(spec, config=OscillationConfig(forward_weight=w))
+    with pytest.raises(ValueError, match="forward_weight"):
+        tripod_oscillation_fitness(spec, forward_weight=2.0)
 
 
 def test_lead_phase_of_shifted_sines():
