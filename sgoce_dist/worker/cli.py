@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import signal
 import sys
 
@@ -63,7 +64,13 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGTERM, stop)
     signal.signal(signal.SIGINT, stop)
-    return w.serve()
+    rc = w.serve()
+    # Everything is sent and the session is closed. An evaluation still running after the
+    # drain (a hung evaluator) must not hold the process at interpreter exit, which joins
+    # executor threads: leave now.
+    logging.shutdown()
+    sys.stderr.flush()
+    os._exit(rc)
 
 
 if __name__ == "__main__":

@@ -204,9 +204,11 @@ class Worker:
 
     def _pool_done(self, coord: str, chunk: list[dict], t_recv: float):
         def cb(fut: Future) -> None:
+            if fut.cancelled():  # _hand_back cancelled it (and nacks it)
+                return
             with self._lock:
                 held = self._running.pop(fut, None)
-            if held is None or fut.cancelled():  # handed back by _leave
+            if held is None:  # handed back after the drain: its result comes too late
                 self._wake()
                 return
             try:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 import queue
 import re
@@ -159,3 +160,57 @@ def test_worker_survives_bad_messages(harness):
                    "non_finite"):
         assert f"({reason}," in text, reason
     assert "speaks protocol 7.0" in text
+
+
+def test_sigterm_hands_back_queued_work_at_once_and_running_work_after_the_drain(tmp_path):
+    """A 1-slot worker holding a running 30 s evaluation and a queued one: SIGTERM hands
+    the queued one back at once (leaving nack), the running one when --drain-s (1 s) is
+    over, and the process exits 0 without waiting for the evaluation."""
+    exp = {"experiment": {"name": "w"}, "setup": {"builder": "locomotion"},
+           "evaluator": {"kind": "sleep", "seconds": 30.0}}
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    results: queue.SimpleQueue = queue.SimpleQueue()
+    tokens: queue.SimpleQueue = queue.SimpleQueue()
+    h = P.config_hash(exp)
+    payload = P.pack(P.make_config(h, exp))
+    with zenoh.open(P.zenoh_config(listen=[ep])) as s:
+        decls = [s.declare_queryable(P.key_config("r", h), lambda q: q.reply(str(q.key_expr),
+                                                                              payload)),
+                 s.declare_subscriber(P.key_results("r", "c0"),
+                                      lambda smp: results.put(bytes(smp.payload.to_bytes()))),
+                 s.liveliness().declare_subscriber(P.key_alive_workers("r"),
+                                                   lambda smp: tokens.put(str(smp.key_expr)),
+                                                   history=True)]
+        p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", ep,
+                              "--run", "r", "--id", "lv", "--drain-s", "1"], env=env(),
+                             stdout=subprocess.DEVNULL, stderr=open(tmp_path / "w.log", "wb"),  # noqa: SIM115
+                             start_new_session=True)
+        try:
+            wid = tokens.get(timeout=15).split("/")[4]
+            for eid in (0, 1):  # two messages: two tasks for the single slot
+                items = [{"eval_id": eid, "attempt": 1, "seed": eid, "genome": GENOME,
+                          "deadline": 1e12}]
+                s.put(P.key_worker_eval("r", wid),
+                      P.pack(P.make_eval_request("r", "c0", wid, h, items)))
+                time.sleep(0.5)  # the config fetched, eval 0 running, then eval 1 queued
+            t0 = time.monotonic()
+            p.send_signal(signal.SIGTERM)
+            got = []
+            while len({it["eval_id"] for _, it in got}) < 2 and time.monotonic() - t0 < 10:
+                with contextlib.suppress(queue.Empty):
+                    m = P.decode(results.get(timeout=0.2), ("eval_res", "eval_nack"))
+                    assert m and m["t"] == "eval_nack" and m.get("leaving") is True, m
+                    got += [(time.monotonic() - t0, it) for it in m["items"]]
+            when = {it["eval_id"]: t for t, it in got}
+            assert set(when) == {0, 1}, (got, (tmp_path / "w.log").read_text())
+            assert when[1] < 0.8 and 0.9 < when[0] < 5.0, got
+            assert "not finished within 1 s" in next(it["reason"] for _, it in got
+                                                     if it["eval_id"] == 0)
+            assert p.wait(timeout=5) == 0
+            assert time.monotonic() - t0 < 6
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+            for d in decls:
+                d.undeclare()
