@@ -37,12 +37,19 @@ Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a consta
   (``phi = 180 deg``) walks backward; credit ``g (1 + cos(phi - 45 deg)) / 2`` (about 0.85
   at both forward phases, 0.15 backward), ``g`` the pair gate of UP and the target.
 
-``total = (hopf + oscillation + rhythm + 2 tripod (1 - w + w forward) + ps_rs) / 6`` in
-``[0, 1]`` with ``w = forward_weight`` in ``[0, 1]`` (default 0: the demo's score, blind
-to direction, so a CPG may walk backwards in physics): a silent network scores 0, a
-perfect tripod CPG 1. Direction scales the tripod term rather than adding a term of its
+- ``stance``: are the feet down long enough to stand on? Per leg, the fraction of the
+  window with ``UP < stance_level`` (0.35: about where a foot of the slung body leaves the
+  ground), credited ``min(1, fraction / 0.5)`` (a tripod's feet are down at least half
+  the time, so both tripods stand around the switch).
+
+``total = (hopf + oscillation + rhythm + 2 tripod F S + ps_rs) / 6`` in ``[0, 1]`` with
+``F = 1 - w + w forward``, ``w = forward_weight`` and ``S = 1 - v + v stance``,
+``v = stance_weight``, both weights in ``[0, 1]`` (default 0: the demo's score, blind to
+direction and to how long feet are up, so a CPG may walk backwards, or with every foot
+raised, in physics): a silent network scores 0, a perfect tripod CPG 1. Direction scales the tripod term rather than adding a term of its
 own: added, it paid slow drifts of UP with the swing target (seed 0: forward 0.99,
-rhythm 0.22, tripod 0.15 at 50 000 events); as a factor it only ranks tripods.
+rhythm 0.22, tripod 0.15 at 50 000 events); as a factor it only ranks tripods (stance
+likewise: added, it would pay a silent network whose feet are all down).
 History (``docs/results.md``): the first score
 (mean of five terms, in/anti-phase credited separately by ``clip(+-r, 0, 1)``) was won
 by slow monotone drifts; gating it by rhythm left 5/5 seeds without any oscillation;
@@ -87,6 +94,8 @@ class OscillationConfig:
     smooth: float = 0.5         # moving-average window, time units (filters per-step noise)
     success_corr: float = 0.8   # |mean correlation| required for success
     forward_weight: float = 0.0  # share of the tripod term that needs ``forward`` (0: none)
+    stance_weight: float = 0.0   # share of the tripod term that needs ``stance`` (0: none)
+    stance_level: float = 0.35   # UP output below which a foot counts as down
 
 
 DEFAULT_CONFIG = OscillationConfig()
@@ -181,15 +190,18 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     amp_t = np.minimum(1.0, target.std(axis=0) / config.std_ref)
     phi = lead_phase(x[:, up_i], target)
     forward = float(np.mean(np.sqrt(amp[up_i] * amp_t) * (1.0 + np.cos(phi - np.pi / 4)) / 2))
+    down = np.mean(x[:, up_i] < config.stance_level, axis=0)
+    stance = float(np.mean(np.minimum(1.0, down / 0.5)))
     rhythm = float(rho.mean())
     hopf = 1.0 if float(np.mean(amp * rho)) >= config.hopf_rhythm else float(
         np.clip(1.0 + max(mu, MU_FLOOR) / config.hopf_span, 0.0, 1.0))
     terms = {"hopf": hopf, "oscillation": float(amp.mean()), "rhythm": rhythm,
              "in_phase": t_in, "anti_phase": t_anti, "tripod": t_in * t_anti,
-             "ps_rs": t_psrs, "forward": forward}
-    w = config.forward_weight
-    total = (hopf + terms["oscillation"] + rhythm
-             + 2.0 * terms["tripod"] * (1.0 - w + w * forward) + t_psrs) / 6.0
+             "ps_rs": t_psrs, "forward": forward, "stance": stance}
+    w, v = config.forward_weight, config.stance_weight
+    gait = (1.0 - w + w * forward) * (1.0 - v + v * stance)
+    total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] * gait
+             + t_psrs) / 6.0
     sc = config.success_corr
     success = (std.min() >= config.success_std and cycles.min() >= config.cycles_ref
                and c_in >= sc and c_between <= -sc and c_psrs <= -sc)
@@ -222,6 +234,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0, init_spread: float = 0.0,
                                forward_weight: float | None = None,
+                               stance_weight: float | None = None,
+                               stance_level: float | None = None,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
     """Run ``spec`` open loop and score its tripod rhythm (see the module docstring).
 
@@ -234,12 +248,14 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         input_value: constant value of every sensory cell.
         init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
             from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
-        forward_weight: share of the tripod term scaled by ``forward``, in [0, 1]
+        forward_weight, stance_weight: shares of the tripod term scaled by ``forward``
+            and by ``stance``, in [0, 1]; stance_level: UP output of a foot that is down
             (None: ``config``'s).
         config: score constants.
 
     Returns:
-        Terms ``hopf, oscillation, rhythm, in_phase, anti_phase, tripod, ps_rs, forward``,
+        Terms ``hopf, oscillation, rhythm, in_phase, anti_phase, tripod, ps_rs, forward,
+        stance``,
         ``total`` (in [0, 1], see the module docstring), ``success`` (1.0 / 0.0) and raw
         diagnostics (``mu`` floored at :data:`MU_FLOOR`).
     """
@@ -248,8 +264,11 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     traces, m = run_open_loop(spec, steps=steps, dt=dt, noise=noise, seed=seed,
                               input_value=input_value, init_spread=init_spread)
     mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
-    if forward_weight is not None:
-        if not 0.0 <= float(forward_weight) <= 1.0:
-            raise ValueError(f"forward_weight must be in [0, 1], got {forward_weight!r}")
-        config = dataclasses.replace(config, forward_weight=float(forward_weight))
+    over = {k: float(v) for k, v in (("forward_weight", forward_weight),
+                                     ("stance_weight", stance_weight),
+                                     ("stance_level", stance_level)) if v is not None}
+    for k, v in over.items():
+        if not 0.0 <= v <= 1.0:
+            raise ValueError(f"{k} must be in [0, 1], got {v!r}")
+    config = dataclasses.replace(config, **over)
     return score_motor_traces(traces[transient:], spec.motor_names, dt, config, mu)

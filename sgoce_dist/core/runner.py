@@ -19,7 +19,7 @@ from .oscillation import tripod_oscillation_fitness
 from .tree import Genome
 
 _OSC_KEYS = ("steps", "dt", "noise", "transient", "input_value", "init_spread",
-             "forward_weight")
+             "forward_weight", "stance_weight", "stance_level")
 
 
 @functools.lru_cache(maxsize=16)

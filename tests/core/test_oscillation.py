@@ -182,3 +182,20 @@ def test_lead_phase_of_shifted_sines():
     y = np.stack([np.sin(t), np.sin(3 * t)], axis=1)
     np.testing.assert_allclose(lead_phase(x, y), [0.7, np.pi / 2], atol=0.05)
     assert lead_phase(np.ones((50, 1)), y[:50, :1])[0] == 0.0
+
+
+def test_stance_is_the_share_of_time_feet_are_down_credited_up_to_one_half():
+    traces, dt = _sine_motors(np.pi / 2)  # UP = 0.5 + 0.4 sin(wt), period 2
+    r = score_motor_traces(traces, MOTOR_NAMES, dt)
+    # the score's 0.5-unit moving average scales a sine of period 2 by sinc: amplitude
+    # 0.4 sin(pi/4)/(pi/4); below 0.35 for 1/2 - asin(0.15/amp)/pi of the cycle
+    amp = 0.4 * np.sin(np.pi / 4) / (np.pi / 4)
+    frac = 0.5 - np.arcsin(0.15 / amp) / np.pi
+    assert r["stance"] == pytest.approx(frac / 0.5, abs=0.01)
+    low = score_motor_traces(traces - 0.3, MOTOR_NAMES, dt)  # UP 0.2 +- 0.4: down > half
+    assert low["stance"] == 1.0
+    spec = half_centre_cpg()
+    plain = tripod_oscillation_fitness(spec)
+    both = tripod_oscillation_fitness(spec, forward_weight=0.5, stance_weight=0.5)
+    gait = (0.5 + 0.5 * plain["forward"]) * (0.5 + 0.5 * plain["stance"])
+    assert both["total"] == pytest.approx(plain["total"] - 2 * plain["tripod"] * (1 - gait) / 6)
