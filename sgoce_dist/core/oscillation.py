@@ -43,13 +43,14 @@ Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a consta
   the time, so both tripods stand around the switch).
 
 ``total = (hopf + oscillation + rhythm + 2 tripod F S + ps_rs) / 6`` in ``[0, 1]`` with
-``F = 1 - w + w forward``, ``w = forward_weight`` and ``S = 1 - v + v stance``,
-``v = stance_weight``, both weights in ``[0, 1]`` (default 0: the demo's score, blind to
+``F = 1 - w + w forward``, ``w = forward_weight`` and ``S = 1 - v + v stance``, ``v =
+stance_weight``, both weights in ``[0, 1]`` (default 0: the demo's score, blind to
 direction and to how long feet are up, so a CPG may walk backwards, or with every foot
-raised, in physics): a silent network scores 0, a perfect tripod CPG 1. Direction scales the tripod term rather than adding a term of its
-own: added, it paid slow drifts of UP with the swing target (seed 0: forward 0.99,
-rhythm 0.22, tripod 0.15 at 50 000 events); as a factor it only ranks tripods (stance
-likewise: added, it would pay a silent network whose feet are all down).
+raised, in physics): a silent network scores 0, a perfect tripod CPG 1. Direction scales
+the tripod term rather than adding a term of its own: added, it paid slow drifts of UP
+with the swing target (seed 0: forward 0.99, rhythm 0.22, tripod 0.15 at 50 000 events);
+as a factor it only ranks tripods (stance likewise: added, it would pay a silent network
+whose feet are all down).
 History (``docs/results.md``): the first score
 (mean of five terms, in/anti-phase credited separately by ``clip(+-r, 0, 1)``) was won
 by slow monotone drifts; gating it by rhythm left 5/5 seeds without any oscillation;
