@@ -10,6 +10,7 @@ from sgoce_dist.sim.environment import (
     Polygon,
     RoughTerrain,
     box,
+    polygon,
     triangle,
     walls,
 )
@@ -29,5 +30,6 @@ from sgoce_dist.sim.trace import SimResult, Trace
 __all__ = [
     "CHANNELS", "LEGS", "MOTORS", "BodyConfig", "Circle", "Environment", "FitnessSpec",
     "InputSchedule", "OdourSource", "Polygon", "RoughTerrain", "SimConfig", "SimResult",
-    "Trace", "box", "evaluate", "evaluate_batch", "evaluate_multi", "triangle", "walls",
+    "Trace", "box", "evaluate", "evaluate_batch", "evaluate_multi", "polygon", "triangle",
+    "walls",
 ]

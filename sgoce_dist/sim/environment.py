@@ -1,8 +1,9 @@
 """Environments: ground (flat or seeded rough terrain), odour sources and obstacles.
 
-All obstacles are vertical extrusions of a 2-D footprint (circle or convex polygon), so
-antenna contact and collisions are decided geometrically in the ground plane, which is
-exact for these shapes and independent of the contact solver.
+All obstacles are vertical extrusions of a 2-D footprint (circle or convex polygon; any
+simple polygon becomes convex pieces with :func:`polygon`), so antenna contact and
+collisions are decided geometrically in the ground plane, which is exact for these shapes
+and independent of the contact solver.
 """
 
 from __future__ import annotations
@@ -65,6 +66,69 @@ def triangle(x: float, y: float, size: float, angle: float = 0.0,
     """Equilateral triangular prism (circumradius ``size``) centred at (x, y)."""
     ang = angle + np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
     return Polygon(tuple((x + size * np.cos(a), y + size * np.sin(a)) for a in ang), height)
+
+
+def _signed_area(v: np.ndarray) -> float:
+    return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
+
+
+def _ccw(v: np.ndarray) -> bool:
+    """Whether the corners of ``v`` (3, 2) turn counter-clockwise (strictly)."""
+    return bool((v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1])
+                - (v[1, 1] - v[0, 1]) * (v[2, 0] - v[0, 0]) > 1e-12)
+
+
+def _crossing(p: np.ndarray, q: np.ndarray, r: np.ndarray, t: np.ndarray) -> bool:
+    """Whether segments pq and rt intersect (touching counts)."""
+    def orient(a, b, c):
+        return np.sign((b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]))
+    o1, o2, o3, o4 = orient(p, q, r), orient(p, q, t), orient(r, t, p), orient(r, t, q)
+    return bool(o1 != o2 and o3 != o4)
+
+
+def _simple(v: np.ndarray) -> bool:
+    """No two non-adjacent edges of the closed polygon ``v`` intersect."""
+    n = len(v)
+    return not any(_crossing(v[i], v[(i + 1) % n], v[j], v[(j + 1) % n])
+                   for i in range(n) for j in range(i + 2, n) if (j + 1) % n != i)
+
+
+def polygon(vertices, height: float = 0.2) -> tuple[Polygon, ...]:
+    """Any simple polygon (either orientation, convex or not, no self-intersection) as
+    convex prisms: itself when convex, else the triangles of an ear-clipping
+    triangulation, whose union is the footprint (collisions and antenna contact test
+    each piece)."""
+    v = np.asarray(vertices, float)
+    if v.ndim != 2 or v.shape[0] < 3 or v.shape[1] != 2:
+        raise ValueError(f"polygon needs >= 3 (x, y) vertices, got {vertices!r}")
+    if _signed_area(v) < 0:
+        v = v[::-1]
+    keep = [i for i in range(len(v)) if not np.allclose(v[i], v[i - 1])]
+    v = v[keep]
+    if len(v) < 3 or abs(_signed_area(v)) < 1e-12 or not _simple(v):
+        raise ValueError(f"polygon {vertices!r} is self-intersecting or degenerate")
+    try:
+        return (Polygon(tuple(map(tuple, v.tolist())), height),)
+    except ValueError:
+        pass  # not convex: clip ears
+    idx, tris = list(range(len(v))), []
+    while len(idx) > 3:
+        for k in range(len(idx)):
+            a, b, c = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
+            tri = v[[a, b, c]]
+            if not _ccw(tri):
+                continue
+            others = v[[i for i in idx if i not in (a, b, c)]]
+            inside = [all(_ccw(np.array([tri[j], tri[(j + 1) % 3], q])) for j in range(3))
+                      for q in others]
+            if not any(inside):
+                tris.append(tri)
+                idx.pop(k)
+                break
+        else:
+            raise ValueError("polygon is self-intersecting or degenerate")
+    tris.append(v[idx])
+    return tuple(Polygon(tuple(map(tuple, t.tolist())), height) for t in tris)
 
 
 def walls(half_x: float, half_y: float, thickness: float = 0.05,

@@ -8,8 +8,8 @@ CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]``
   :class:`~sgoce_dist.sim.fitness.FitnessSpec` constants (``epsilon``, ``k``, ...);
 * ``duration_cycles`` (default 1000), ``schedule`` = ``[[cycle, c0, c1], ...]``;
 * ``environment`` = ``flat`` | ``rough`` (``terrain_seed``, ``terrain_amplitude``), or
-  ``environments`` = a list of tables (``source = [x, y]``, ``terrain_seed``,
-  ``circles = [[x, y, r], ...]``, ``walls = [half_x, half_y]``), scored as their mean;
+  ``environments`` = a list of arena tables (``source``, ``terrain_seed``, ``circles``,
+  ``boxes``, ``triangles``, ``polygons``, ``walls``: see ``_env``), scored as their mean;
 * ``profile`` = ``fast`` (default) | ``fine`` | ``reference``: the physics settings, and
   ``body_model`` = ``upright`` (default) | ``slung``: the animat
   (:mod:`sgoce_dist.sim.profiles`), both overridden by explicit keys below;
@@ -30,7 +30,16 @@ from sgoce_dist.core.evolve import EvalResult
 from sgoce_dist.core.experiment import ExperimentError, canonical
 from sgoce_dist.core.runner import experiment_spec
 from sgoce_dist.core.tree import Genome
-from sgoce_dist.sim.environment import Circle, Environment, OdourSource, RoughTerrain, walls
+from sgoce_dist.sim.environment import (
+    Circle,
+    Environment,
+    OdourSource,
+    RoughTerrain,
+    box,
+    polygon,
+    triangle,
+    walls,
+)
 from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
@@ -55,11 +64,27 @@ class SimPlan:
     fitness: FitnessSpec
 
 
+ENV_KEYS = {"name", "source", "terrain_seed", "terrain_amplitude", "circles", "boxes",
+            "triangles", "polygons", "walls"}
+
+
 def _env(t: Mapping[str, Any], i: int) -> Environment:
+    """One arena table: ``source = [x, y]``, ``circles = [[x, y, r], ...]``, ``boxes =
+    [[x, y, length, width, angle?], ...]`` (angle in rad), ``triangles = [[x, y, size,
+    angle?], ...]`` (equilateral, circumradius ``size``), ``polygons = [[[x, y], ...],
+    ...]`` (any simple polygon), ``walls = [half_x, half_y]``, ``terrain_seed``,
+    ``terrain_amplitude``, ``name``."""
+    unknown = sorted(set(t) - ENV_KEYS)
+    if unknown:
+        raise ValueError(f"environment {i}: unknown key(s) {unknown}; known: {sorted(ENV_KEYS)}")
     terrain = None
     if "terrain_seed" in t:
         terrain = RoughTerrain(int(t["terrain_seed"]), float(t.get("terrain_amplitude", 0.03)))
     obstacles: list = [Circle(float(x), float(y), float(r)) for x, y, r in t.get("circles", [])]
+    obstacles += [box(*map(float, b)) for b in t.get("boxes", [])]
+    obstacles += [triangle(*map(float, tr)) for tr in t.get("triangles", [])]
+    for poly in t.get("polygons", []):
+        obstacles += list(polygon([(float(x), float(y)) for x, y in poly]))
     if "walls" in t:
         obstacles += list(walls(float(t["walls"][0]), float(t["walls"][1])))
     sources = (OdourSource(float(t["source"][0]), float(t["source"][1])),) if "source" in t \

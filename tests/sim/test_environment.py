@@ -78,3 +78,57 @@ def test_channels_normalised():
     assert ch[CHANNEL_INDEX["odour.left"]] > ch[CHANNEL_INDEX["odour.right"]] > 0
     assert ch[CHANNEL_INDEX["command.0"]] == 0.25 and ch[CHANNEL_INDEX["command.1"]] == 0.75
     assert mujoco.mj_version() > 0
+
+
+def _inside_simple(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Independent reference: even-odd ray casting."""
+    x, y = pts[:, 0:1], pts[:, 1:2]
+    a, b = poly, np.roll(poly, -1, axis=0)
+    crosses = ((a[:, 1] > y) != (b[:, 1] > y)) & (
+        x < (b[:, 0] - a[:, 0]) * (y - a[:, 1]) / (b[:, 1] - a[:, 1] + 1e-300) + a[:, 0])
+    return crosses.sum(axis=1) % 2 == 1
+
+
+@pytest.mark.parametrize("verts", [
+    [(0, 0), (2, 0), (2, 2), (1, 0.5), (0, 2)],                      # a notch (M shape)
+    [(0, 0), (3, 0), (3, 1), (1, 1), (1, 3), (0, 3)],                # an L, sharp inner corner
+    [(0, 3), (1, 3), (1, 1), (3, 1), (3, 0), (0, 0)],                # the same L, clockwise
+    [(0, 0), (1, 0), (1, 1), (0, 1)],                                # convex: kept whole
+])
+def test_any_simple_polygon_becomes_convex_pieces_with_the_same_footprint(verts):
+    from sgoce_dist.sim.environment import _signed_area, polygon
+
+    pieces = polygon(verts)
+    v = np.asarray(verts, float)
+    assert sum(_signed_area(np.asarray(p.vertices)) for p in pieces) == pytest.approx(
+        abs(_signed_area(v)))
+    rng = np.random.Generator(np.random.PCG64(7))
+    pts = rng.uniform(-0.5, 3.5, (4000, 2))
+    env = Environment(obstacles=pieces)
+    np.testing.assert_array_equal(env.inside_obstacle(pts), _inside_simple(v, pts))
+    if len(verts) == 4:
+        assert len(pieces) == 1
+
+
+def test_self_intersecting_polygon_is_refused():
+    from sgoce_dist.sim.environment import polygon
+
+    with pytest.raises(ValueError, match="self-intersecting"):
+        polygon([(0, 0), (2, 2), (2, 0), (0, 2)])
+
+
+def test_arena_tables_hold_every_shape():
+    from sgoce_dist.sim.runner import plan_from_evaluator
+
+    plan = plan_from_evaluator({"fitness": "obstacle", "environments": [
+        {"name": "a", "source": [2, 0], "circles": [[1, 0.5, 0.2]],
+         "boxes": [[1, -0.5, 0.4, 0.2, 0.3]], "triangles": [[1.5, 0, 0.2]],
+         "polygons": [[[0, 1], [1, 1], [1, 1.5], [0.5, 1.2], [0, 1.5]]], "walls": [3, 3]}]})
+    env = plan.envs[0]
+    assert env.name == "a" and env.sources[0].x == 2.0
+    assert env.inside_obstacle(np.array([[1.0, 0.5], [1.0, -0.5], [1.5, 0.0], [0.2, 1.3],
+                                         [0.5, 1.4], [0.0, 0.0]])).tolist() == [
+        True, True, True, True, False, False]
+    assert len(env.obstacles) == 1 + 1 + 1 + 3 + 4  # the notched pentagon in 3 triangles
+    with pytest.raises(Exception, match="unknown key"):
+        plan_from_evaluator({"fitness": "obstacle", "environments": [{"circle": [[0, 0, 1]]}]})
