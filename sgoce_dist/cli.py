@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "inspect": ("sgoce_dist.coordinator.cli_inspect", "summarise an MCAP run log"),
     "replay": ("sgoce_dist.coordinator.cli_replay", "re-simulate a logged evaluation"),
     "export": ("sgoce_dist.coordinator.cli_export", "export a logged genome, network and figures"),
+    "test": ("sgoce_dist.coordinator.cli_test", "run a logged controller in held-out arenas"),
 }
 
 

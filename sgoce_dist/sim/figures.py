@@ -5,6 +5,8 @@
 * :func:`distance_plot`: distance from the start over time.
 * :func:`trajectory_plot`: the centre-of-mass path seen from above, with the
   environment's obstacles and odour sources.
+* :func:`trajectories_page`: one such panel per arena on one page (the paper's Figures
+  21 and 24), each titled with what happened.
 
 matplotlib (Agg backend, no display) draws them: a well-kept plotting library beats
 hand-written rasterisation for figures with axes and labels.
@@ -64,10 +66,7 @@ def distance_plot(trace: Trace, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def trajectory_plot(trace: Trace, path: str | Path, env: Environment | None = None,
-                    title: str = "") -> Path:
-    """Write the centre-of-mass path seen from above (with ``env``'s objects)."""
-    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+def _arena(ax, trace: Trace | None, env: Environment | None) -> None:
     if env is not None:
         for ob in env.obstacles:
             if isinstance(ob, Circle):
@@ -76,13 +75,39 @@ def trajectory_plot(trace: Trace, path: str | Path, env: Environment | None = No
                 ax.add_patch(plt.Polygon(np.asarray(ob.vertices), color="0.6"))
         for s in env.sources:
             ax.plot(s.x, s.y, "*", color="tab:orange", markersize=12)
-    if trace.cycles:
+    if trace is not None and trace.cycles:
         ax.plot(trace.com[:, 0], trace.com[:, 1], color="tab:blue")
         ax.plot(*trace.com[0, :2], "o", color="tab:green")
         ax.plot(*trace.com[-1, :2], "s", color="tab:red")
     ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+
+
+def trajectory_plot(trace: Trace, path: str | Path, env: Environment | None = None,
+                    title: str = "") -> Path:
+    """Write the centre-of-mass path seen from above (with ``env``'s objects)."""
+    fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    _arena(ax, trace, env)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or "trajectory (from above)", fontsize=9)
-    ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def trajectories_page(panels: list, path: str | Path, title: str = "") -> Path:
+    """One top view per ``(name, trace, env, row)`` panel (``row``: ``reached``,
+    ``collided``, ``t_end``), start green, end red, obstacles grey, goal orange."""
+    n = len(panels)
+    cols = min(3, n)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
+    for ax, (name, trace, env, row) in zip(axes.ravel(), panels, strict=False):
+        _arena(ax, trace, env)
+        what = "COLLIDED" if row.get("collided") else (
+            "reached" if row.get("reached") else "missed")
+        ax.set_title(f"{name}: {what}, {row.get('t_end') or 0:.1f} s", fontsize=8)
+        ax.tick_params(labelsize=7)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.suptitle(title, fontsize=9)
     return _save(fig, path)

@@ -1,0 +1,122 @@
+"""``sgoce test RUN --envs FILE.toml``: a logged controller in arenas it never saw.
+
+The generalisation harness (the paper's Figures 21 and 24). ``RUN`` is a run log
+(``run.mcap``) or the folder holding it; ``--eval`` picks the evaluation (default: the
+champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an arena as in an
+experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``,
+``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
+``duration_cycles``. Each arena is simulated alone with the run's own experiment (setup,
+frozen modules, fitness, physics), on noise seed ``--seed``. Per arena it prints whether
+the goal was reached (centre between the antenna tips within the goal radius), whether the
+torso hit an obstacle, the time it took, the closest approach and the fitness; it writes
+``test.json`` and ``trajectories.png`` (every arena on one page) into ``--out``.
+Exit status: 0, or 2 for bad arguments.
+
+Like ``replay`` and ``export``, it needs the simulator, imported lazily in :func:`main`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tomllib
+from pathlib import Path
+
+from .cli_replay import load_eval_arg
+
+
+def read_arenas(path: Path) -> tuple[list[dict], int | None]:
+    """The ``[[environment]]`` tables of an arena file and its optional duration."""
+    with open(path, "rb") as f:
+        d = tomllib.load(f)
+    envs = d.get("environment", [])
+    unknown = sorted(set(d) - {"environment", "duration_cycles", "description"})
+    if unknown or not isinstance(envs, list) or not envs:
+        raise ValueError(f"{path}: needs [[environment]] tables (and optionally "
+                         f"duration_cycles, description); unknown keys {unknown}")
+    dur = d.get("duration_cycles")
+    if dur is not None and (not isinstance(dur, int) or dur < 1):
+        raise ValueError(f"{path}: duration_cycles must be a positive integer, got {dur!r}")
+    return [dict(e, name=e.get("name", f"arena{i}")) for i, e in enumerate(envs)], dur
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="sgoce test", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("log", help="run log (run.mcap) or its folder")
+    p.add_argument("--envs", required=True, type=Path, help="arena file ([[environment]])")
+    p.add_argument("--eval", dest="eval_id", default="champion",
+                   help="eval id, or 'champion' (default)")
+    p.add_argument("--seed", type=int, default=1001, help="noise seed (default 1001)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: next "
+                   "to the log, test-<arena file name>)")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    log = Path(args.log)
+    if log.is_dir():
+        log = log / "run.mcap"
+    args.log = str(log)
+    try:
+        arenas, duration = read_arenas(args.envs)
+    except (OSError, ValueError, tomllib.TOMLDecodeError) as exc:
+        print(f"sgoce test: {exc}", file=sys.stderr)
+        return 2
+    loaded = load_eval_arg(args, "sgoce test")
+    if loaded is None:
+        return 2
+    s, rec = loaded
+    from ..sim.figures import trajectories_page
+    from ..sim.resim import environment_of, resimulate, trace_of
+    from ..sim.runner import plan_from_evaluator
+
+    exp = s.header["experiment"]
+    ev = dict(exp["evaluator"])
+    ev.pop("environment", None)
+    if duration is not None:
+        ev["duration_cycles"] = duration
+    try:
+        plan_from_evaluator({**ev, "environments": arenas})  # every arena checked first
+    except Exception as exc:
+        print(f"sgoce test: {args.envs}: {exc}", file=sys.stderr)
+        return 2
+    out = args.out or log.parent / f"test-{args.envs.stem}"
+    out.mkdir(parents=True, exist_ok=True)
+    rows, panels = [], []
+    for arena in arenas:
+        e = {**exp, "evaluator": {**ev, "environments": [arena]}}
+        res = resimulate(e, rec.request["genome"], args.seed, poses=False)
+        terms = res["terms"]
+        env_res = res["envs"][0] if res["envs"] else None
+        trace = trace_of(env_res) if env_res else None
+        row = {"arena": arena["name"], "fitness": res["fitness"] if math.isfinite(
+            res["fitness"]) else None, "failed": res["failed"],
+            "reached": bool(terms.get("reached", 0.0)),
+            "collided": bool(terms.get("collided", 0.0)),
+            "t_end": terms.get("t_end", trace.cycles * trace.dt if trace else None),
+            "d_min": terms.get("d_min")}
+        rows.append(row)
+        panels.append((arena["name"], trace, environment_of(e), row))
+        print(f"{row['arena']:>16}: {'reached' if row['reached'] else 'missed '} "
+              f"{'COLLIDED' if row['collided'] else 'no collision'}  t {row['t_end']:.1f} s"
+              + (f"  closest {row['d_min']:.2f} m" if row["d_min"] is not None else "")
+              + f"  fitness {row['fitness']}", flush=True)
+    ok = sum(r["reached"] and not r["collided"] for r in rows)
+    print(f"{ok} of {len(rows)} arenas: goal reached without collision "
+          f"(eval {rec.eval_id}, noise seed {args.seed})")
+    (out / "test.json").write_text(json.dumps({"log": str(log), "eval_id": rec.eval_id,
+                                               "seed": args.seed, "arenas": rows}, indent=1))
+    trajectories_page(panels, out / "trajectories.png",
+                      f"{s.header.get('run', '')} eval {rec.eval_id}: {ok}/{len(rows)} reached "
+                      "(line: centre of mass; reached: the point between the antenna tips "
+                      "within the goal radius)")
+    print(f"wrote {out}/test.json and {out}/trajectories.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,71 @@
+"""``sgoce test``: a logged controller in arenas it never saw."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from .helpers import REPO, env
+
+pytest.importorskip("mujoco")
+
+EXP = """
+[experiment]
+name = "arena"
+[setup]
+builder = "locomotion"
+[evolution]
+pop_size = 4
+window = 4
+[evaluator]
+kind = "sim"
+fitness = "obstacle"
+duration_cycles = 60
+noise = 0.1
+environments = [{ name = "train", source = [2.0, 0.0] }]
+"""
+ARENAS = """
+duration_cycles = 80
+[[environment]]
+name = "at-the-goal"
+source = [0.45, 0.0]
+[[environment]]
+name = "wall-ahead"
+source = [3.0, 0.0]
+boxes = [[0.3, 0.0, 0.1, 1.0]]
+[[environment]]
+name = "far"
+source = [5.0, 0.0]
+polygons = [[[1, 1], [2, 1], [2, 2], [1.5, 1.4], [1, 2]]]
+"""
+
+
+def sgoce(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "sgoce_dist.cli", *args], capture_output=True,
+                          text=True, timeout=180, env=env(), cwd=REPO)
+
+
+def test_reached_collided_and_missed_are_told_apart(tmp_path):
+    (tmp_path / "e.toml").write_text(EXP)
+    (tmp_path / "arenas.toml").write_text(ARENAS)
+    r = sgoce("evolve", str(tmp_path / "e.toml"), "--budget", "2", "--out", str(tmp_path / "run"),
+              "--workers", "1", "--quiet", "--no-figures")
+    assert r.returncode == 0, r.stderr
+    r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "arenas.toml"),
+              "--out", str(tmp_path / "t"))
+    assert r.returncode == 0, r.stderr
+    rows = {a["arena"]: a for a in json.loads((tmp_path / "t" / "test.json").read_text())
+            ["arenas"]}
+    # X, between the antenna tips, starts ~0.37 m ahead of the centre: within 0.1 m of it
+    assert rows["at-the-goal"]["reached"] and not rows["at-the-goal"]["collided"]
+    assert rows["at-the-goal"]["t_end"] < 0.1
+    assert rows["wall-ahead"]["collided"] and not rows["wall-ahead"]["reached"]  # torso in it
+    assert not rows["far"]["reached"] and rows["far"]["t_end"] == pytest.approx(0.8)
+    assert "1 of 3 arenas" in r.stdout
+    assert (tmp_path / "t" / "trajectories.png").stat().st_size > 10_000
+    (tmp_path / "bad.toml").write_text('[[environment]]\nname = "x"\ncircle = [[0, 0, 1]]\n')
+    r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "bad.toml"))
+    assert r.returncode == 2 and "unknown key" in r.stderr and "Traceback" not in r.stderr
