@@ -8,7 +8,8 @@ experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``
 ``duration_cycles``. Each arena is simulated alone with the run's own experiment (setup,
 frozen modules, fitness, physics), on noise seed ``--seed``. Per arena it prints whether
 the goal was reached (centre between the antenna tips within the goal radius), whether the
-torso hit an obstacle, the time it took, the closest approach and the fitness; it writes
+torso hit an obstacle, the time it took, the closest approach, the distance walked, the
+stable fraction, the falls and the fitness; it writes
 ``test.json`` and ``trajectories.png`` (every arena on one page) into ``--out``.
 Exit status: 0, or 2 for bad arguments.
 
@@ -71,6 +72,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     s, rec = loaded
     from ..sim.figures import trajectories_page
+    from ..sim.gait import analyse
     from ..sim.resim import environment_of, resimulate, trace_of
     from ..sim.runner import plan_from_evaluator
 
@@ -99,19 +101,29 @@ def main(argv: list[str] | None = None) -> int:
             "collided": bool(terms.get("collided", 0.0)),
             "t_end": terms.get("t_end", trace.cycles * trace.dt if trace else None),
             "d_min": terms.get("d_min")}
+        if trace is not None:
+            g = analyse(trace)
+            row.update(distance=g.distance, stable_fraction=g.stable_fraction, falls=g.falls)
         rows.append(row)
         panels.append((arena["name"], trace, environment_of(e), row))
-        print(f"{row['arena']:>16}: {'reached' if row['reached'] else 'missed '} "
+        row["goal"] = "source" in arena
+        goal = ("reached" if row["reached"] else "missed ") if row["goal"] else "no goal"
+        print(f"{row['arena']:>16}: {goal} "
               f"{'COLLIDED' if row['collided'] else 'no collision'}  t {row['t_end']:.1f} s"
               + (f"  closest {row['d_min']:.2f} m" if row["d_min"] is not None else "")
-              + f"  fitness {row['fitness']}", flush=True)
-    ok = sum(r["reached"] and not r["collided"] for r in rows)
-    print(f"{ok} of {len(rows)} arenas: goal reached without collision "
-          f"(eval {rec.eval_id}, noise seed {args.seed})")
+              + (f"  walked {row['distance']:.2f} m, stable {row['stable_fraction']:.0%}, "
+                 f"falls {row['falls']}" if "distance" in row else "")
+              + ("  FAILED" if row["fitness"] is None else f"  fitness {row['fitness']:.4g}"),
+              flush=True)
+    goals = [r for r in rows if r["goal"]]
+    ok = sum(r["reached"] and not r["collided"] for r in goals)
+    if goals:
+        print(f"{ok} of {len(goals)} arenas with a goal: reached without collision "
+              f"(eval {rec.eval_id}, noise seed {args.seed})")
     (out / "test.json").write_text(json.dumps({"log": str(log), "eval_id": rec.eval_id,
                                                "seed": args.seed, "arenas": rows}, indent=1))
     trajectories_page(panels, out / "trajectories.png",
-                      f"{s.header.get('run', '')} eval {rec.eval_id}: {ok}/{len(rows)} reached "
+                      f"{s.header.get('run', '')} eval {rec.eval_id}: {ok}/{len(goals)} reached "
                       "(line: centre of mass; reached: the point between the antenna tips "
                       "within the goal radius)")
     print(f"wrote {out}/test.json and {out}/trajectories.png")

@@ -104,7 +104,8 @@ def trajectories_page(panels: list, path: str | Path, title: str = "") -> Path:
     for ax, (name, trace, env, row) in zip(axes.ravel(), panels, strict=False):
         _arena(ax, trace, env)
         what = "COLLIDED" if row.get("collided") else (
-            "reached" if row.get("reached") else "missed")
+            "reached" if row.get("reached") else "missed") if row.get("goal", True) else (
+            f"{row.get('distance', 0):.2f} m, stable {row.get('stable_fraction', 0):.0%}")
         ax.set_title(f"{name}: {what}, {row.get('t_end') or 0:.1f} s", fontsize=8)
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[n:]:

@@ -64,7 +64,7 @@ def test_reached_collided_and_missed_are_told_apart(tmp_path):
     assert rows["at-the-goal"]["t_end"] < 0.1
     assert rows["wall-ahead"]["collided"] and not rows["wall-ahead"]["reached"]  # torso in it
     assert not rows["far"]["reached"] and rows["far"]["t_end"] == pytest.approx(0.8)
-    assert "1 of 3 arenas" in r.stdout
+    assert "1 of 3 arenas with a goal" in r.stdout
     assert (tmp_path / "t" / "trajectories.png").stat().st_size > 10_000
     (tmp_path / "bad.toml").write_text('[[environment]]\nname = "x"\ncircle = [[0, 0, 1]]\n')
     r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "bad.toml"))
