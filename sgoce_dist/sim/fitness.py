@@ -12,7 +12,7 @@ import numpy as np
 
 from sgoce_dist.sim.trace import Recording
 
-FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle")
+FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle", "switch")
 
 
 @dataclass(frozen=True)
@@ -29,6 +29,10 @@ class FitnessSpec:
         stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
             ``(1 - stability + stability * s_bar)`` with ``s_bar`` the stable fraction of
             the cycles (0 = the paper's fitness; 1 = distance times stable fraction).
+        walk_min, pass_score, pulse_cycles, s1_window, s2_gap: the ``switch`` stage's
+            conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
+            walking (m), score that passes a phase, stimulus pulse length (cycles), range
+            of the S1 cycle, range of the S1-to-S2 gap (cycles).
     """
 
     name: str = "locomotion"
@@ -38,8 +42,19 @@ class FitnessSpec:
     goal_radius: float = 0.1
     stable_weight: float = 1.0
     stability: float = 0.0
+    walk_min: float = 0.3
+    pass_score: float = 0.8
+    pulse_cycles: int = 20
+    s1_window: tuple[int, int] = (200, 400)
+    s2_gap: tuple[int, int] = (150, 300)
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "s1_window", tuple(int(v) for v in self.s1_window))
+        object.__setattr__(self, "s2_gap", tuple(int(v) for v in self.s2_gap))
+        for name in ("s1_window", "s2_gap"):
+            lo, hi = getattr(self, name)
+            if not 0 <= lo <= hi:
+                raise ValueError(f"FitnessSpec.{name} must be (lo, hi) with 0 <= lo <= hi")
         if self.name not in FITNESS_NAMES:
             raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
         if not 0.0 <= self.stability <= 1.0:
@@ -156,4 +171,7 @@ def score(rec: Recording, f: FitnessSpec, source: np.ndarray | None
         return speed_control(rec, f)
     if f.name == "goal":
         return goal_seeking(rec, f, source)
+    if f.name == "switch":
+        raise ValueError("the switch fitness is a three-phase evaluation "
+                         "(sgoce_dist.sim.switch.evaluate_switch), not one recording's score")
     return obstacle_avoidance(rec, f, source)

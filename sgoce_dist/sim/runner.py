@@ -4,7 +4,8 @@
 setup and runs the closed loop; ``evaluate_genomes`` does several at once (one batched
 CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]`` table:
 
-* ``fitness``: ``locomotion`` | ``speed`` | ``goal`` | ``obstacle``, with the
+* ``fitness``: ``locomotion`` | ``speed`` | ``goal`` | ``obstacle`` | ``switch`` (the
+  conditional three-phase evaluation, :mod:`sgoce_dist.sim.switch`), with the
   :class:`~sgoce_dist.sim.fitness.FitnessSpec` constants (``epsilon``, ``k``, ...);
 * ``duration_cycles`` (default 1000), ``schedule`` = ``[[cycle, c0, c1], ...]``;
 * ``environment`` = ``flat`` | ``rough`` (``terrain_seed``, ``terrain_amplitude``), or
@@ -45,6 +46,7 @@ from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
 from sgoce_dist.sim.profiles import apply_profile
 from sgoce_dist.sim.schedule import InputSchedule
+from sgoce_dist.sim.switch import evaluate_switch
 from sgoce_dist.sim.trace import SimResult
 
 _FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
@@ -148,8 +150,12 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
     ``observer`` is passed to :func:`~sgoce_dist.sim.evaluate.evaluate_batch`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
     nets = [spec.develop(g).network for g in genomes]
-    per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, list(seeds),
-                              plan.config, plan.fitness, observer) for env in plan.envs]
+    if plan.fitness.name == "switch":
+        per_env = [evaluate_switch(nets, env, plan.duration, list(seeds), plan.config,
+                                   plan.fitness, observer) for env in plan.envs]
+    else:
+        per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, list(seeds),
+                                  plan.config, plan.fitness, observer) for env in plan.envs]
     return [[per_env[e][i] for e in range(len(plan.envs))] for i in range(len(genomes))]
 
 

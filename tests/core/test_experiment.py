@@ -115,7 +115,7 @@ def test_evolver_from_experiment_modes_and_window() -> None:
 
 def test_shipped_experiments_build() -> None:
     for name in ("locomotion", "locomotion_stable", "demo_oscillation", "speed_boolean",
-                 "goal_seeking", "locomotion_rough"):
+                 "goal_seeking", "locomotion_rough", "switch_stimuli"):
         build_experiment(load_experiment(ROOT / "experiments" / f"{name}.toml"))
 
 

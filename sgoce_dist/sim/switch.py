@@ -1,0 +1,127 @@
+"""The conditional three-phase evaluation of the transient-stimuli stage (paper §5.3.2).
+
+Each individual is evaluated up to three times, each time with the same noise seed and a
+different input schedule, the stimulus times drawn per evaluation from its seed so that a
+network cannot learn to predict them:
+
+1. **walk**: no stimulus; ``f1 = x(T)`` (forward displacement). Passed when
+   ``f1 >= walk_min``.
+2. **stop**: a pulse S1 on ``command.0`` at ``t1``; ``f2 = integral from t1 of
+   (k s(t) - |v(t)|) dt`` (the boolean stage's reward), scored ``c2 = clip((f2 + P1) /
+   (P1 + k (T - t1) dt), 0, 1)`` with ``P1`` the path the same individual walked after
+   ``t1`` in phase 1, at least ``walk_min (T - t1) / T`` (1: never moved again and always stable; about 0: walked on as if
+   nothing happened; every slowing-down in between counts). Passed when
+   ``c2 >= pass_score``.
+3. **resume**: S1 at ``t1``, then a pulse S2 on ``command.1`` at ``t2 = t1 + gap``;
+   ``f3 = integral from t2 of v dt`` (forward displacement after S2), scored ``c3 =
+   clip(f3 / (walk_min (T - t2) / T), 0, 1)`` (1: as fast as a passing walker). Passed
+   when ``c3 >= pass_score``.
+
+A later phase runs only if the previous one passed. ``total = f1 / walk_min`` (< 1) when
+phase 1 fails, ``1 + c2`` when phase 2 is the last run, ``2 + c3`` after phase 3; so
+each phase passed is worth more than anything an earlier phase can give. ``success`` = 1
+when all three passed. Constants: :class:`~sgoce_dist.sim.fitness.FitnessSpec`
+(``walk_min`` 0.3 m, ``pass_score`` 0.8, ``pulse_cycles`` 20, ``s1_window`` (200, 400),
+``s2_gap`` (150, 300), ``k`` 0.01).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from sgoce_dist.core.network import NetworkSpec
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
+from sgoce_dist.sim.fitness import FitnessSpec
+from sgoce_dist.sim.schedule import InputSchedule
+from sgoce_dist.sim.trace import SimResult
+
+STIMULUS_STREAM = 7  # SeedSequence([seed, 7]) draws the stimulus times of an evaluation
+
+
+def stimulus_times(seed: int, f: FitnessSpec) -> tuple[int, int]:
+    """``(t1, t2)``: the cycles of S1 and S2 for an evaluation seed."""
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed),
+                                                                      STIMULUS_STREAM])))
+    t1 = int(rng.integers(f.s1_window[0], f.s1_window[1] + 1))
+    return t1, t1 + int(rng.integers(f.s2_gap[0], f.s2_gap[1] + 1))
+
+
+def schedules(t1: int, t2: int, pulse: int) -> tuple[InputSchedule, InputSchedule,
+                                                      InputSchedule]:
+    """The input schedules of the three phases (pulses of ``pulse`` cycles)."""
+    s1 = ((t1, (1.0, 0.0)), (t1 + pulse, (0.0, 0.0)))
+    s2 = ((t2, (0.0, 1.0)), (t2 + pulse, (0.0, 0.0)))
+    return InputSchedule(()), InputSchedule(s1), InputSchedule(s1 + s2)
+
+
+def _after(res: SimResult, t: int, dt: float) -> tuple[float, float, float]:
+    """From cycle ``t`` on: stable time (s), path length (m), forward displacement (m)."""
+    tr = res.trace
+    com = tr.com[max(t - 1, 0):, :2]
+    path = float(np.sum(np.hypot(*np.diff(com, axis=0).T))) if len(com) > 1 else 0.0
+    fwd = float(com[-1, 0] - com[0, 0]) if len(com) else 0.0
+    return float(tr.stable[t:].sum() * dt), path, fwd
+
+
+def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int,
+                    seeds: Sequence[int], config: SimConfig, f: FitnessSpec,
+                    observer: Callable[[Any], None] | None = None) -> list[SimResult]:
+    """The three-phase evaluation of each network; the trace returned is the last phase
+    run. ``observer`` is not called (poses of three runs would not match one trace)."""
+    walk = dataclasses.replace(f, name="locomotion", stability=0.0, epsilon=0.0)
+    times = [stimulus_times(s, f) for s in seeds]
+    out: list[SimResult | None] = [None] * len(nets)
+    terms: list[dict] = [{"t_s1": t1 * config.control_dt, "t_s2": t2 * config.control_dt}
+                         for t1, t2 in times]
+    first = evaluate_batch(nets, env, InputSchedule(()), duration, list(seeds), config, walk)
+    live, walked = [], {}
+    for i, r in enumerate(first):
+        f1 = float(r.terms.get("x", 0.0))
+        walked[i] = _after(r, times[i][0], config.control_dt)[1]
+        terms[i].update(walk=f1, stage=1.0, success=0.0)
+        if r.failed or f1 < f.walk_min:
+            out[i] = _done(r, terms[i], f1 / f.walk_min)
+        else:
+            live.append(i)
+    dt, T = config.control_dt, duration
+    for phase in (2, 3):
+        if not live:
+            break
+        nxt = []
+        for i in live:  # schedules differ per evaluation: one batch each
+            t1, t2 = times[i]
+            sched = schedules(t1, t2, f.pulse_cycles)[phase - 1]
+            r = evaluate_batch([nets[i]], env, sched, duration, [seeds[i]], config, walk)[0]
+            terms[i]["stage"] = float(phase)
+            if r.failed:
+                out[i] = _done(r, terms[i], float("-inf"))
+                continue
+            if phase == 2:
+                stable, path, _ = _after(r, t1, dt)
+                f2 = f.k * stable - path
+                p1 = max(walked[i], f.walk_min * (T - t1) / T)  # what it walked unstimulated
+                c = float(np.clip((f2 + p1) / (p1 + f.k * (T - t1) * dt), 0, 1))
+                terms[i].update(stop=f2, c2=c)
+            else:
+                _, _, f3 = _after(r, t2, dt)
+                c = float(np.clip(f3 / (f.walk_min * (T - t2) / T), 0, 1))
+                terms[i].update(resume=f3, c3=c)
+            if phase == 3 or c < f.pass_score:
+                if phase == 3 and c >= f.pass_score:
+                    terms[i]["success"] = 1.0
+                out[i] = _done(r, terms[i], phase - 1 + c)
+            else:
+                nxt.append(i)
+        live = nxt
+    return [r for r in out if r is not None]
+
+
+def _done(r: SimResult, terms: dict, total: float) -> SimResult:
+    if r.failed:
+        return SimResult(dict(terms), float("-inf"), True, r.reason, r.trace)
+    return SimResult(dict(terms), float(total), False, r.reason, r.trace)

@@ -1,0 +1,87 @@
+"""The conditional three-phase evaluation of the transient-stimuli stage."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sgoce_dist.core.network import NetworkSpec
+from sgoce_dist.sim.environment import Environment
+from sgoce_dist.sim.evaluate import SimConfig
+from sgoce_dist.sim.fitness import FitnessSpec
+from sgoce_dist.sim.model import LEGS, MUSCLES
+from sgoce_dist.sim.reference import tripod_cpg
+from sgoce_dist.sim.switch import evaluate_switch, schedules, stimulus_times
+
+F = FitnessSpec("switch")
+
+
+def test_stimulus_times_are_drawn_per_seed_inside_their_windows():
+    times = [stimulus_times(s, F) for s in range(200)]
+    assert times == [stimulus_times(s, F) for s in range(200)]          # deterministic
+    t1 = np.array([a for a, _ in times])
+    gap = np.array([b - a for a, b in times])
+    assert t1.min() >= 200 and t1.max() <= 400 and len(set(t1)) > 50   # unpredictable
+    assert gap.min() >= 150 and gap.max() <= 300
+
+
+def test_schedules_pulse_s1_then_s2():
+    a, b, c = schedules(250, 450, 20)
+    assert a.changes == ()
+    assert b.changes == ((250, (1.0, 0.0)), (270, (0.0, 0.0)))
+    assert c.changes == b.changes + ((450, (0.0, 1.0)), (470, (0.0, 0.0)))
+
+
+def _silent() -> NetworkSpec:
+    names = tuple(f"{m}.{leg}" for leg in LEGS for m in MUSCLES)
+    return NetworkSpec(tau=np.ones(18), bias=np.full(18, -4.0), pre=np.zeros(0, np.int64),
+                       post=np.zeros(0, np.int64), weight=np.zeros(0), input_names=(),
+                       motor_names=names, motor_index=np.arange(18))
+
+
+def test_a_walker_that_ignores_s1_stops_at_phase_two_and_a_stander_at_phase_one():
+    cfg = SimConfig(noise=0.1)
+    walker, stander = evaluate_switch([tripod_cpg(), _silent()], Environment(), 1000,
+                                      [11, 12], cfg, F)
+    t1, _ = stimulus_times(11, F)
+    assert walker.terms["walk"] > F.walk_min and walker.terms["stage"] == 2.0
+    assert walker.terms["t_s1"] == pytest.approx(t1 * cfg.control_dt)
+    # it walks on after S1 exactly as in phase 1 (same noise seed, S1 unseen): c2 is
+    # only its stability's share, and the total 1 + c2
+    assert walker.terms["stop"] < -F.walk_min and 0.0 < walker.terms["c2"] < 0.1
+    assert walker.total == 1.0 + walker.terms["c2"] and walker.terms["success"] == 0.0
+    assert stander.terms["stage"] == 1.0 and stander.total < 1.0
+    assert stander.total == pytest.approx(stander.terms["walk"] / F.walk_min)
+    again = evaluate_switch([tripod_cpg()], Environment(), 1000, [11], cfg, F)[0]
+    assert again.total == walker.total and again.terms == walker.terms
+
+
+def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
+    """Fake physics: the animat walks at 0.15 m/s, stops from S1 on and, given S2, walks
+    again from S2 on (always stable): every phase passes, total 2 + c3 = 3."""
+    import sgoce_dist.sim.switch as sw
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    T, dt = 1000, 0.01
+
+    def fake(nets, env, sched, duration, seeds, config, fit):
+        ch = dict(sched.changes)
+        t1 = next((c for c, v in ch.items() if v == (1.0, 0.0)), None)
+        t2 = next((c for c, v in ch.items() if v == (0.0, 1.0)), None)
+        v = np.full(T, 0.15 * dt)
+        if t1 is not None:
+            v[t1:] = 0.0
+        if t2 is not None:
+            v[t2:] = 0.15 * dt
+        x = np.cumsum(v)
+        com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
+        tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.15, float(x[-1]))
+        return [SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr)]
+
+    monkeypatch.setattr(sw, "evaluate_batch", fake)
+    r = evaluate_switch([None], Environment(), T, [5], SimConfig(), F)[0]
+    t1, t2 = stimulus_times(5, F)
+    assert r.terms["stage"] == 3.0 and r.terms["success"] == 1.0
+    assert r.terms["c2"] == 1.0  # stood still and stable from S1 on
+    assert r.terms["resume"] == pytest.approx(0.15 * dt * (T - t2), rel=0.02)
+    assert r.terms["c3"] == 1.0 and r.total == 3.0
