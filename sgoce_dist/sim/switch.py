@@ -9,9 +9,9 @@ network cannot learn to predict them:
 2. **stop**: a pulse S1 on ``command.0`` at ``t1``; ``f2 = integral from t1 of
    (k s(t) - |v(t)|) dt`` (the boolean stage's reward), scored ``c2 = clip((f2 + P1) /
    (P1 + k (T - t1) dt), 0, 1)`` with ``P1`` the path the same individual walked after
-   ``t1`` in phase 1, at least ``walk_min (T - t1) / T`` (1: never moved again and always stable; about 0: walked on as if
-   nothing happened; every slowing-down in between counts). Passed when
-   ``c2 >= pass_score``.
+   ``t1`` in phase 1, at least ``walk_min (T - t1) / T`` (1: never moved again and
+   always stable; about 0: walked on as if nothing happened; every slowing-down in
+   between counts). Passed when ``c2 >= pass_score``.
 3. **resume**: S1 at ``t1``, then a pulse S2 on ``command.1`` at ``t2 = t1 + gap``;
    ``f3 = integral from t2 of v dt`` (forward displacement after S2), scored ``c3 =
    clip(f3 / (walk_min (T - t2) / T), 0, 1)`` (1: as fast as a passing walker). Passed
