@@ -121,6 +121,9 @@ def main() -> int:
                      "gait": [row["gait"] for row in r["rows"]],
                      "stable_tripod": r["stable_tripod"],
                      "interneurons": r["interneurons"], "connections": r["connections"]}
+            old = next((e for e in index if e.get("genome") == entry["genome"]), {})
+            if "name" in old:  # a name given to a champion (LOCO1) stays with it
+                entry["name"] = old["name"]
             index = [e for e in index if e.get("genome") != entry["genome"]] + [entry]
         index.sort(key=lambda e: (e["stage"], e["seed"]))
         index_path.write_text(json.dumps(index, indent=1) + "\n")

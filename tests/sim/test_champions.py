@@ -1,0 +1,38 @@
+"""The committed champions (experiments/champions/index.json) still do what it says."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sgoce_dist.config import load_experiment
+from sgoce_dist.core.grammar import parse_genome
+from sgoce_dist.sim import gait
+from sgoce_dist.sim.resim import resimulate, trace_of
+
+ROOT = Path(__file__).resolve().parents[2]
+INDEX = json.loads((ROOT / "experiments" / "champions" / "index.json").read_text())
+FIELDS = {"stage", "genome", "experiment", "seed", "noise_seeds", "distance",
+          "stable_fraction", "falls", "gait", "stable_tripod"}
+
+
+def test_index_entries_are_complete_and_name_one_loco1():
+    for e in INDEX:
+        assert set(e) >= FIELDS, e.get("genome")
+        assert (ROOT / e["genome"]).is_file() and (ROOT / e["experiment"]).is_file()
+        assert len(e["distance"]) == len(e["noise_seeds"]) == len(e["gait"])
+    loco1 = [e for e in INDEX if e.get("name") == "LOCO1"]
+    assert len(loco1) == 1 and loco1[0]["stable_tripod"]
+
+
+@pytest.mark.parametrize("entry", [e for e in INDEX if e.get("name") == "LOCO1"],
+                         ids=lambda e: e["genome"])
+def test_loco1_walks_as_recorded_on_its_first_noise_seed(entry):
+    d = load_experiment(ROOT / entry["experiment"])
+    g = parse_genome((ROOT / entry["genome"]).read_text())
+    tr = trace_of(resimulate(d, g, entry["noise_seeds"][0], poses=False)["envs"][0])
+    assert tr.distance == pytest.approx(entry["distance"][0], abs=2e-3)
+    assert tr.stable.mean() == pytest.approx(entry["stable_fraction"][0], abs=2e-3)
+    assert gait.classify(tr).label == entry["gait"][0] == "tripod"
