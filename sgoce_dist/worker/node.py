@@ -21,8 +21,8 @@ Leaving (``stop()``: SIGTERM / SIGINT): the worker hands back at once, as a nack
 ``leaving``, every evaluation it holds that has not started and every request that
 arrives afterwards (the coordinator re-issues them elsewhere and sends it nothing more),
 lets the running ones finish for up to ``drain_s`` (default 10 s) and sends their
-results, nacks what is still running then, and exits. ``abort()`` (a second signal)
-exits at once; the coordinator re-issues what was lost when the token vanishes.
+results, nacks what is still running then, and exits. A second ``stop()`` (a second
+signal) exits at once; the coordinator re-issues what was lost when the token vanishes.
 """
 
 from __future__ import annotations
