@@ -158,6 +158,10 @@ def sanitize(name: str) -> str:
     return s or "run"
 
 
+def _terminate(signum: int, frame: Any) -> None:  # noqa: ARG001
+    raise KeyboardInterrupt
+
+
 def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int, mode: str,
            window: int, out: Path, run: str, replay: Any = None,
            header_extra: dict | None = None, log_name: str = "run.mcap") -> int:
@@ -166,6 +170,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     # ignored, and Python then never raises KeyboardInterrupt: restore it, so Ctrl-C (or
     # kill -INT) always stops the run cleanly with a resumable log.
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _terminate)  # batch schedulers' stop: as Ctrl-C
     from .evolver import make_evolver
     from .log import RunLog
     from .node import Coordinator

@@ -148,19 +148,22 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     assert "rejected message (malformed" in (tmp_path / "wa.log").read_text()
 
 
-def test_ctrl_c_cleans_up_and_the_run_resumes(procs, tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
+    """SIGTERM (what batch schedulers send) stops a run exactly as Ctrl-C does."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.05)
     out = tmp_path / "out"
+    run = f"sig{int(sig)}"
     # --depth 2: shallow pipelines keep the run long enough for the signal to land mid-run
     p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
-                     "--run", "sigint", "--quiet", "--flush-s", "0.1", "--depth", "2"],
+                     "--run", run, "--quiet", "--flush-s", "0.1", "--depth", "2"],
                     tmp_path / "c.log")
     mcap = out / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 20, 20, "first results")
-    workers = subprocess.run(["pgrep", "-f", "run sigint --slots"], capture_output=True,
+    workers = subprocess.run(["pgrep", "-f", f"run {run} --slots"], capture_output=True,
                              text=True).stdout.split()
     assert len(workers) == 2
-    os.kill(p.pid, signal.SIGINT)
+    os.kill(p.pid, sig)
     assert p.wait(timeout=20) == 130
     assert "sgoce resume" in (tmp_path / "c.log").read_text()
     for pid in workers:        # the coordinator stopped its workers
