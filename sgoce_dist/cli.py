@@ -30,9 +30,20 @@ def _usage() -> str:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sgoce`` console script."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] in ("-h", "--help"):
+    if argv and argv[0] in ("-h", "--help"):
         print(_usage())
         return 0
+    if argv and argv[0] == "--version":
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            print(f"sgoce {version('sgoce-dist')}")
+        except PackageNotFoundError:
+            print("sgoce (not installed as a package)")
+        return 0
+    if not argv:
+        print(_usage(), file=sys.stderr)
+        return 2
     name, rest = argv[0], argv[1:]
     if name not in COMMANDS:
         print(f"sgoce: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
