@@ -323,6 +323,10 @@ def main(argv: list[str] | None = None) -> int:
     name = experiment.get("experiment", {}).get("name", Path(args.experiment).stem)
     run = sanitize(args.run or f"{name}-s{seed}")
     out = Path(args.out or f"runs/{run}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if (out / "run.mcap").exists():
+        print(f"sgoce evolve: {out} already holds a run ({out / 'run.mcap'}); choose another "
+              f"--out, or continue it with: sgoce resume {out / 'run.mcap'}", file=sys.stderr)
+        return 2
     return launch(args, experiment, seed=seed, budget=budget, mode=mode, window=window,
                   out=out, run=run)
 

@@ -265,3 +265,14 @@ def test_evolve_init_seeds_the_initial_population(tmp_path):
                         str(tmp_path / "bad.genome")], env=env(), capture_output=True,
                        timeout=60)
     assert r.returncode != 0 and "initial genome 0" in r.stderr.decode()
+
+
+def test_reusing_an_out_folder_is_refused_without_touching_its_log(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    cmd = [PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "5", "--workers", "1",
+           "--out", str(tmp_path / "out"), "--quiet", "--no-figures"]
+    assert subprocess.run(cmd, env=env(), capture_output=True, timeout=60).returncode == 0
+    before = (tmp_path / "out" / "run.mcap").read_bytes()
+    r = subprocess.run(cmd, env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "already holds a run" in r.stderr and "sgoce resume" in r.stderr
+    assert (tmp_path / "out" / "run.mcap").read_bytes() == before
