@@ -18,3 +18,17 @@ def test_version_and_unknown_command(capsys):
     assert capsys.readouterr().out.startswith("sgoce ")
     assert cli.main(["evolv"]) == 2
     assert "unknown command 'evolv'" in capsys.readouterr().err
+
+
+def test_a_reader_that_leaves_ends_the_command_quietly(monkeypatch, capfd):
+    """`sgoce inspect RUN | head`: the write fails with EPIPE; no traceback, exit 1."""
+    import types
+
+    def main(argv):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setitem(cli.COMMANDS, "fake", ("fake_module", "test"))
+    monkeypatch.setattr(cli.importlib, "import_module",
+                        lambda name: types.SimpleNamespace(main=main))
+    assert cli.main(["fake"]) == 1
+    assert "Traceback" not in capfd.readouterr().err

@@ -277,14 +277,3 @@ def test_reusing_an_out_folder_is_refused_without_touching_its_log(tmp_path):
     assert r.returncode == 2 and "already holds a run" in r.stderr and "sgoce resume" in r.stderr
     assert (tmp_path / "out" / "run.mcap").read_bytes() == before
 
-
-def test_inspect_into_a_closed_pipe_stops_quietly(tmp_path):
-    exp = write_experiment(tmp_path / "e.toml", kind="null")
-    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "3000",
-                        "--workers", "1", "--out", str(tmp_path / "out"), "--quiet",
-                        "--no-figures"], env=env(), capture_output=True, timeout=60)
-    assert r.returncode == 0
-    cmd = (f"{PY} -m sgoce_dist.cli inspect {tmp_path / 'out' / 'run.mcap'} --champions 100000"
-           " | head -1")
-    r = subprocess.run(cmd, shell=True, env=env(), capture_output=True, text=True, timeout=60)
-    assert r.stdout.startswith("log ") and "Traceback" not in r.stderr, r.stderr
