@@ -250,6 +250,24 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     return 0 if summary.get("done") else 1
 
 
+def check_evaluator(experiment: dict) -> str | None:
+    """Why the simulator would refuse the experiment's ``[evaluator]`` (None: it accepts
+    it), asked of a child process so that the coordinator never imports MuJoCo; a run whose
+    every evaluation would fail is refused before it starts."""
+    ev = experiment.get("evaluator") or {}
+    if ev.get("kind") != "sim":
+        return None
+    try:
+        r = subprocess.run([sys.executable, "-m", "sgoce_dist.sim.runner"], input=json.dumps(ev),
+                           capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"cannot check the [evaluator] table: {exc}"
+    if r.returncode == 0:
+        return None
+    said = r.stdout.strip() or (r.stderr.strip().splitlines() or ["no reason given"])[-1]
+    return said.splitlines()[0]
+
+
 def frozen_modules(experiment: dict) -> dict[str, str]:
     """sha256 of each frozen module of the experiment's setup ({} for a first stage)."""
     if "setup" not in experiment:
@@ -314,6 +332,10 @@ def main(argv: list[str] | None = None) -> int:
             experiment = add_initial_genomes(experiment, args.init)
     except ExperimentError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
+        return 2
+    problem = check_evaluator(experiment)
+    if problem:
+        print(f"sgoce evolve: {args.experiment}: {problem}", file=sys.stderr)
         return 2
     evo = experiment.get("evolution", {})
     seed = args.seed if args.seed is not None else int(evo.get("seed", 0))

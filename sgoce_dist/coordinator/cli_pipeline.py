@@ -202,6 +202,14 @@ def pipeline_main(args: argparse.Namespace, out: Path | None) -> int:
     except ExperimentError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
         return 2
+    from .cli_evolve import check_evaluator
+
+    for k, st in enumerate(plan["stages"]):
+        problem = check_evaluator(st["experiment"])
+        if problem:
+            print(f"sgoce evolve: {args.experiment}: stage {k + 1} ({st['name']}): {problem}",
+                  file=sys.stderr)
+            return 2
     out = out or Path(f"runs/{plan['name']}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}")
     return run_pipeline(args, plan, out)
 

@@ -168,3 +168,22 @@ def evaluate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
 def evaluate_genome(experiment: Mapping[str, Any], genome: Genome, seed: int) -> EvalResult:
     """Develop ``genome`` and evaluate it in the experiment's environment(s)."""
     return evaluate_genomes(experiment, [genome], [seed])[0]
+
+
+def check_main() -> int:
+    """``python -m sgoce_dist.sim.runner`` with an ``[evaluator]`` table as JSON on stdin:
+    exit 0 if the simulator accepts it, else print why (one line) and exit 2. The
+    coordinator runs this in a child process before a run (it never imports MuJoCo)."""
+    import json
+    import sys
+
+    try:
+        plan_from_evaluator(json.load(sys.stdin))
+    except Exception as exc:
+        print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(check_main())

@@ -277,3 +277,13 @@ def test_reusing_an_out_folder_is_refused_without_touching_its_log(tmp_path):
     assert r.returncode == 2 and "already holds a run" in r.stderr and "sgoce resume" in r.stderr
     assert (tmp_path / "out" / "run.mcap").read_bytes() == before
 
+
+
+def test_an_evaluator_the_simulator_refuses_is_one_line_before_the_run(tmp_path):
+    pytest.importorskip("mujoco")
+    exp = write_experiment(tmp_path / "e.toml", kind="sim", extra_eval="duration_cycle = 10")
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "2",
+                        "--out", str(tmp_path / "out")], env=env(), capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "unknown key(s) ['duration_cycle', 'seconds']" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "out").exists()
