@@ -338,9 +338,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sgoce evolve: {args.experiment}: {problem}", file=sys.stderr)
         return 2
     evo = experiment.get("evolution", {})
-    seed = args.seed if args.seed is not None else int(evo.get("seed", 0))
-    budget = args.budget if args.budget is not None else int(evo.get("budget", 1000))
-    window = args.window if args.window is not None else int(evo.get("window", 64))
+    seed = args.seed if args.seed is not None else evo.get("seed", 0)
+    budget = args.budget if args.budget is not None else evo.get("budget", 1000)
+    window = args.window if args.window is not None else evo.get("window", 64)
+    for key, v, lo in (("seed", seed, 0), ("budget", budget, 0), ("window", window, 1)):
+        if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+            print(f"sgoce evolve: {key} must be an integer >= {lo}, got {v!r} (from "
+                  f"{'the command line' if getattr(args, key) is not None else '[evolution]'})",
+                  file=sys.stderr)
+            return 2
     mode = "unordered" if args.unordered else "ordered"
     name = experiment.get("experiment", {}).get("name", Path(args.experiment).stem)
     run = sanitize(args.run or f"{name}-s{seed}")

@@ -287,3 +287,19 @@ def test_an_evaluator_the_simulator_refuses_is_one_line_before_the_run(tmp_path)
                        text=True, timeout=60)
     assert r.returncode == 2 and "unknown key(s) ['duration_cycle', 'seconds']" in r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(("evolution", "cli", "needle"), [
+    ("budget = -5", [], "budget must be an integer >= 0, got -5 (from [evolution])"),
+    ('budget = "ten"', [], "budget must be an integer >= 0, got 'ten'"),
+    ("", ["--budget", "-3"], "got -3 (from the command line)"),
+    ("", ["--window", "0"], "window must be an integer >= 1"),
+])
+def test_bad_budgets_are_one_line_and_write_nothing(tmp_path, evolution, cli, needle):
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    exp.write_text(exp.read_text().replace("[evolution]", f"[evolution]\n{evolution}"))
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), *cli,
+                        "--out", str(tmp_path / "out")], env=env(), capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "out").exists()
