@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import json
 import logging
 import math
@@ -33,6 +34,24 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def endpoint_free(endpoint: str) -> bool:
+    """False when a ``tcp/HOST:PORT`` endpoint's address is already bound here (other
+    endpoint forms are left to Zenoh)."""
+    proto, _, addr = endpoint.partition("/")
+    host, _, port = addr.rpartition(":")
+    if proto != "tcp" or not port.isdigit() or int(port) == 0:
+        return True
+    host = host.strip("[]") or "0.0.0.0"
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as Zenoh: TIME_WAIT is free
+        try:
+            s.bind((host, int(port)))
+        except OSError as exc:
+            return exc.errno != errno.EADDRINUSE
+    return True
 
 
 def load_experiment_file(path: str, sets: list[str] | None = None) -> dict:
@@ -177,8 +196,13 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
 
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    out.mkdir(parents=True, exist_ok=True)
     listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
+    busy = [ep for ep in listen if not endpoint_free(ep)]
+    if busy:
+        print(f"sgoce evolve: cannot listen on {busy[0]}: the address is in use (another "
+              "run?); choose another --listen port", file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
     n_workers = (os.cpu_count() or 1) if args.workers is None else args.workers
     evolver, result_cls = make_evolver(experiment, seed=seed, budget=budget, mode=mode,
                                        window=window)

@@ -303,3 +303,18 @@ def test_bad_budgets_are_one_line_and_write_nothing(tmp_path, evolution, cli, ne
                        text=True, timeout=60)
     assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_listen_port_in_use_is_one_line_and_writes_nothing(tmp_path):
+    import socket
+
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "2",
+                            "--listen", f"tcp/127.0.0.1:{port}", "--out", str(tmp_path / "o")],
+                           env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "address is in use" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "o").exists()
