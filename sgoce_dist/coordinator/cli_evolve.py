@@ -344,6 +344,15 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .cli_pipeline import is_pipeline, pipeline_main
 
+    if args.rerun and args.rerun != "off":
+        from .viz_rerun import SinkError, parse_sink
+
+        try:
+            parse_sink(args.rerun)
+        except SinkError as exc:
+            print(f"sgoce evolve: {exc}", file=sys.stderr)
+            return 2
+
     if is_pipeline(args.experiment):
         return pipeline_main(args, Path(args.out) if args.out else None)
     from ..core.experiment import ExperimentError

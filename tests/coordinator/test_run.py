@@ -294,8 +294,9 @@ def test_an_evaluator_the_simulator_refuses_is_one_line_before_the_run(tmp_path)
     ('budget = "ten"', [], "budget must be an integer >= 0, got 'ten'"),
     ("", ["--budget", "-3"], "got -3 (from the command line)"),
     ("", ["--window", "0"], "window must be an integer >= 1"),
+    ("", ["--rerun", "bogus:x"], "--rerun 'bogus:x': expected save:PATH.rrd"),
 ])
-def test_bad_budgets_are_one_line_and_write_nothing(tmp_path, evolution, cli, needle):
+def test_bad_options_are_one_line_and_write_nothing(tmp_path, evolution, cli, needle):
     exp = write_experiment(tmp_path / "e.toml", kind="null")
     exp.write_text(exp.read_text().replace("[evolution]", f"[evolution]\n{evolution}"))
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), *cli,
