@@ -8,9 +8,10 @@ when on every seed it walks >= 0.8 m, is stable >= 80 % of the cycles and is cla
 tripod. Also printed: evaluations, wall time (from ``summary.json``) and the network size.
 
 ``--champions S`` (one seed per folder) also writes each champion to
-``experiments/champions/locomotion_seed<S>.genome`` and its entry (stage, genome,
-experiment, seed, the measurements) into ``experiments/champions/index.json``;
-``--experiment`` names the TOML (relative to the repository root) that evaluates it.
+``experiments/champions/<prefix>_seed<S>.genome`` (``--prefix``, default ``locomotion``)
+and its entry (stage, genome, experiment, pipeline, seed, the measurements) into
+``experiments/champions/index.json``; ``--experiment`` names the TOML (relative to the
+repository root) that evaluates it, ``--pipeline`` the pipeline that evolved it.
 
     .venv/bin/python experiments/champion_report.py runs/study/inc_slung_s{0,1,2,3,4}
 """
@@ -86,6 +87,10 @@ def main() -> int:
     p.add_argument("--champions", type=int, nargs="+", default=None, metavar="S",
                    help="commit each champion as experiments/champions/locomotion_seed<S>")
     p.add_argument("--experiment", default="experiments/locomotion_stable.toml")
+    p.add_argument("--prefix", default="locomotion",
+                   help="champion file name: <prefix>_seed<S>.genome")
+    p.add_argument("--pipeline", default="experiments/locomotion_incremental.toml",
+                   help="the pipeline that evolved them (recorded in the index)")
     p.add_argument("--json", type=Path, default=None, help="also write the report here")
     a = p.parse_args()
     if a.champions is not None and len(a.champions) != len(a.folders):
@@ -110,10 +115,10 @@ def main() -> int:
         index_path = d / "index.json"
         index = json.loads(index_path.read_text()) if index_path.exists() else []
         for seed, r in zip(a.champions, reports, strict=True):
-            name = f"locomotion_seed{seed}.genome"
+            name = f"{a.prefix}_seed{seed}.genome"
             (d / name).write_text(r["genome_text"])
             entry = {"stage": "locomotion", "genome": f"experiments/champions/{name}",
-                     "experiment": a.experiment, "seed": seed,
+                     "experiment": a.experiment, "pipeline": a.pipeline, "seed": seed,
                      "noise_seeds": a.seeds,
                      "distance": [row["distance"] for row in r["rows"]],
                      "stable_fraction": [row["stable"] for row in r["rows"]],
@@ -125,7 +130,7 @@ def main() -> int:
             if "name" in old:  # a name given to a champion (LOCO1) stays with it
                 entry["name"] = old["name"]
             index = [e for e in index if e.get("genome") != entry["genome"]] + [entry]
-        index.sort(key=lambda e: (e["stage"], e["seed"]))
+        index.sort(key=lambda e: (e["stage"], e["genome"]))
         index_path.write_text(json.dumps(index, indent=1) + "\n")
         print(f"wrote {len(a.champions)} champion(s) and {index_path}")
     return 0
