@@ -354,6 +354,10 @@ class Worker:
             finally:
                 for ex in self.executors.values():
                     ex.shutdown(wait=False, cancel_futures=True)
+                    # pool processes still evaluating after the drain are stopped: the
+                    # process exits without waiting for them (no orphans)
+                    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+                        proc.terminate()
                 self._flush()
                 token.undeclare()
                 sub.undeclare()

@@ -124,7 +124,13 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
         res([item], coord="c9"),
     ]
     with zenoh.open(P.zenoh_config(connect=[ep, wa_ep])) as s:
-        time.sleep(0.3)
+        # connected to both before injecting (a loaded machine connects slowly): the
+        # coordinator's and wa's liveliness tokens are visible through this session
+        def sees(key: str) -> bool:
+            return any(r.ok is not None for r in s.liveliness().get(key, timeout=1.0))
+
+        wait_for(lambda: sees(P.key_alive_coordinator("inj", "c0"))
+                 and sees(f"sgoce/inj/alive/worker/{wa_wid}/**"), 20, "injector connected")
         for g in garbage:
             s.put(P.key_results("inj", "c0"), g)
         for g in (b"\xc1", P.pack({"v": [1, 0], "t": "eval_req"}), b"\x00" * 100):

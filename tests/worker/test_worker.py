@@ -214,3 +214,4 @@ def test_sigterm_hands_back_queued_work_at_once_and_running_work_after_the_drain
                 p.wait()
             for d in decls:
                 d.undeclare()
+
