@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
+import signal
 import socket
 import subprocess
 import sys
@@ -140,13 +142,26 @@ class Sink:
                 self.rec.send_blueprint(blueprint)
 
     def _stop_server(self) -> None:
-        if self.server is not None and self.server.poll() is None:
-            self.server.terminate()
+        """Stop the server's whole process group: ``python -m rerun_cli`` is a wrapper
+        whose child, the ``rerun`` binary, would outlive a signal sent to the wrapper."""
+        if self.server is None:
+            return
+        group = self.server.pid  # its own session: the group is the wrapper and its child
+        for sig in (signal.SIGTERM, signal.SIGKILL):
             try:
-                self.server.wait(5)
-            except subprocess.TimeoutExpired:
-                self.server.kill()
-                self.server.wait()
+                os.killpg(group, sig)
+            except (ProcessLookupError, PermissionError):
+                break
+            end = time.monotonic() + 5.0
+            while time.monotonic() < end:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self.server.wait(0.05)  # reap the wrapper
+                try:
+                    os.killpg(group, 0)  # anyone left in the group?
+                except (ProcessLookupError, PermissionError):
+                    return
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            self.server.wait(1.0)
 
     def close(self, keep_server: bool = False) -> None:
         """Flush and disconnect; stops a ``serve`` server unless ``keep_server``."""

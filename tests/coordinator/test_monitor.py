@@ -212,6 +212,10 @@ def test_serve_binds_loopback(tmp_path):
     finally:
         sink.close()
     assert sink.server.poll() is not None
+    # the rerun binary the wrapper started is gone too (nothing left in its group)
+    left = subprocess.run(["pgrep", "-g", str(sink.server.pid)], capture_output=True,
+                          text=True).stdout.split()
+    assert not left, left
 
 
 def test_evolve_with_rerun_and_mujoco_blocked_in_the_coordinator(tmp_path):
