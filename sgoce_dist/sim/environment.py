@@ -107,11 +107,10 @@ def polygon(vertices, height: float = 0.2) -> tuple[Polygon, ...]:
     v = v[keep]
     if len(v) < 3 or abs(_signed_area(v)) < 1e-12 or not _simple(v):
         raise ValueError(f"polygon {vertices!r} is self-intersecting or degenerate")
-    try:
+    n = len(v)
+    if all(_ccw(v[[i, (i + 1) % n, (i + 2) % n]]) for i in range(n)):  # convex: keep whole
         return (Polygon(tuple(map(tuple, v.tolist())), height),)
-    except ValueError:
-        pass  # not convex: clip ears
-    idx, tris = list(range(len(v))), []
+    idx, tris = list(range(n)), []  # else clip ears
     while len(idx) > 3:
         for k in range(len(idx)):
             a, b, c = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]

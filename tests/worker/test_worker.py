@@ -65,12 +65,7 @@ def harness(tmp_path):
             if str(q.key_expr) == P.key_config("r", h):
                 q.reply(str(q.key_expr), payload)
 
-        decls = [s.declare_queryable(P.key_config_all("r"), on_q),
-                 s.declare_subscriber(P.key_results("r", "c0"),
-                                      lambda smp: results.put(bytes(smp.payload.to_bytes()))),
-                 s.liveliness().declare_subscriber(P.key_alive_workers("r"),
-                                                   lambda smp: tokens.put(str(smp.key_expr)),
-                                                   history=True)]
+        decls = coordinator_side(s, on_q, results, tokens)
         p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", ep,
                               "--run", "r", "--id", "w1", "--slots", "2"], env=env(),
                              stdout=logf, stderr=subprocess.STDOUT, start_new_session=True)
@@ -90,6 +85,17 @@ def harness(tmp_path):
             for d in decls:
                 d.undeclare()
             logf.close()
+
+
+def coordinator_side(s, on_query, results: queue.SimpleQueue, tokens: queue.SimpleQueue):
+    """What a coordinator declares for run ``r`` (id ``c0``): the config queryable, the
+    results subscriber and the worker-token subscriber, feeding ``results`` / ``tokens``."""
+    return [s.declare_queryable(P.key_config_all("r"), on_query),
+            s.declare_subscriber(P.key_results("r", "c0"),
+                                 lambda smp: results.put(bytes(smp.payload.to_bytes()))),
+            s.liveliness().declare_subscriber(P.key_alive_workers("r"),
+                                              lambda smp: tokens.put(str(smp.key_expr)),
+                                              history=True)]
 
 
 WID = ["w1"]  # the harness worker's address (its label "w1" + "." + its session)
@@ -174,13 +180,8 @@ def test_sigterm_hands_back_queued_work_at_once_and_running_work_after_the_drain
     h = P.config_hash(exp)
     payload = P.pack(P.make_config(h, exp))
     with zenoh.open(P.zenoh_config(listen=[ep])) as s:
-        decls = [s.declare_queryable(P.key_config("r", h), lambda q: q.reply(str(q.key_expr),
-                                                                              payload)),
-                 s.declare_subscriber(P.key_results("r", "c0"),
-                                      lambda smp: results.put(bytes(smp.payload.to_bytes()))),
-                 s.liveliness().declare_subscriber(P.key_alive_workers("r"),
-                                                   lambda smp: tokens.put(str(smp.key_expr)),
-                                                   history=True)]
+        decls = coordinator_side(s, lambda q: q.reply(str(q.key_expr), payload), results,
+                                 tokens)
         p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", ep,
                               "--run", "r", "--id", "lv", "--drain-s", "1"], env=env(),
                              stdout=subprocess.DEVNULL, stderr=open(tmp_path / "w.log", "wb"),  # noqa: SIM115
