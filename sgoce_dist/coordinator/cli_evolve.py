@@ -279,6 +279,14 @@ def check_evaluator(experiment: dict) -> str | None:
     it), asked of a child process so that the coordinator never imports MuJoCo; a run whose
     every evaluation would fail is refused before it starts."""
     ev = experiment.get("evaluator") or {}
+    if ev.get("kind") == "oscillation":
+        from ..core.runner import check_evaluator as check_oscillation
+
+        try:
+            check_oscillation(ev)
+        except ValueError as exc:
+            return str(exc).splitlines()[0]
+        return None
     if ev.get("kind") != "sim":
         return None
     try:

@@ -1,7 +1,9 @@
 """Physics-free demonstration fitness: does a network generate a tripod rhythm?
 
 The network (18 motoneurons ``PS.<leg>``, ``RS.<leg>``, ``UP.<leg>`` for the legs
-``L1 L2 L3 R1 R2 R3``) is run open loop, every sensory cell held at ``input_value``, for
+``L1 L2 L3 R1 R2 R3``) is run open loop, every sensory cell held at ``input_value``
+(with ``leg_tau > 0`` the leg-angle cells instead read a cheap model of the legs driven
+by the PS/RS outputs, :mod:`.legloop`), for
 ``steps`` control steps of ``dt`` (defaults: 1000 steps of 0.05 = 50 time units of tau);
 the first ``transient`` steps (200) are discarded. The remaining window is smoothed by a
 moving average of ``smooth`` time units (0.5), so that per-step bias noise does not pass
@@ -70,6 +72,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sgoce_dist.core.ctrnn import CTRNN
+from sgoce_dist.core.legloop import leg_loop
 from sgoce_dist.core.linearize import leading_oscillatory_mode
 from sgoce_dist.core.network import NetworkSpec
 
@@ -216,9 +219,10 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
 
 def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
                   noise: float = 0.0, seed: int = 0, input_value: float = 0.0,
-                  init_spread: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Run ``spec`` open loop: ``(traces, m)``, the motor outputs ``(steps, n_motors)``
-    in ``spec.motor_names`` order and the final potentials (arguments as in
+                  init_spread: float = 0.0, leg_tau: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``spec`` without physics: ``(traces, m)``, the motor outputs ``(steps,
+    n_motors)`` in ``spec.motor_names`` order and the final potentials (arguments as in
     :func:`tripod_oscillation_fitness`)."""
     net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
     if init_spread > 0:
@@ -226,14 +230,23 @@ def run_open_loop(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_D
         net.reset([rng.uniform(-init_spread, init_spread, spec.n_neurons)])
     inputs = np.full((1, net.max_inputs), float(input_value))
     traces = np.zeros((steps, 1, net.max_motors))
-    for t in range(steps):
-        net.step(inputs, out=traces[t])
+    if leg_tau > 0:
+        legs = leg_loop(spec, dt, leg_tau)
+        x, row = legs.start(), inputs[0]
+        for t in range(steps):
+            row[legs.inputs] = x
+            net.step(inputs, out=traces[t])
+            x = legs.advance(x, traces[t, 0])
+    else:
+        for t in range(steps):
+            net.step(inputs, out=traces[t])
     return traces[:, 0, :len(spec.motor_names)], net.potentials[0]
 
 
 def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: float = DEFAULT_DT,
                                transient: int = 200, noise: float = 0.0, seed: int = 0,
                                input_value: float = 0.0, init_spread: float = 0.0,
+                               leg_tau: float = 0.0,
                                forward_weight: float | None = None,
                                stance_weight: float | None = None,
                                stance_level: float | None = None,
@@ -246,7 +259,10 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         dt: control step in the unit of ``tau`` (default 0.05).
         transient: initial steps discarded (default 200 = 10 time units).
         noise: bias-noise half-width ``delta``; seed: its generator's seed.
-        input_value: constant value of every sensory cell.
+        input_value: constant value of every sensory cell (but the modelled angles).
+        leg_tau: > 0 closes the loop through the legs: each ``angle.<leg>`` input reads
+            the angle its ``PS``/``RS`` muscles set, with this time constant
+            (:mod:`.legloop`); 0: held at ``input_value`` like every other input.
         init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
             from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
         forward_weight, stance_weight: shares of the tripod term scaled by ``forward``
@@ -263,7 +279,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     if not 0 <= transient < steps - 1:
         raise ValueError(f"need 0 <= transient < steps - 1, got {transient}, {steps}")
     traces, m = run_open_loop(spec, steps=steps, dt=dt, noise=noise, seed=seed,
-                              input_value=input_value, init_spread=init_spread)
+                              input_value=input_value, init_spread=init_spread,
+                              leg_tau=leg_tau)
     mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
     over = {k: float(v) for k, v in (("forward_weight", forward_weight),
                                      ("stance_weight", stance_weight),

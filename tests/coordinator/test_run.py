@@ -295,6 +295,15 @@ def test_an_evaluator_the_simulator_refuses_is_one_line_before_the_run(tmp_path)
     assert "Traceback" not in r.stderr and not (tmp_path / "out").exists()
 
 
+def test_an_oscillation_evaluator_with_a_bad_key_is_one_line_before_the_run(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="oscillation")  # it has `seconds`
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "2",
+                        "--out", str(tmp_path / "out")], env=env(), capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "unknown [evaluator] key(s) ['seconds']" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize(("evolution", "cli", "needle"), [
     ("budget = -5", [], "budget must be an integer >= 0, got -5 (from [evolution])"),
     ('budget = "ten"', [], "budget must be an integer >= 0, got 'ten'"),
