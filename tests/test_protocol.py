@@ -127,7 +127,21 @@ def test_rejection_counter_counts():
 @given(st.binary(max_size=200))
 def test_decode_never_raises_on_bytes(data):
     for t in ("eval_req", ("eval_res", "eval_nack"), "config", "migrants"):
-        P.decode(data, t)
+        checked(P.decode(data, t))
+
+
+# What decode may answer for a bad message; "invalid" is its catch-all for a checker that
+# raised, i.e. a bug in a checker, so no input may produce it.
+DECODE_REASONS = {"oversized", "malformed", "version", "wrong_type", "wrong_run",
+                  "missing_field", "bad_id", "bad_genome", "empty", "hash_mismatch",
+                  "non_finite", "out_of_range", "too_long", "too_many"}
+
+
+def checked(r):
+    """``r`` as decode must return it: a message, or a rejection with a known reason."""
+    assert isinstance(r, dict) or (isinstance(r, P.Rejection) and r.reason in DECODE_REASONS
+                                   and r.detail), r
+    return r
 
 
 _scalars = (st.none() | st.booleans() | st.integers(-2**63, 2**64 - 1) | st.floats()
@@ -145,7 +159,7 @@ def test_decode_never_raises_on_maps(d):
     d.setdefault("v", [1, 0])
     for t in ("eval_req", "eval_res", "eval_nack", "config", "migrants"):
         d["t"] = t
-        r = P.decode(P.pack(d), t)
+        r = checked(P.decode(P.pack(d), t))
         if r and t == "eval_res":
             for it in r["items"]:
                 P.check_result_item(it)

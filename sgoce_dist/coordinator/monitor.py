@@ -13,14 +13,14 @@ the genome and seed of every requested evaluation until it is integrated, and th
 champion (best integrated fitness, earliest on ties: the Evolver's rule; champions that
 arrive by external migration are noted but not re-simulated, their seed is not ours).
 
-What it shows (see :mod:`.viz_rerun` for the entity paths and the blueprint): best/median
-fitness per island, the rings, evaluations/s and failures per worker, and at each
-champion change its network at the cells' substrate positions (developed here, with
+What it shows (see :mod:`.viz_rerun` for the entity paths and the blueprint):
+best/median fitness per island, the rings, evaluations/s and failures per worker, and at
+each champion change its network at the cells' substrate positions (developed here, with
 ``core``), its genome, and -- from a re-simulation in a spawned child process
-(:mod:`.viz_child` -> :mod:`sgoce_dist.sim.resim`) -- its gait raster and its body in 3-D
-over the evaluation, with a check that the re-simulated fitness is bit-identical to the
-logged one (the child is ``python -m sgoce_dist.coordinator.viz_child``, msgpack on its
-pipes; see there why not ``multiprocessing``). This process never imports
+(:mod:`sgoce_dist.tools.viz_child` -> :mod:`sgoce_dist.sim.resim`) -- its gait raster
+and its body in 3-D over the evaluation, with a check that the re-simulated fitness is
+bit-identical to the logged one (the child is ``python -m sgoce_dist.tools.viz_child``,
+msgpack on its pipes; see there why not ``multiprocessing``). This process never imports
 ``sgoce_dist.sim`` or MuJoCo: the child sends back plain msgpack-able data and the
 drawing happens here. Without MuJoCo (the child cannot import it) the champion's body
 and raster are skipped and the rest still works.
@@ -369,13 +369,13 @@ class Monitor:
         import threading
 
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "sgoce_dist.coordinator.viz_child"],
+            [sys.executable, "-m", "sgoce_dist.tools.viz_child"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
             start_new_session=True)
         self._res_q = queue.Queue()
 
         def reader(stream: Any, q: queue.Queue) -> None:
-            from .viz_child import messages
+            from .viz_data import messages
 
             try:
                 for msg in messages(stream):

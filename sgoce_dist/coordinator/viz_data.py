@@ -8,10 +8,11 @@ compute itself with ``core`` (the developed network).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import msgpack
 import numpy as np
 
 KIND_NAMES = {0: "interneuron", 1: "motoneuron", 2: "sensor"}
@@ -163,3 +164,14 @@ def _esc(s: str) -> str:
 
 def _dot_id(s: str) -> str:
     return '"' + _esc(s) + '"'
+
+
+def messages(stream: Any) -> Iterator[Any]:
+    """msgpack objects from a pipe as they arrive (``read1``: no waiting for a full buffer)."""
+    unpacker = msgpack.Unpacker(raw=False, strict_map_key=False, max_buffer_size=1 << 30)
+    while True:
+        chunk = stream.read1(1 << 16)
+        if not chunk:
+            return
+        unpacker.feed(chunk)
+        yield from unpacker

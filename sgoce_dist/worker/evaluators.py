@@ -182,8 +182,12 @@ def make_batch_evaluator(experiment: dict) -> BatchEvaluator:
 _POOL_CACHE: dict[str, BatchEvaluator] = {}
 
 
-def pool_evaluate(config_hash: str, experiment: dict, genomes: list, seeds: list) -> tuple:
-    """Run in a spawned pool process: evaluate and time a batch of genomes."""
+def pool_evaluate(config_hash: str, experiment: dict, genomes: list, seeds: list,
+                  deadline: float = math.inf) -> tuple:
+    """Run in a spawned pool process: evaluate and time a batch of genomes; ``None``
+    for results when the batch starts after ``deadline`` (unix s: nobody waits for it)."""
+    if time.time() > deadline:
+        return None, time.time(), time.time()
     ev = _POOL_CACHE.get(config_hash)
     if ev is None:
         ev = _POOL_CACHE[config_hash] = make_batch_evaluator(experiment)

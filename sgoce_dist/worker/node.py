@@ -12,6 +12,10 @@ token can already reach it. Each request message carries one or more evaluations
 fetched once from ``sgoce/<run>/config/<hash>`` and its hash checked. Results are sent,
 batched, to ``sgoce/<run>/results/<coord>`` with eval id, attempt, worker id and timings.
 
+An evaluation whose deadline (the coordinator's wall clock, in the request) has passed
+when it arrives or when its batch would start is dropped unanswered: the coordinator has
+already re-issued it.
+
 Zenoh callbacks only enqueue bytes; decoding, config fetches and dispatch happen in the
 worker's main loop; evaluations run inline (``null`` evaluator), in threads (``sleep``,
 or evaluators that release the GIL) or in a spawned process pool (CPU-bound kinds).
@@ -73,6 +77,7 @@ class Worker:
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.outbox: queue.SimpleQueue = queue.SimpleQueue()  # (coord, kind, item)
         self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
+        self.dropped = 0  # evaluations dropped past their deadline
         self.configs: dict[str, dict] = {}
         self.evaluators: dict[str, Any] = {}
         self.executors: dict[str, Executor] = {}
@@ -174,10 +179,13 @@ class Worker:
                 self._nack(coord, msg["items"], f"cannot build evaluator: {e}"[:500])
                 return
         ex = self._executor_for(h, exp)
-        items = msg["items"]
+        items = self._live(msg["items"], t_recv)
         if ex is None:
             for it in items:
                 t0 = time.time()
+                if t0 > it["deadline"]:
+                    self._expired([it], t0)
+                    continue
                 r = ev([it["genome"]], [it["seed"]])[0]
                 self._emit(coord, it["eval_id"], it["attempt"], r, t_recv, t0, time.time())
             return
@@ -188,19 +196,41 @@ class Worker:
         for k in range(n):
             chunk = items[k * len(items) // n:(k + 1) * len(items) // n]
             genomes, seeds = [it["genome"] for it in chunk], [it["seed"] for it in chunk]
+            deadline = max(it["deadline"] for it in chunk)
             if isinstance(ex, ProcessPoolExecutor):
-                fut = ex.submit(pool_evaluate, h, exp, genomes, seeds)
+                fut = ex.submit(pool_evaluate, h, exp, genomes, seeds, deadline)
             else:
-                fut = ex.submit(self._timed, ev, genomes, seeds)
+                fut = ex.submit(self._timed, ev, genomes, seeds, deadline)
             with self._lock:
                 self._running[fut] = (coord, chunk)
             fut.add_done_callback(self._pool_done(coord, chunk, t_recv))
 
     @staticmethod
-    def _timed(ev: Any, genomes: list, seeds: list) -> tuple:
+    def _timed(ev: Any, genomes: list, seeds: list, deadline: float) -> tuple:
         t0 = time.time()
+        if t0 > deadline:  # waited in the queue past its deadline: nobody waits for it
+            return None, t0, t0
         rs = ev(genomes, seeds)
         return rs, t0, time.time()
+
+    def _live(self, items: list[dict], now: float) -> list[dict]:
+        """The items whose deadline has not passed (the others are dropped, see
+        :meth:`_expired`)."""
+        live = [it for it in items if it["deadline"] >= now]
+        if len(live) < len(items):
+            self._expired([it for it in items if it["deadline"] < now], now)
+        return live
+
+    def _expired(self, items: list[dict], now: float) -> None:
+        """Drop evaluations past their deadline without evaluating or answering them:
+        the coordinator has already re-issued them (a late answer would only be
+        discarded). Deadlines are the coordinator's wall clock, so a worker whose clock
+        runs ahead drops work it could still have done: the warning says by how much."""
+        self.dropped += len(items)
+        late = now - min(it["deadline"] for it in items)
+        log.warning("worker %s: dropped %d evaluations %.1f s past their deadline (%d so "
+                    "far; if this repeats, check that this machine's clock agrees with the "
+                    "coordinator's)", self.wid, len(items), late, self.dropped)
 
     def _pool_done(self, coord: str, chunk: list[dict], t_recv: float):
         def cb(fut: Future) -> None:
@@ -215,6 +245,10 @@ class Worker:
                 rs, t0, t1 = fut.result()
             except Exception as e:  # a crashed pool process: report, coordinator decides
                 self._nack(coord, chunk, f"pool error: {e}"[:500])
+                self._wake()
+                return
+            if rs is None:  # started after its deadline
+                self._expired(chunk, t0)
                 self._wake()
                 return
             for it, r in zip(chunk, rs, strict=True):

@@ -47,7 +47,6 @@ seconds = {seconds}
 def env() -> dict:
     e = dict(os.environ)
     e["PYTHONPATH"] = str(REPO) + os.pathsep + e.get("PYTHONPATH", "")
-    e.pop("SGOCE_EVOLVER_FACTORY", None)
     e["RERUN_ANALYTICS"] = "0"
     return e
 

@@ -78,7 +78,7 @@ def test_child_process_protocol():
     g = genomes(1, seed=2)[0]
     req = msgpack.packb({"key": 9, "experiment": EXP, "genome": g.to_wire(), "seed": 3},
                         use_bin_type=True) + msgpack.packb(None)
-    out = subprocess.run([sys.executable, "-m", "sgoce_dist.coordinator.viz_child"],
+    out = subprocess.run([sys.executable, "-m", "sgoce_dist.tools.viz_child"],
                          input=req, capture_output=True, timeout=60, check=True).stdout
     replies = list(msgpack.Unpacker(__import__("io").BytesIO(out), raw=False,
                                     strict_map_key=False))

@@ -143,6 +143,36 @@ def test_worker_announces_fetches_config_once_and_evaluates(harness):
     assert harness["queries"] == [P.key_config("r", h)]   # fetched once, then cached
 
 
+def test_items_past_their_deadline_are_dropped_unanswered(harness):
+    s, h = harness["s"], harness["hash"]
+    m = request(h, [20, 21])
+    m["items"][0]["deadline"] = time.time() - 5.0   # the coordinator re-issued it already
+    send(s, m)
+    out = get_results(harness["results"], 1)
+    assert [(t, it["eval_id"]) for t, _, it in out] == [("eval_res", 21)]
+    text = harness["log"].read_text()
+    assert "dropped 1 evaluations" in text and "past their deadline" in text
+
+
+def test_a_batch_that_would_start_after_its_deadline_is_not_evaluated():
+    from sgoce_dist.worker.evaluators import pool_evaluate
+    from sgoce_dist.worker.node import Worker
+
+    calls = []
+
+    def ev(genomes, seeds):
+        calls.append(seeds)
+        return [{"fitness": 1.0}] * len(seeds)
+
+    assert Worker._timed(ev, [GENOME], [1], time.time() - 1)[0] is None and calls == []
+    assert Worker._timed(ev, [GENOME], [1], time.time() + 60)[0] == [{"fitness": 1.0}]
+    # in a pool process the evaluator is not even built
+    assert pool_evaluate("h", {"evaluator": {"kind": "nope"}}, [GENOME], [1], 0.0)[0] is None
+    w = Worker(run="r", wid="w")
+    items = [{"eval_id": i, "deadline": d} for i, d in enumerate((10.0, 30.0, 20.0))]
+    assert [it["eval_id"] for it in w._live(items, 20.0)] == [1, 2] and w.dropped == 1
+
+
 def test_worker_survives_bad_messages(harness):
     s, h = harness["s"], harness["hash"]
     bad = [b"\xc1\xc1\xc1", msgpack.packb("hello"), P.pack({**request(h, [9]), "v": [7, 0]}),

@@ -10,9 +10,9 @@ result. Exit status: 0 identical, 3 different (both values and this machine's li
 versions are printed: another MuJoCo or numpy gives other numbers), 2 bad arguments or
 an evaluation the log does not hold.
 
-The one exception to "the coordinator package never imports the simulator": replay
-inherently needs it, so this command imports ``sgoce_dist.sim`` lazily, inside
-:func:`main` (the coordinator itself and ``inspect`` never do).
+Replay needs the simulator, so it lives in :mod:`sgoce_dist.tools` (the coordinator
+and ``inspect`` never import it); ``sgoce_dist.sim`` is imported lazily, inside
+:func:`main`, so that ``--help`` works without MuJoCo.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from .monitor import same_bits
-from .viz_records import EvalRecord, LogSummary, ScanProgress, scan
+from ..coordinator.monitor import same_bits
+from ..coordinator.viz_records import EvalRecord, LogSummary, ScanProgress, scan
 
 
 class ReplayError(Exception):
@@ -121,8 +121,8 @@ def show_rerun(spec: str, s: LogSummary, rec: EvalRecord, res: dict, identical: 
     """Log the champion views of one evaluation to a Rerun sink."""
     import numpy as np
 
+    from ..coordinator import viz_rerun as V
     from ..core.tree import Genome
-    from . import viz_rerun as V
 
     h = s.header or {}
     sink = V.Sink(spec, recording_id=f"{h.get('run')}-eval{rec.eval_id}",

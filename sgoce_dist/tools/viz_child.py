@@ -1,4 +1,4 @@
-"""The monitor's re-simulation process: ``python -m sgoce_dist.coordinator.viz_child``.
+"""The monitor's re-simulation process: ``python -m sgoce_dist.tools.viz_child``.
 
 Reads msgpack requests on stdin (``{"key", "experiment", "genome", "seed"}``; ``None``
 stops), answers msgpack replies on stdout (see :func:`sgoce_dist.sim.resim.serve`). Only
@@ -13,21 +13,11 @@ neither problem and uses the same wire discipline as the rest of the runtime.
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator
 from typing import Any
 
 import msgpack
 
-
-def messages(stream: Any) -> Iterator[Any]:
-    """msgpack objects from a pipe as they arrive (``read1``: no waiting for a full buffer)."""
-    unpacker = msgpack.Unpacker(raw=False, strict_map_key=False, max_buffer_size=1 << 30)
-    while True:
-        chunk = stream.read1(1 << 16)
-        if not chunk:
-            return
-        unpacker.feed(chunk)
-        yield from unpacker
+from ..coordinator.viz_data import messages
 
 
 class _In:
@@ -51,9 +41,7 @@ def main() -> int:
     out = _Out(sys.stdout.buffer)
     sys.stdout = sys.stderr  # nothing else may write to the reply stream
     try:
-        import importlib
-
-        resim = importlib.import_module("sgoce_dist.sim.resim")
+        from ..sim import resim
     except Exception as exc:  # no MuJoCo on this machine, typically
         out.put({"key": None, "fatal": f"{type(exc).__name__}: {exc}"})
         return 1

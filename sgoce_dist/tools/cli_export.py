@@ -26,6 +26,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..coordinator.viz_data import dot_text
 from .cli_replay import (
     ReplayError,
     add_eval_args,
@@ -36,7 +37,6 @@ from .cli_replay import (
     resimulate,
     write_pngs,
 )
-from .viz_data import dot_text
 
 
 def _json_num(v: float | None) -> float | str | None:
