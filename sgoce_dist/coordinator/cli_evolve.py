@@ -228,7 +228,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         zenoh_config_file=args.zenoh_config,
         snapshot_s=args.snapshot_s, progress=progress,
         result_cls=result_cls, header_extra=header_extra, island_base=args.island_base,
-        migrate_to=args.migrate_to, migrate_every=args.migrate_every)
+        migrate_to=args.migrate_to, migrate_every=args.migrate_every,
+        accept_kinds=("sim",))  # simulation workers only: a robot endpoint never joins
+                                # a run that did not ask for it
     # spawn the workers before the coordinator opens its Zenoh session (never fork after
     # a session is open); they retry connecting until it listens
     endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")

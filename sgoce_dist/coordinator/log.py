@@ -13,7 +13,8 @@ Channels (topic → what):
                   failed/reason, worker, attempt, worker timings, round-trip latency.
 - ``/failure``    an evaluation given up after its attempts (told to the Evolver as failed).
 - ``/dropped``    duplicates and stale results (dropped, counted).
-- ``/rejection``  messages refused by validation (reason category + detail).
+- ``/rejection``  messages refused by validation (reason category + detail; the first 20
+  of each reason and every 1000th, with the running ``count`` of the reason and ``total``).
 - ``/worker``     workers joining, leaving, refused, timed out.
 - ``/event``      integration events returned by ``Evolver.tell()`` (replacements...).
 - ``/migration``  migrants sent to / received from other coordinators.
@@ -64,7 +65,8 @@ SCHEMAS: dict[str, dict] = {
     "/failure": _obj({"eval_id": _INT, "attempts": _INT, "reason": _STR},
                      ["eval_id", "reason"]),
     "/dropped": _obj({"eval_id": _INT, "attempt": _INT, "worker": _STR, "why": _STR}),
-    "/rejection": _obj({"source": _STR, "reason": _STR, "detail": _STR}, ["reason"]),
+    "/rejection": _obj({"source": _STR, "reason": _STR, "detail": _STR, "count": _INT,
+                        "total": _INT}, ["reason"]),
     "/worker": _obj({"worker": _STR, "event": _STR, "kind": _STR, "slots": _INT}),
     "/event": _obj({"events": {"type": "array"}}),
     "/migration": _obj({"direction": _STR, "src_island": _INT, "dst_island": _INT,

@@ -170,8 +170,9 @@ class Monitor:
             self.totals["failures"] += 1
             self._text(f"eval {m.get('eval_id')} failed after {m.get('attempts')} attempts: "
                        f"{m.get('reason')}", "WARN")
-        elif topic == "/rejection":
-            self.totals["rejections"] += 1
+        elif topic == "/rejection":  # rate-limited records carry the running total
+            self.totals["rejections"] = max(self.totals["rejections"] + 1,
+                                            int(m.get("total", 0)))
         elif topic == "/dropped":
             self.totals["dropped"] += 1
         elif topic == "/worker":

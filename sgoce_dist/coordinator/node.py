@@ -57,6 +57,7 @@ class _Worker:
     kind: str
     slots: int
     credits: int
+    token: str = ""              # the liveliness key it was admitted with
     outstanding: dict[tuple[int, int], float] = field(default_factory=dict)  # -> deadline
     penalty_until: float = 0.0
     n_results: int = 0
@@ -85,6 +86,9 @@ class Stats:
     nacks: int = 0
     requests: int = 0
     messages_out: int = 0
+
+
+REJECTIONS_LOGGED = 20  # /rejection records per reason before only every 1000th is logged
 
 
 def _result_obj(result_cls: Any, fitness: float, terms: dict, failed: bool, reason: str) -> Any:
@@ -226,10 +230,16 @@ class Coordinator:
 
     # ============================================================ state changes
     def _reject(self, rej: P.Rejection, source: str) -> None:
+        """Count a refused message; log a ``/rejection`` record for the first
+        :data:`REJECTIONS_LOGGED` of each reason and every 1000th after (``count``: that
+        reason's running count, ``total``: all reasons'), so that a hostile peer cannot
+        flood the log."""
         self.rejections.add(rej, source)
-        if self.log:
+        n = self.rejections.counts[rej.reason]
+        if self.log and (n <= REJECTIONS_LOGGED or n % 1000 == 0):
             self.log.write("/rejection", {"source": source, "reason": rej.reason,
-                                          "detail": rej.detail})
+                                          "detail": rej.detail, "count": n,
+                                          "total": self.rejections.total})
 
     def _open_task(self, task: Any, log_request: bool = True) -> None:
         eid = task.eval_id
@@ -309,7 +319,7 @@ class Coordinator:
         self.stats.reissued += 1
         self.ready.appendleft(eid)
 
-    def _worker_joined(self, tok: P.WorkerToken) -> None:
+    def _worker_joined(self, tok: P.WorkerToken, key: str = "") -> None:
         w = self.workers.get(tok.wid)
         if w is not None and w.alive:
             return
@@ -317,7 +327,8 @@ class Coordinator:
             self._reject(P.Rejection("kind", f"worker {tok.wid} of kind {tok.kind} not used"),
                          tok.wid)
             return
-        self.workers[tok.wid] = _Worker(tok.wid, tok.kind, tok.slots, tok.slots * self.depth)
+        self.workers[tok.wid] = _Worker(tok.wid, tok.kind, tok.slots, tok.slots * self.depth,
+                                        token=key)
         log.info("coordinator %s: worker %s joined (%s, %d slots)", self.cid, tok.wid, tok.kind,
                  tok.slots)
         if self.log:
@@ -343,13 +354,18 @@ class Coordinator:
         sent = ev.sent.get(att)
         if sent is None:
             return
-        held = max(0.0, it["t_end"] - it["t_recv"])
-        eval_t = max(1e-6, it["t_end"] - it["t_start"])
-        overhead = max(0.0, (now - sent) - held)
+        # The worker's timings are only claims: each is clamped into this coordinator's
+        # own round trip, so absurd values (finite but huge, reversed) can neither
+        # overflow the averages nor skew the depth beyond what the round trip allows.
+        rtt = max(0.0, now - sent)
+        held = min(rtt, max(0.0, it["t_end"] - it["t_recv"]))
+        eval_t = min(max(rtt, 1e-6), max(1e-6, it["t_end"] - it["t_start"]))
+        overhead = rtt - held
         a = 0.1 if w.n_results > 1 else 1.0
         w.ewma_eval += a * (eval_t - w.ewma_eval)
         w.ewma_overhead += a * (overhead - w.ewma_overhead)
-        d = self.depth + math.ceil(w.ewma_overhead / max(w.ewma_eval, 1e-6))
+        ratio = w.ewma_overhead / max(w.ewma_eval, 1e-6)
+        d = self.depth + (math.ceil(ratio) if math.isfinite(ratio) else self.max_depth)
         w.credits = w.slots * min(self.max_depth, d)
 
     def _release(self, wid: str, eid: int, att: int) -> bool:
@@ -359,15 +375,17 @@ class Coordinator:
     # ============================================================ inbox handling
     def _handle_alive(self, key: str, kind: str) -> None:
         if "DELETE" in kind.upper():
-            prefix = f"sgoce/{self.run}/alive/worker/"
-            wid = key[len(prefix):].split("/")[0] if key.startswith(prefix) else ""
-            self._worker_left(wid)
+            # only the token a worker was admitted with removes it: withdrawing another
+            # (a refused one, a second process's) under the same id changes nothing
+            w = next((w for w in self.workers.values() if w.token == key), None)
+            if w is not None:
+                self._worker_left(w.wid)
             return
         tok = P.parse_worker_token(self.run, key)
         if not isinstance(tok, P.WorkerToken):
             self._reject(tok, key)
             return
-        self._worker_joined(tok)
+        self._worker_joined(tok, key)
 
     def _handle_results(self, data: bytes, now: float) -> None:
         msg = P.decode(data, ("eval_res", "eval_nack"), run=self.run)
@@ -390,8 +408,13 @@ class Coordinator:
                 eid, att = it["eval_id"], it["attempt"]
                 ev = self.open.get(eid)
                 if ev is None or ev.assigned.get(att) != wid:
+                    if eid not in self.done_ids:
+                        self._reject(P.Rejection("unknown_id", f"nack for eval {eid} attempt "
+                                                 f"{att}, not assigned to {wid}"), wid)
                     continue
                 self.stats.nacks += 1
+                if w is not None and not msg.get("leaving"):
+                    self._incident(w, now, "nack")
                 if self._release(wid, eid, att) and ev.attempt == att:
                     self._reissue(eid, f"nack from {wid}: {it['reason']}")
             return
@@ -409,6 +432,8 @@ class Coordinator:
                 self._reject(bad, wid)
                 if (ev is not None and ev.assigned.get(att) == wid
                         and self._release(wid, eid, att) and ev.attempt == att):
+                    if w is not None:
+                        self._incident(w, now, "invalid result")
                     self._reissue(eid, f"invalid result from {wid}: {bad.reason}")
                 continue
             if ev is None:
@@ -472,35 +497,41 @@ class Coordinator:
             if self.log:
                 self.log.write("/worker", {"worker": w.wid, "event": "released"})
 
+    def _incident(self, w: _Worker, now: float, what: str) -> None:
+        """``w`` lost an attempt (deadline passed, nack, invalid result). Losses within
+        one deadline of the first are one incident (a stall of a worker holding many
+        items); after each, ``w`` gets no new work for min(deadline, 5 s), so the attempt
+        is re-issued to another worker if there is one, and after ``quarantine_after``
+        incidents without a valid result in between, for ``quarantine_s`` (unless nobody
+        else is available). A valid result lifts both (:meth:`_cleared`)."""
+        if now >= w.incident_until:
+            w.expired_streak += 1
+            w.incident_until = now + self.deadline_s
+        others = any(o is not w and o.alive and o.penalty_until <= now
+                     for o in self.workers.values())
+        if w.expired_streak >= self.quarantine_after and others:
+            # alive but answering nothing usable (hung evaluator, no MuJoCo, fake
+            # worker...): no new work for a long while; a late valid result lifts it
+            w.penalty_until = now + self.quarantine_s
+            if not w.quarantined:
+                w.quarantined = True
+                log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
+                            "incidents (last: %s)", self.cid, w.wid, self.quarantine_s,
+                            w.expired_streak, what)
+                if self.log:
+                    self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
+        else:
+            w.penalty_until = max(w.penalty_until, now + min(self.deadline_s, 5.0))
+
     def _check_deadlines(self, now: float) -> None:
-        """Expire attempts past their deadline. Expiries within one deadline of a worker's
-        first expiry are one incident (one stall of a worker holding many items); the
-        worker gets no new work for min(deadline, 5 s) after each expiry, and after
-        ``quarantine_after`` incidents without a valid result in between, for
-        ``quarantine_s`` (unless nobody else is available)."""
+        """Expire attempts past their deadline (each an incident of its worker,
+        :meth:`_incident`) and re-issue them."""
         for w in list(self.workers.values()):
             expired = [k for k, dl in w.outstanding.items() if dl < now]
             for eid, att in expired:
                 del w.outstanding[(eid, att)]
                 self.stats.expired += 1
-                if now >= w.incident_until:
-                    w.expired_streak += 1
-                    w.incident_until = now + self.deadline_s
-                others = any(o is not w and o.alive and o.penalty_until <= now
-                             for o in self.workers.values())
-                if w.expired_streak >= self.quarantine_after and others:
-                    # alive but answering nothing (hung evaluator, fake worker...): no new
-                    # work for a long while; a late valid result lifts it
-                    w.penalty_until = now + self.quarantine_s
-                    if not w.quarantined:
-                        w.quarantined = True
-                        log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
-                                    "deadline incidents", self.cid, w.wid, self.quarantine_s,
-                                    w.expired_streak)
-                        if self.log:
-                            self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
-                else:
-                    w.penalty_until = max(w.penalty_until, now + min(self.deadline_s, 5.0))
+                self._incident(w, now, "deadline")
                 if self.log:
                     self.log.write("/worker", {"worker": w.wid, "event": "deadline",
                                                "eval_id": eid, "attempt": att})

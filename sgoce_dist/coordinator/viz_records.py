@@ -165,8 +165,9 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
             s.retries += sum(1 for _e, a in m.get("items", ()) if a > 1)
         elif topic == "/dropped":
             s.dropped += 1
-        elif topic == "/rejection":
-            s.rejections[str(m.get("reason", "?"))] += 1
+        elif topic == "/rejection":  # rate-limited records carry their reason's count
+            r = str(m.get("reason", "?"))
+            s.rejections[r] = max(s.rejections[r] + 1, int(m.get("count", 0)))
         elif topic == "/worker":
             w = s.workers[str(m.get("worker", ""))]
             if m.get("event") == "deadline":
@@ -203,6 +204,8 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
                 ring_size = int(evo.get("pop_size", 0))
         elif topic == "/summary":
             s.summary = m
+            for r, c in dict(m.get("rejections") or {}).items():  # the exact counts
+                s.rejections[str(r)] = int(c)
         if progress is not None and n % 2000 == 0:
             progress(s)
     if progress is not None:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from sgoce_dist import protocol as P
@@ -32,8 +34,15 @@ def coord() -> Coordinator:
     c = Coordinator({"experiment": {"name": "t"}}, evolver=_Evolver(), run=RUN, cid=CID,
                     deadline_s=10.0, max_attempts=1000)
     for wid in ("wa.00000001", "wb.00000002"):
-        c._worker_joined(P.WorkerToken(wid, "sim", 4, P.VERSION))
+        join(c, wid)
     return c
+
+
+def join(c: Coordinator, wid: str, slots: int = 4, kind: str = "sim") -> str:
+    """``wid`` declares its liveliness token; returns the token's key."""
+    key = P.key_alive_worker(RUN, wid, kind, slots)
+    c._handle_alive(key, "SampleKind.PUT")
+    return key
 
 
 def hold(c: Coordinator, wid: str, ids: range, deadline: float, attempt: int = 1) -> None:
@@ -81,7 +90,7 @@ def test_three_incidents_quarantine_and_any_valid_result_lifts_it(coord):
 
 def test_incidents_are_counted_per_process(coord):
     """Two processes of the same label are two workers: one's stalls never touch the other."""
-    coord._worker_joined(P.WorkerToken("wa.00000003", "sim", 4, P.VERSION))
+    join(coord, "wa.00000003")
     old, new = coord.workers["wa.00000001"], coord.workers["wa.00000003"]
     for k, t in enumerate((100.0, 120.0, 140.0)):
         hold(coord, old.wid, range(10 * k, 10 * k + 5), deadline=t)
@@ -101,3 +110,126 @@ def test_a_leaving_worker_gets_no_new_work_and_its_handed_back_items_are_reissue
     assert sorted(coord.ready) == [1, 2] and (0, 1) in wa.outstanding
     result(coord, wa.wid, 0, 1, now=11.0)                  # what it finishes still counts
     assert 0 not in coord.open and not wa.outstanding and coord.evolver.told == [0]
+
+
+class _Log:
+    def __init__(self) -> None:
+        self.records: list[tuple[str, dict]] = []
+
+    def write(self, topic: str, m: dict) -> None:
+        self.records.append((topic, m))
+
+    def topic(self, t: str) -> list[dict]:
+        return [m for k, m in self.records if k == t]
+
+
+class _Session:
+    """Collects the requests the coordinator puts: (worker, [(eval_id, attempt)])."""
+
+    def __init__(self) -> None:
+        self.sent: list[tuple[str, list[tuple[int, int]]]] = []
+
+    def put(self, key: str, data: bytes, **kw) -> None:
+        m = P.decode(data, "eval_req", run=RUN)
+        self.sent.append((m["worker"], [(it["eval_id"], it["attempt"]) for it in m["items"]]))
+
+
+class _Ask(_Evolver):
+    """Hands out ``n`` tasks."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.left = list(range(n))
+
+    def ask(self):
+        if not self.left:
+            return None
+        t = _Task(self.left.pop(0))
+        t.seed, t.genome = t.eval_id, _Genome()
+        return t
+
+
+class _Genome:
+    def to_wire(self) -> dict:
+        return {"subprograms": [{"o": ["DIE"], "a": [0], "p": [[]], "v": [None]}]}
+
+
+def live_coord(n_tasks: int, *wids: str, slots: int = 1) -> Coordinator:
+    c = Coordinator({"experiment": {"name": "t"}}, evolver=_Ask(n_tasks), run=RUN, cid=CID,
+                    deadline_s=10.0, max_attempts=3, depth=1, runlog=_Log())
+    c._session, c._block = _Session(), None
+    for wid in wids:
+        join(c, wid, slots=slots)
+    return c
+
+
+def test_absurd_timings_neither_crash_nor_blow_up_the_depth():
+    c = live_coord(4, "wa.00000001")
+    c._dispatch(100.0)
+    (wid, [(eid, att)]), = c._session.sent
+    item = {"eval_id": eid, "attempt": att, "fitness": 1.0, "terms": {}, "failed": False,
+            "reason": "", "t_recv": -1e308, "t_start": -1e308, "t_end": 1e308}
+    c._handle_results(P.pack(P.make_eval_result(RUN, CID, wid, [item])), 100.5)
+    w = c.workers[wid]
+    assert c.evolver.told == [eid]
+    assert all(map(math.isfinite, (w.ewma_eval, w.ewma_overhead)))
+    assert w.ewma_eval <= 0.5 and c.depth <= w.credits <= c.max_depth
+
+
+def test_a_nacking_worker_is_penalised_and_its_items_go_elsewhere():
+    c = live_coord(1, "wa.00000001")
+    c._dispatch(100.0)
+    (wid, [(eid, att)]), = c._session.sent
+    nack = P.make_eval_nack(RUN, CID, wid, [{"eval_id": eid, "attempt": att,
+                                             "reason": "cannot build evaluator"}])
+    c._handle_results(P.pack(nack), 100.001)
+    c._dispatch(100.002)   # alone, the nacker gets no new attempt straight back
+    assert len(c._session.sent) == 1 and list(c.ready) == [eid] and not c.log.topic("/failure")
+    join(c, "wb.00000002")
+    c._dispatch(100.003)   # a newcomer takes it
+    assert c._session.sent[-1] == ("wb.00000002", [(eid, att + 1)])
+
+
+def test_invalid_results_count_as_incidents_and_lead_to_quarantine():
+    c = live_coord(3, "wa.00000001", "wb.00000002")
+    wa = c.workers["wa.00000001"]
+    for k, now in enumerate((100.0, 120.0, 140.0)):
+        mine = [(e, a) for w, items in c._session.sent for e, a in items if w == wa.wid]
+        if not mine:
+            wa.penalty_until = 0.0
+            c._dispatch(now)
+            mine = [(e, a) for w, items in c._session.sent for e, a in items if w == wa.wid]
+        e, a = mine[-1]
+        item = {"eval_id": e, "attempt": a, "fitness": math.nan, "terms": {}, "failed": False,
+                "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
+        c._handle_results(P.pack(P.make_eval_result(RUN, CID, wa.wid, [item])), now + 0.1)
+        assert wa.expired_streak == k + 1 and wa.free(now + 0.2) == 0
+        c._session.sent = [(w, i) for w, i in c._session.sent if w != wa.wid]
+    assert wa.quarantined and c.log.topic("/worker")[-1]["event"] == "quarantined"
+
+
+def test_only_the_admitted_token_removes_a_worker(coord):
+    wa = coord.workers["wa.00000001"]
+    other = join(coord, wa.wid, slots=7)      # same address, other slots: ignored
+    assert coord.workers[wa.wid] is wa and wa.slots == 4
+    coord._handle_alive(other, "SampleKind.DELETE")
+    assert coord.workers.get(wa.wid) is wa     # withdrawing the ignored token: no effect
+    coord._handle_alive(P.key_alive_worker(RUN, wa.wid, "sim", 4), "SampleKind.DELETE")
+    assert wa.wid not in coord.workers
+
+
+def test_rejection_records_are_rate_limited_and_the_summary_has_the_count():
+    c = live_coord(0, "wa.00000001")
+    items = [{"eval_id": 10_000 + i, "attempt": 1, "reason": "x"} for i in range(P.MAX_ITEMS)]
+    c._handle_results(P.pack(P.make_eval_nack(RUN, CID, "wa.00000001", items)), 1.0)
+    recs = c.log.topic("/rejection")
+    assert c.rejections.counts["unknown_id"] == P.MAX_ITEMS
+    assert [r["count"] for r in recs] == [*range(1, 21), 1000, 2000, 3000, 4000]
+    assert recs[-1]["total"] == 4000
+
+
+def test_a_worker_of_a_kind_the_run_does_not_use_is_refused():
+    c = Coordinator({"experiment": {"name": "t"}}, evolver=_Evolver(), run=RUN, cid=CID,
+                    accept_kinds=("sim",), runlog=_Log())
+    join(c, "robot1.00000001", slots=1, kind="robot")
+    assert not c.workers and c.log.topic("/rejection")[0]["reason"] == "kind"
