@@ -19,11 +19,13 @@ is; outside it relaxes towards the nearer target, and when the targets cross
 with ``h = dt / tau_leg <= 1/2`` (the crossed case relaxes at rate ``2 h <= 1``: no
 overshoot, and the angle stays in the sensor's ``[0, 1]``).
 
-Measured against MuJoCo (``docs/results.md``): fed the motor outputs of a physics run,
-the model's angles follow the simulated ones with correlation 0.99 for the hand-written
-tripod and 0.93-0.99 for evolved walkers, at ``tau_leg`` = 2 control cycles (0.2 network
-time units). What it leaves out: the ground's pull on a supporting leg while the body
-moves (a leg in its dead band drifts back in physics) and the leg's inertia.
+Measured against MuJoCo (``python experiments/leg_model.py``): fed the PS/RS controls
+of a physics run, the model's angles follow the simulated ones with correlation 0.997
+for the hand-written tripod and 0.93-0.998 for four evolved walkers (RMS error
+0.01-0.18), at ``tau_leg`` = 2 control cycles (0.2 network time units; 1 cycle gives the
+same, the step being capped at 1/2, and longer lags fit worse). What it leaves out: the
+ground's push on a supporting leg (a leg in its dead band is moved by the body in
+physics: for a champion that stands still, correlation 0.26) and the leg's inertia.
 """
 
 from __future__ import annotations
