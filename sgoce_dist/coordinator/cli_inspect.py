@@ -56,6 +56,8 @@ def as_dict(s: LogSummary, n_champions: int = 20) -> dict:
         s.champions[: n_champions // 2] + s.champions[-(n_champions - n_champions // 2):])
     return {
         "path": s.path, "bytes": s.size, "truncated": s.truncated,
+        "file_problem": None if s.problem is None else {
+            "kind": s.problem.kind, "offset": s.problem.offset, "detail": s.problem.detail},
         "run": h.get("run"), "coordinator": h.get("coordinator"),
         "experiment": (exp.get("experiment") or {}).get("name"),
         "evaluator": (exp.get("evaluator") or {}).get("kind"),
@@ -82,6 +84,11 @@ def _num(v: Any) -> Any:
 def format_text(d: dict) -> str:
     ev = d["evaluations"]
     out = [f"log {d['path']} ({d['bytes'] / 1e6:.2f} MB, {d['duration_s']:.1f} s of records)"]
+    fp = d.get("file_problem")
+    if fp:
+        out.append(f"  WARNING: the file is {fp['kind']} at byte {fp['offset']}"
+                   + (f" ({fp['detail']})" if fp["kind"] == "corrupt" else "")
+                   + ": what follows is read up to there")
     if d["truncated"]:
         out.append("  NOTE: no /summary record: the log was cut (coordinator killed?) or "
                    "the run is still going; continue it with `sgoce resume`")

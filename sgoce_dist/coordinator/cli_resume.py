@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 from .cli_evolve import add_runtime_args, launch
-from .log import read_log
+from .log import LogProblem, read_log
 
 REPLAYED = ("/request", "/result", "/failure", "/migration")
 
@@ -36,13 +36,16 @@ def build_parser() -> argparse.ArgumentParser:
 def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict]]]:
     header = None
     records = []
-    for topic, m, _t in read_log(path):
+    problems: list[LogProblem] = []
+    for topic, m, _t in read_log(path, problems):
         if topic == "/run" and header is None:
             header = m
         elif topic in REPLAYED:
             records.append((topic, m))
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
+    for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
+        print(f"sgoce resume: note: {p.describe(path)}", file=sys.stderr)
     return header, records
 
 

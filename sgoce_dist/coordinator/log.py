@@ -23,9 +23,15 @@ Channels (topic → what):
 
 The order of ``/request`` (new) and ``/result``/``/failure``/``/migration`` (in) messages in
 the file is the order of the coordinator's ``ask``/``tell``/immigration calls: replaying it
-rebuilds the Evolver exactly (see ``cli_resume``). Chunks are closed and the file flushed
-every ``flush_s`` seconds, so a killed coordinator loses at most that tail; the reader is
-a streaming reader that tolerates a truncated file (no footer).
+rebuilds the Evolver exactly (see ``cli_resume``).
+
+Chunks are zstd-compressed and closed (mcap's ``Writer.flush``) every ``flush_s`` seconds
+(1 s), so a killed coordinator loses at most that tail. Compression works per chunk:
+a shorter ``flush_s`` keeps less at risk but compresses worse (docs/runtime.md gives the
+figures). The reader is a streaming reader: a file cut by a crash (no footer) is read up to
+its last complete record, and :func:`read_log` reports how it ended: truncated (the file
+stops inside a record) or corrupt (a complete record that does not parse, a chunk whose CRC
+does not match), with the byte offset.
 """
 
 from __future__ import annotations
@@ -34,6 +40,7 @@ import json
 import os
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from typing import Any, BinaryIO
 
 import msgpack
@@ -93,13 +100,18 @@ def _pack(obj: Any) -> bytes:
 class RunLog:
     """Append-only MCAP writer with periodic flushing (crash safety)."""
 
-    def __init__(self, path: str | os.PathLike, flush_s: float = 0.5,
-                 chunk_size: int = 256 * 1024):
+    def __init__(self, path: str | os.PathLike, flush_s: float = 1.0,
+                 chunk_size: int = 1024 * 1024, compression: str = "zstd"):
         from mcap.writer import CompressionType, Writer
 
         self.path = os.fspath(path)
+        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                 "none": CompressionType.NONE}
+        if compression not in kinds:
+            raise ValueError(f"log compression must be one of {sorted(kinds)}, "
+                             f"got {compression!r}")
         self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 (closed in close())
-        self._w = Writer(self._f, chunk_size=chunk_size, compression=CompressionType.NONE)
+        self._w = Writer(self._f, chunk_size=chunk_size, compression=kinds[compression])
         self._w.start(profile="sgoce", library="sgoce-dist")
         self._channels: dict[str, int] = {}
         for topic, schema in SCHEMAS.items():
@@ -125,10 +137,7 @@ class RunLog:
 
     def flush(self) -> None:
         """Close the current chunk and push it to the OS (survives a SIGKILL)."""
-        fin = getattr(self._w, "_Writer__finalize_chunk", None)  # mcap has no public API
-        if fin is not None:
-            fin()
-        self._f.flush()
+        self._w.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
@@ -141,30 +150,78 @@ class RunLog:
         self._f.close()
 
 
-def read_log(path: str | os.PathLike) -> Iterator[tuple[str, dict, int]]:
-    """Yield ``(topic, message, log_time_ns)`` in file order; tolerates a truncated file."""
-    from mcap.records import Channel, Message
+@dataclass(frozen=True)
+class LogProblem:
+    """How a log ended other than at its footer: ``kind`` ``truncated`` (no footer: the
+    file stops at or inside a record, as a killed writer leaves it) or ``corrupt`` (a
+    complete record that does not parse or whose CRC does not match); ``offset``: the
+    byte where that record starts."""
+
+    kind: str
+    offset: int
+    size: int
+    detail: str
+
+    def describe(self, path: str | os.PathLike) -> str:
+        """One line for the user."""
+        if self.kind == "truncated" and self.offset >= self.size:
+            return (f"{path} ends at byte {self.size} without its footer (the writer was "
+                    "killed, or is still writing): every record before is read")
+        if self.kind == "truncated":
+            return (f"{path} ends inside a record at byte {self.offset} of {self.size} "
+                    "(the writer was killed): read up to there")
+        return (f"{path} is corrupt at byte {self.offset} of {self.size} ({self.detail}): "
+                "read up to there, the rest is ignored")
+
+
+def _classify(f: BinaryIO, offset: int, size: int, exc: Exception) -> LogProblem:
+    """Truncated when the record starting at ``offset`` runs past the end of the file."""
+    f.seek(offset)
+    head = f.read(9)
+    length = int.from_bytes(head[1:9], "little") if len(head) == 9 else None
+    if length is None or offset + 9 + length > size:
+        return LogProblem("truncated", offset, size, f"{type(exc).__name__}")
+    return LogProblem("corrupt", offset, size, f"{type(exc).__name__}: {exc}"[:200])
+
+
+def read_log(path: str | os.PathLike,
+             problems: list[LogProblem] | None = None) -> Iterator[tuple[str, dict, int]]:
+    """Yield ``(topic, message, log_time_ns)`` in file order, up to the footer or to the
+    last complete, valid record; in the latter case a :class:`LogProblem` is appended to
+    ``problems`` (when given)."""
+    from mcap.records import Channel, Chunk, Message
     from mcap.stream_reader import StreamReader
 
     channels: dict[int, str] = {}
     with open(path, "rb") as f:
-        reader = StreamReader(f, skip_magic=False, validate_crcs=False)
+        size = os.fstat(f.fileno()).st_size
+        reader = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True)
         it = reader.records
+        good = 8  # past the magic
         while True:
             try:
                 rec = next(it)
+                inner = _chunk_records(rec) if isinstance(rec, Chunk) else [rec]
+                batch = []
+                for r in inner:
+                    if isinstance(r, Channel):
+                        channels[r.id] = r.topic
+                    elif isinstance(r, Message) and r.channel_id in channels:
+                        batch.append((channels[r.channel_id],
+                                      msgpack.unpackb(r.data, raw=False, strict_map_key=False),
+                                      r.log_time))
             except StopIteration:
                 return
-            except Exception:  # truncated tail (no footer, partial record/chunk)
+            except Exception as exc:
+                if problems is not None:
+                    problems.append(_classify(f, good, size, exc))
                 return
-            if isinstance(rec, Channel):
-                channels[rec.id] = rec.topic
-            elif isinstance(rec, Message):
-                topic = channels.get(rec.channel_id)
-                if topic is None:
-                    continue
-                try:
-                    obj = msgpack.unpackb(rec.data, raw=False, strict_map_key=False)
-                except Exception:
-                    return
-                yield topic, obj, rec.log_time
+            good = f.tell()
+            yield from batch
+
+
+def _chunk_records(chunk: Any) -> list:
+    """The records inside a chunk (decompressed, CRC checked)."""
+    from mcap.stream_reader import breakup_chunk
+
+    return list(breakup_chunk(chunk, validate_crc=True))

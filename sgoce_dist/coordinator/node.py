@@ -180,9 +180,11 @@ class Coordinator:
                                     m["failed"], m.get("reason", ""))
                 else:
                     r = _result_obj(self.result_cls, -math.inf, {}, True, m["reason"])
-                self._tell(eid, r, replaying=True)
+                events = self._tell(eid, r, replaying=True)
                 if self.log:
                     self.log.write(topic, m)
+                    if events:  # the continued log is complete: every record type
+                        self.log.write("/event", {"events": events})
                 del asked[eid]
                 n += 1
             elif topic == "/migration" and m.get("direction") == "in":
@@ -246,7 +248,7 @@ class Coordinator:
         self.open[eid] = _Eval(task=task, wire=task.genome.to_wire())
         self.ready.append(eid)
 
-    def _tell(self, eid: int, result: Any, replaying: bool = False) -> None:
+    def _tell(self, eid: int, result: Any, replaying: bool = False) -> list:
         events = self.evolver.tell(eid, result)
         self.done_ids.add(eid)
         self.stats.integrated += 1
@@ -258,6 +260,7 @@ class Coordinator:
             if events:
                 self._handle_events(eid, events)
             self._maybe_emigrate()
+        return events
 
     def _handle_events(self, eid: int, events: list) -> None:
         if self.log and events:

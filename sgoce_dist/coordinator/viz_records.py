@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .log import read_log
+from .log import LogProblem, read_log
 
 
 @dataclass
@@ -72,6 +72,7 @@ class LogSummary:
     workers: dict[str, WorkerSummary] = field(default_factory=lambda: defaultdict(WorkerSummary))
     islands: dict[int, IslandSummary] = field(default_factory=lambda: defaultdict(IslandSummary))
     champions: list[dict] = field(default_factory=list)  # each improvement of the best
+    problem: LogProblem | None = None  # how the file ended, if not at its footer
     integrated: int = 0
     migrations: Counter = field(default_factory=Counter)
     wanted: EvalRecord | None = None    # the evaluation asked for (id or "champion")
@@ -111,7 +112,8 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
         s.wanted = EvalRecord(want_id)
     best_result = -math.inf
     ring_size = 0
-    for n, (topic, m, t) in enumerate(read_log(path), 1):
+    problems: list[LogProblem] = []
+    for n, (topic, m, t) in enumerate(read_log(path, problems), 1):
         s.topics[topic] += 1
         if not s.first_ns:
             s.first_ns = t
@@ -208,6 +210,7 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
                 s.rejections[str(r)] = int(c)
         if progress is not None and n % 2000 == 0:
             progress(s)
+    s.problem = problems[0] if problems else None
     if progress is not None:
         progress(s)
     return s

@@ -167,6 +167,13 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
     assert a["digest"] == b["digest"]
     assert a == b
 
+    def events(p):  # the Evolver's integration events, whatever the record grouping
+        return [e for t, m in records(p) if t == "/event" for e in m["events"]]
+
+    assert events(resumed) == events(tmp_path / "ref" / "run.mcap")  # a complete log
+    said = res.stderr.decode()
+    assert "note:" in said and ("without its footer" in said or "ends inside" in said), said
+
 
 @pytest.mark.timeout(90)
 def test_standalone_workers_survive_a_coordinator_crash(procs, tmp_path):

@@ -1,0 +1,60 @@
+"""Run-log size: rewrite a logged run through the current writer and compare sizes.
+
+Reads every record of LOG (any sgoce run log) and writes it again with ``RunLog``,
+flushing (closing a chunk) whenever the records' own log times have advanced by
+``--flush-s`` since the last flush, which is what the coordinator does live. Prints the
+size per 1 000 evaluations and per 20 000 for each compression and flush interval, and
+checks that the rewritten log reads back identical.
+
+    .venv/bin/python bench/bench_log_size.py runs/.../run.mcap [--flush-s 0.5 1 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+from sgoce_dist.coordinator.log import RunLog, read_log
+
+
+def rewrite(records: list, path: str, flush_s: float, compression: str) -> float:
+    t0 = time.perf_counter()
+    log = RunLog(path, flush_s=1e9, compression=compression)
+    last = records[0][2] if records else 0
+    for topic, m, t in records:
+        if t - last >= flush_s * 1e9:
+            log.flush()
+            last = t
+        log.write(topic, m, t_ns=t)
+    log.close()
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("log")
+    p.add_argument("--flush-s", type=float, nargs="+", default=[0.5, 1.0, 2.0])
+    p.add_argument("--compression", nargs="+", default=["none", "zstd"])
+    a = p.parse_args()
+    records = list(read_log(a.log))
+    n_eval = sum(1 for t, _, _ in records if t in ("/result", "/failure"))
+    span = (records[-1][2] - records[0][2]) / 1e9 if records else 0.0
+    orig = os.path.getsize(a.log)
+    print(f"{a.log}: {len(records)} records, {n_eval} evaluations over {span:.0f} s, "
+          f"{orig / 1e6:.1f} MB ({orig / max(1, n_eval) * 0.02:.1f} MB per 20 000)")
+    with tempfile.TemporaryDirectory() as d:
+        for comp in a.compression:
+            for fs in a.flush_s:
+                path = os.path.join(d, f"{comp}-{fs}.mcap")
+                wall = rewrite(records, path, fs, comp)
+                size = os.path.getsize(path)
+                same = [(t, m) for t, m, _ in read_log(path)] == [(t, m) for t, m, _ in records]
+                print(f"  {comp:5} flush {fs:4g} s: {size / 1e6:7.1f} MB, "
+                      f"{size / max(1, n_eval) * 0.02:6.2f} MB per 20 000 evaluations, "
+                      f"written in {wall:.1f} s, reads back identical: {same}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,104 @@
+"""The MCAP run log: compression, crash-safe flushing, truncation versus corruption."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import pytest
+from mcap.reader import make_reader
+
+from sgoce_dist.coordinator.log import RunLog, read_log
+
+GENOME = {"subprograms": [{"o": ["DIVIDE", "GROW", "DIE"] * 20, "a": [0, 1, 2] * 20,
+                           "p": [[0.5, 1.0]] * 60, "v": [None] * 60}]}
+
+
+def write(path, n: int, flush_every: int = 0, **kw) -> list[tuple[str, dict]]:
+    log = RunLog(path, **kw)
+    recs = []
+    for i in range(n):
+        rec = ("/request", {"eval_id": i, "attempt": 0, "worker": "", "new": True,
+                            "genome": GENOME, "seed": i})
+        log.write(*rec)
+        recs.append(rec)
+        if flush_every and (i + 1) % flush_every == 0:
+            log.flush()
+    log.close()
+    return recs
+
+
+def test_chunks_are_compressed_and_read_back_exactly(tmp_path):
+    recs = write(tmp_path / "z.mcap", 300, flush_every=50)
+    write(tmp_path / "n.mcap", 300, flush_every=50, compression="none")
+    zsize, nsize = (tmp_path / "z.mcap").stat().st_size, (tmp_path / "n.mcap").stat().st_size
+    assert zsize * 5 < nsize                       # genomes are very repetitive
+    assert [(t, m) for t, m, _ in read_log(tmp_path / "z.mcap")] == recs
+    with open(tmp_path / "z.mcap", "rb") as f:      # mcap's own reader agrees
+        summary = make_reader(f).get_summary()
+        chunks = summary.chunk_indexes
+        assert len(chunks) == 6 and {c.compression for c in chunks} == {"zstd"}
+        assert summary.statistics.message_count == 300
+    with pytest.raises(ValueError, match="compression"):
+        RunLog(tmp_path / "x.mcap", compression="gzip")
+
+
+def test_a_flushed_log_survives_a_crash_and_reports_truncation(tmp_path):
+    """Copying the file while the writer is open is what a SIGKILL leaves behind: every
+    flushed chunk, no footer. Cutting it inside the last chunk is a truncated tail."""
+    path = tmp_path / "live.mcap"
+    log = RunLog(path)
+    for i in range(100):
+        log.write("/request", {"eval_id": i, "new": True, "genome": GENOME})
+        if i == 59:
+            log.flush()
+    killed = tmp_path / "killed.mcap"
+    shutil.copy(path, killed)                      # 60 flushed, 40 still in memory
+    log.close()
+    problems = []
+    got = [m["eval_id"] for t, m, _ in read_log(killed, problems)]
+    assert got == list(range(60))                  # every flushed record, then no footer
+    assert [(p.kind, p.offset) for p in problems] == [("truncated", killed.stat().st_size)]
+    assert "without its footer" in problems[0].describe(killed)
+    data = killed.read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])        # inside the one chunk
+    problems = []
+    got = [m["eval_id"] for t, m, _ in read_log(cut, problems)]
+    assert got == [] and len(problems) == 1
+    p = problems[0]
+    assert p.kind == "truncated" and p.size == len(data) // 2 and 0 < p.offset < p.size
+    assert "ends inside a record at byte" in p.describe(cut)
+
+
+def test_a_corrupt_chunk_is_reported_with_its_offset(tmp_path):
+    path = tmp_path / "ok.mcap"
+    write(path, 200, flush_every=50)
+    data = bytearray(path.read_bytes())
+    offsets = []
+    with open(path, "rb") as f:
+        for c in make_reader(f).get_summary().chunk_indexes:
+            offsets.append(c.chunk_start_offset)
+    third = offsets[2]
+    data[third + 100] ^= 0xFF                      # flip a byte inside chunk 3's data
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    problems = []
+    got = [m["eval_id"] for t, m, _ in read_log(bad, problems)]
+    assert got == list(range(100))                 # chunks 1 and 2, then it stops
+    assert [(p.kind, p.offset) for p in problems] == [("corrupt", third)]
+    assert "is corrupt at byte" in problems[0].describe(bad)
+
+
+def test_rerun_reads_the_compressed_log(tmp_path):
+    rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+    if not os.path.exists(rerun):
+        pytest.skip("the rerun CLI is not installed next to this interpreter")
+    path = tmp_path / "r.mcap"
+    write(path, 120, flush_every=40)
+    r = subprocess.run([rerun, "mcap", "info", str(path)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "zstd" in (r.stdout + r.stderr).lower()
