@@ -86,7 +86,8 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--worker-zenoh-config", default=None,
                    help="json5 Zenoh config for the local workers")
     p.add_argument("--snapshot-s", type=float, default=10.0, help="population snapshot period")
-    p.add_argument("--flush-s", type=float, default=0.5, help="log flush period")
+    p.add_argument("--flush-s", type=float, default=1.0,
+                   help="log flush period: at most this much of the log is lost to a crash")
     p.add_argument("--island-base", type=int, default=0,
                    help="global number of this coordinator's first island (multi-coordinator)")
     p.add_argument("--migrate-to", type=int, default=None,
