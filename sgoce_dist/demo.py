@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.init:
         d = add_initial_genomes(d, args.init)
     spec = experiment_spec(d)
-    bar = ProgressLine(spec.budget, "demo")
+    bar = ProgressLine(spec.budget, "demo", unit="events")
     state: dict = {"evaluations": 0, "first_success": None}
 
     def evaluate(task: EvalTask):

@@ -1,4 +1,4 @@
-"""A one-line terminal progress display: events, evaluations/s, best fitness, ETA."""
+"""A one-line terminal progress display: progress, evaluations/s, best fitness, ETA."""
 
 from __future__ import annotations
 
@@ -12,15 +12,17 @@ class ProgressLine:
     """Rewrites one status line (``\\r`` on a terminal, one line per update otherwise).
 
     Args:
-        total: events expected in all (for the percentage and the ETA).
+        total: units expected in all (for the percentage and the ETA).
         label: prefix of the line.
+        unit: what is counted: ``"evaluations"`` (the coordinator: initial population
+            included) or ``"events"`` (offspring events, the budget).
         stream: where to write (default: standard error).
         min_interval: seconds between two displayed updates (the last is always shown).
     """
 
     def __init__(self, total: int, label: str = "sgoce", stream: TextIO | None = None,
-                 min_interval: float = 0.5) -> None:
-        self.total, self.label = max(int(total), 0), label
+                 min_interval: float = 0.5, unit: str = "evaluations") -> None:
+        self.total, self.label, self.unit = max(int(total), 0), label, unit
         self.stream = stream or sys.stderr
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.min_interval = min_interval if self.tty else max(min_interval, 5.0)
@@ -28,14 +30,15 @@ class ProgressLine:
         self._last = -math.inf
 
     def format(self, done: int, best: float, extra: str = "") -> str:
-        """The status text for ``done`` events and the best fitness so far."""
+        """The status text for ``done`` units and the best fitness so far."""
         elapsed = max(time.monotonic() - self.t0, 1e-9)
         rate = done / elapsed
         pct = 100.0 * done / self.total if self.total else 100.0
         left = (self.total - done) / rate if rate > 0 else math.inf
         eta = "?" if math.isinf(left) else f"{left:.0f}s"
         best_s = "-" if not math.isfinite(best) else f"{best:.4g}"
-        text = (f"[{self.label}] {done}/{self.total} events ({pct:.1f}%) {rate:.1f} evals/s "
+        per = "evals/s" if self.unit == "evaluations" else f"{self.unit}/s"
+        text = (f"[{self.label}] {done}/{self.total} {self.unit} ({pct:.1f}%) {rate:.1f} {per} "
                 f"best {best_s} ETA {eta}")
         return f"{text} | {extra}" if extra else text
 

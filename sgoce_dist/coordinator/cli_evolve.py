@@ -133,8 +133,8 @@ def progress_printer(stream: Any = sys.stderr):
 
     def show(d: dict) -> None:
         if not bar:
-            bar.append(ProgressLine(d["budget"], "sgoce", stream))
-        final = d["integrated"] >= d["budget"]
+            bar.append(ProgressLine(d["evaluations_planned"], "sgoce", stream))
+        final = d["integrated"] >= d["evaluations_planned"]
         bar[0].update(d["integrated"], d["best"],
                       f"workers {d['workers']} in flight {d['in_flight']} failed "
                       f"{d['failures']} rejected {d['rejected']} reissued {d['reissued']}",
@@ -239,6 +239,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                           args.worker_zenoh_config, args.log_level)
     interrupted = False
     summary: dict = {}
+    t_started = time.monotonic()
     try:
         summary = coord.serve(replay=replay)
     except KeyboardInterrupt:
@@ -271,9 +272,19 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                                                   .read_text())["gait"]
     summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                for k, v in summary.items()}
+    summary["budget"] = int(budget)  # offspring events; evaluations: "integrated"
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(f"done: {summary.get('integrated')} evaluations, best {summary.get('best')}, "
-          f"log {log_path}", file=sys.stderr)
+    try:  # the person's view of the run: never a reason for a finished run to fail
+        from .report import report
+
+        _, lines = report(log_path, out, time.monotonic() - t_started,
+                          int(summary.get("integrated") or 0))
+        lines.insert(1, f"history: {out / 'history.csv'}, {out / 'history.png'}")
+    except Exception as e:  # noqa: BLE001
+        log.warning("no run report: %s", e)
+        lines = [f"done: {summary.get('integrated')} evaluations, best "
+                 f"{summary.get('best')}, log {log_path}"]
+    print("\n".join(lines), file=sys.stderr)
     return 0 if summary.get("done") else 1
 
 

@@ -94,7 +94,7 @@ def format_text(d: dict) -> str:
                    "the run is still going; continue it with `sgoce resume`")
     out.append(f"run {d['run']} (coordinator {d['coordinator']}), experiment "
                f"{d['experiment']} [{d['evaluator']}], config {str(d['config_hash'])[:12]}, "
-               f"seed {d['seed']}, budget {d['budget']}, {d['mode']} mode, "
+               f"seed {d['seed']}, budget {d['budget']} offspring events, {d['mode']} mode, "
                f"window {d['window']}" + (f", continues {d['continues']}"
                                           if d["continues"] else ""))
     out.append("records: " + ", ".join(f"{k} {v}" for k, v in sorted(d["records"].items())))

@@ -620,7 +620,8 @@ class Coordinator:
         rate = (done - self._integrated_at_start) / el
         total = int(getattr(self.evolver, "total", self.budget))
         left = max(0, total - done)
-        return {"integrated": done, "budget": total, "rate": rate, "best": self.best,
+        return {"integrated": done, "evaluations_planned": total,
+                "budget_events": int(self.budget), "rate": rate, "best": self.best,
                 "eta_s": (left / rate) if rate > 0 else math.inf,
                 "workers": sum(1 for w in self.workers.values() if w.alive),
                 "in_flight": sum(len(w.outstanding) for w in self.workers.values()),

@@ -73,6 +73,7 @@ class LogSummary:
     islands: dict[int, IslandSummary] = field(default_factory=lambda: defaultdict(IslandSummary))
     champions: list[dict] = field(default_factory=list)  # each improvement of the best
     problem: LogProblem | None = None  # how the file ended, if not at its footer
+    history: list[dict] = field(default_factory=list)  # every ``history_every`` integrations
     integrated: int = 0
     migrations: Counter = field(default_factory=Counter)
     wanted: EvalRecord | None = None    # the evaluation asked for (id or "champion")
@@ -102,9 +103,13 @@ class LogSummary:
 
 
 def scan(path: str | os.PathLike, want: int | str | None = None,
-         progress: Callable[[LogSummary], None] | None = None) -> LogSummary:
+         progress: Callable[[LogSummary], None] | None = None,
+         history_every: int = 0) -> LogSummary:
     """Read the log once. ``want``: an eval id or ``"champion"`` (best logged result,
-    earliest on ties; failed results never count) whose request/result to keep."""
+    earliest on ties; failed results never count) whose request/result to keep.
+    ``history_every`` > 0: every that many integrated evaluations (and at the end),
+    append to ``history`` the evaluations integrated, the best and median fitness over the
+    rings' finite slots, the number of failed or not yet filled slots, and the time."""
     s = LogSummary(os.fspath(path), size=os.path.getsize(path))
     pending: dict[int, dict] = {}      # open requests (genome kept until the result)
     want_id = int(want) if want is not None and want != "champion" else None
@@ -197,6 +202,9 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
                                             "t_s": (t - s.first_ns) / 1e9})
                 elif typ == "migrate":
                     s.migrations[str(e.get("source", "local"))] += 1
+                if (history_every and typ in ("init", "replace", "discard")
+                        and s.integrated % history_every == 0):
+                    s.history.append(_history_row(s, t))
         elif topic == "/migration":
             s.migrations[f"record {m.get('direction')}"] += 1
         elif topic == "/run":
@@ -211,6 +219,9 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
         if progress is not None and n % 2000 == 0:
             progress(s)
     s.problem = problems[0] if problems else None
+    if history_every and s.integrated and (not s.history
+                                           or s.history[-1]["evaluations"] != s.integrated):
+        s.history.append(_history_row(s, s.last_ns))
     if progress is not None:
         progress(s)
     return s
@@ -245,3 +256,13 @@ class ScanProgress:
     def finish(self, s: LogSummary) -> None:
         if self.line is not None:
             self(s, final=True)
+
+
+def _history_row(s: LogSummary, t: int) -> dict:
+    rings = [st.ring for st in s.islands.values() if st.ring is not None]
+    ring = np.concatenate(rings) if rings else np.zeros(0)
+    fin = ring[np.isfinite(ring)]
+    return {"evaluations": s.integrated, "t_s": (t - s.first_ns) / 1e9,
+            "best": float(fin.max()) if fin.size else math.nan,
+            "median": float(np.median(fin)) if fin.size else math.nan,
+            "failed_or_empty": int(ring.size - fin.size)}

@@ -119,7 +119,7 @@ def check_complete(path: Path, total: int | None = None) -> dict:
     summary = [m for t, m in recs if t == "/summary"]
     assert summary, "no /summary in the log"
     assert summary[-1]["done"], summary[-1]
-    n = total if total is not None else summary[-1]["budget"]
+    n = total if total is not None else summary[-1]["evaluations_planned"]
     assert sorted(told) == list(range(n)), f"told {len(told)} ids, expected 0..{n - 1}"
     topics = Counter(t for t, _ in recs)
     return {"header": header, "summary": summary[-1], "topics": topics, "records": recs}

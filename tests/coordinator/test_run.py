@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import os
@@ -334,3 +335,22 @@ def test_a_listen_port_in_use_is_one_line_and_writes_nothing(tmp_path):
                            env=env(), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "address is in use" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_a_finished_run_says_what_it_did_and_leaves_its_history(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null", pop=8)
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "50",
+                        "--workers", "1", "--out", str(out), "--quiet"], env=env(),
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "done: 58 evaluations (8 initial + 50 of 50 offspring events), 0 failed" in r.stderr
+    assert f"inspect: sgoce inspect {out / 'run.mcap'}" in r.stderr
+    assert "best fitness " in r.stderr and "(eval " in r.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["budget"] == 50 and summary["evaluations_planned"] == 58
+    rows = list(csv.DictReader((out / "history.csv").read_text().splitlines()))
+    assert rows[-1]["events"] == "50" and rows[-1]["evaluations"] == "58"
+    assert float(rows[-1]["best"]) == pytest.approx(summary["best"], rel=1e-5)
+    assert [int(x["evaluations"]) for x in rows] == sorted(int(x["evaluations"]) for x in rows)
+    assert (out / "history.png").stat().st_size > 1000
