@@ -16,6 +16,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "worker": ("sgoce_dist.worker.cli", "run a stateless evaluation worker"),
     "resume": ("sgoce_dist.coordinator.cli_resume", "continue a run from its MCAP log"),
     "inspect": ("sgoce_dist.coordinator.cli_inspect", "summarise an MCAP run log"),
+    "validate": ("sgoce_dist.coordinator.cli_validate",
+                 "check an experiment or pipeline file without running it"),
     "replay": ("sgoce_dist.tools.cli_replay", "re-simulate a logged evaluation"),
     "export": ("sgoce_dist.tools.cli_export", "export a logged genome, network and figures"),
     "test": ("sgoce_dist.tools.cli_test", "run a logged controller in held-out arenas"),

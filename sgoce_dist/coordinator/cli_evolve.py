@@ -288,6 +288,18 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     return 0 if summary.get("done") else 1
 
 
+def check_experiment(experiment: dict) -> str | None:
+    """Why the experiment cannot run (None: it can): its setup, genome files, evolution
+    and development parameters are built by the core, its evaluator checked."""
+    from ..core.experiment import ExperimentError, build_experiment
+
+    try:
+        build_experiment(experiment)
+    except ExperimentError as exc:
+        return str(exc).splitlines()[0]
+    return check_evaluator(experiment)
+
+
 def check_evaluator(experiment: dict) -> str | None:
     """Why the simulator would refuse the experiment's ``[evaluator]`` (None: it accepts
     it), asked of a child process so that the coordinator never imports MuJoCo; a run whose
@@ -362,6 +374,38 @@ def champion_figures(log_path: Path, out: Path) -> None:
               f"{r.stderr.strip()[-300:]}", file=sys.stderr)
 
 
+class UsageError(Exception):
+    """A mistake in the experiment or the command line (one line, exit status 2)."""
+
+
+def resolve(args: argparse.Namespace) -> tuple[dict, int, int, int]:
+    """The experiment (file, ``--set``, ``--init``) checked completely, evaluator included,
+    and the run's seed, budget (offspring events) and window; UsageError says what is
+    wrong. ``evolve`` and ``validate`` both go through here."""
+    from ..core.experiment import ExperimentError
+
+    try:
+        experiment = load_experiment_file(args.experiment, args.sets)
+        if getattr(args, "init", None):
+            from ..config import add_initial_genomes
+
+            experiment = add_initial_genomes(experiment, args.init)
+    except ExperimentError as exc:
+        raise UsageError(str(exc)) from None
+    evo = experiment.get("evolution", {})
+    seed = args.seed if args.seed is not None else evo.get("seed", 0)
+    budget = args.budget if args.budget is not None else evo.get("budget", 1000)
+    window = args.window if args.window is not None else evo.get("window", 64)
+    for key, v, lo in (("seed", seed, 0), ("budget", budget, 0), ("window", window, 1)):
+        if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+            where = "the command line" if getattr(args, key) is not None else "[evolution]"
+            raise UsageError(f"{key} must be an integer >= {lo}, got {v!r} (from {where})")
+    problem = check_experiment(experiment)
+    if problem:
+        raise UsageError(f"{args.experiment}: {problem}")
+    return experiment, seed, budget, window
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .cli_pipeline import is_pipeline, pipeline_main
@@ -377,31 +421,11 @@ def main(argv: list[str] | None = None) -> int:
 
     if is_pipeline(args.experiment):
         return pipeline_main(args, Path(args.out) if args.out else None)
-    from ..core.experiment import ExperimentError
-
     try:
-        experiment = load_experiment_file(args.experiment, args.sets)
-        if args.init:
-            from ..config import add_initial_genomes
-
-            experiment = add_initial_genomes(experiment, args.init)
-    except ExperimentError as exc:
+        experiment, seed, budget, window = resolve(args)
+    except UsageError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
         return 2
-    problem = check_evaluator(experiment)
-    if problem:
-        print(f"sgoce evolve: {args.experiment}: {problem}", file=sys.stderr)
-        return 2
-    evo = experiment.get("evolution", {})
-    seed = args.seed if args.seed is not None else evo.get("seed", 0)
-    budget = args.budget if args.budget is not None else evo.get("budget", 1000)
-    window = args.window if args.window is not None else evo.get("window", 64)
-    for key, v, lo in (("seed", seed, 0), ("budget", budget, 0), ("window", window, 1)):
-        if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-            print(f"sgoce evolve: {key} must be an integer >= {lo}, got {v!r} (from "
-                  f"{'the command line' if getattr(args, key) is not None else '[evolution]'})",
-                  file=sys.stderr)
-            return 2
     mode = "unordered" if args.unordered else "ordered"
     name = experiment.get("experiment", {}).get("name", Path(args.experiment).stem)
     run = sanitize(args.run or f"{name}-s{seed}")

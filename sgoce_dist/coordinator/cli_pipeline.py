@@ -184,6 +184,19 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
     return 0
 
 
+def checked_pipeline(path: str | Path, seed: int) -> dict:
+    """:func:`load_pipeline`, and every stage's evaluator checked as ``evolve`` checks a
+    single experiment's; ExperimentError names the stage that is wrong."""
+    from .cli_evolve import check_experiment
+
+    plan = load_pipeline(path, seed)
+    for k, st in enumerate(plan["stages"]):
+        problem = check_experiment(st["experiment"])
+        if problem:
+            raise ExperimentError(f"{path}: stage {k + 1} ({st['name']}): {problem}")
+    return plan
+
+
 def pipeline_main(args: argparse.Namespace, out: Path | None) -> int:
     """``sgoce evolve PIPELINE.toml``: refuse per-run options, then run the pipeline."""
     import time
@@ -198,18 +211,10 @@ def pipeline_main(args: argparse.Namespace, out: Path | None) -> int:
         return 2
     seed = 0 if args.seed is None else int(args.seed)
     try:
-        plan = load_pipeline(args.experiment, seed)
+        plan = checked_pipeline(args.experiment, seed)
     except ExperimentError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
         return 2
-    from .cli_evolve import check_evaluator
-
-    for k, st in enumerate(plan["stages"]):
-        problem = check_evaluator(st["experiment"])
-        if problem:
-            print(f"sgoce evolve: {args.experiment}: stage {k + 1} ({st['name']}): {problem}",
-                  file=sys.stderr)
-            return 2
     out = out or Path(f"runs/{plan['name']}-s{seed}-{time.strftime('%Y%m%d-%H%M%S')}")
     return run_pipeline(args, plan, out)
 

@@ -246,6 +246,10 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
     evo = dict(d.get("evolution", {}))
     run = {k: evo.pop(k) for k in _RUN_KEYS if k in evo}
     genome_spec = _with_initial(template.genome_spec(), evo.pop("initial_genomes", []))
+    unknown = sorted(set(evo) - set(EAConfig.__dataclass_fields__))
+    if unknown:
+        known = sorted({*EAConfig.__dataclass_fields__, *_RUN_KEYS, "initial_genomes"})
+        raise ExperimentError(f"[evolution]: unknown key(s) {unknown}; known: {known}")
     try:
         ea = EAConfig.from_dict(evo)
         dev = DevConfig(**d.get("development", {}))

@@ -311,6 +311,7 @@ def test_an_oscillation_evaluator_with_a_bad_key_is_one_line_before_the_run(tmp_
     ("", ["--budget", "-3"], "got -3 (from the command line)"),
     ("", ["--window", "0"], "window must be an integer >= 1"),
     ("", ["--rerun", "bogus:x"], "--rerun 'bogus:x': expected save:PATH.rrd"),
+    ("pop_sise = 3", [], "[evolution]: unknown key(s) ['pop_sise']"),
 ])
 def test_bad_options_are_one_line_and_write_nothing(tmp_path, evolution, cli, needle):
     exp = write_experiment(tmp_path / "e.toml", kind="null")
