@@ -258,16 +258,20 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
         steps: control steps simulated (default 1000 = 50 time units).
         dt: control step in the unit of ``tau`` (default 0.05).
         transient: initial steps discarded (default 200 = 10 time units).
-        noise: bias-noise half-width ``delta``; seed: its generator's seed.
+        noise: bias-noise half-width ``delta``.
+        seed: the bias noise generator's seed (the evaluation's seed).
         input_value: constant value of every sensory cell (but the modelled angles).
         leg_tau: > 0 closes the loop through the legs: each ``angle.<leg>`` input reads
             the angle its ``PS``/``RS`` muscles set, with this time constant
             (:mod:`.legloop`); 0: held at ``input_value`` like every other input.
         init_spread: initial potentials uniform on ``[-init_spread, init_spread]`` (drawn
             from ``SeedSequence([seed, 1])``, independent of the noise); 0: all ``m = 0``.
-        forward_weight, stance_weight: shares of the tripod term scaled by ``forward``
-            and by ``stance``, in [0, 1]; stance_level: UP output of a foot that is down
-            (None: ``config``'s).
+        forward_weight: share of the tripod term scaled by ``forward`` (raised feet
+            swing forward), in [0, 1] (None: ``config``'s, 0).
+        stance_weight: share of the tripod term scaled by ``stance`` (feet down at least
+            half the time), in [0, 1] (None: ``config``'s, 0).
+        stance_level: UP output below which a foot counts as down (None: ``config``'s,
+            0.35).
         config: score constants.
 
     Returns:
