@@ -84,9 +84,11 @@ def load_pipeline(path: str | Path, seed: int) -> dict:
         count = st.get("init_count", 1)
         if "init_count" in st and not init:
             raise ExperimentError(f"{where}: init_count needs init = \"previous\"")
-        for key, v in (("budget", budget), ("window", window), ("init_count", count)):
-            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
-                raise ExperimentError(f"{where}: {key} must be a positive integer, got {v!r}")
+        # budget 0: the stage only evaluates its initial population (a selection stage)
+        for key, v, lo in (("budget", budget, 0), ("window", window, 1),
+                           ("init_count", count, 1)):
+            if not isinstance(v, int) or isinstance(v, bool) or v < lo:
+                raise ExperimentError(f"{where}: {key} must be an integer >= {lo}, got {v!r}")
         stages.append({"name": name, "experiment": exp, "budget": budget, "window": window,
                        "init": init, "init_count": count})
     if not stages:

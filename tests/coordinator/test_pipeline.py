@@ -169,3 +169,18 @@ def test_init_count_seeds_the_best_distinct_genomes_and_set_overrides_a_stage(tm
     bad.write_text('[[stage]]\nname = "a"\nexperiment = "cpg.toml"\ninit_count = 2\n')
     r = sgoce("evolve", str(bad), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "init_count needs init" in r.stderr
+
+
+def test_a_stage_of_budget_zero_only_selects_among_its_initial_population(tmp_path):
+    p, out = pipeline(tmp_path, 0), tmp_path / "out"
+    r = sgoce("evolve", str(p), "--seed", "2", "--out", str(out), "--workers", "1",
+              "--quiet", "--no-figures")
+    assert r.returncode == 0, r.stderr
+    s = summary(out / "2-walk")
+    pop = json.loads((out / "pipeline.json").read_text())["stages"][1]["experiment"]
+    n0 = pop["evolution"]["pop_size"]
+    assert s["done"] and s["budget"] == 0 and s["integrated"] == n0
+    bad = tmp_path / "neg.toml"
+    bad.write_text(p.read_text().replace("budget = 0", "budget = -1"))
+    r = sgoce("evolve", str(bad), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "budget must be an integer >= 0, got -1" in r.stderr

@@ -27,9 +27,9 @@ def test_index_entries_are_complete_and_name_one_loco1():
     assert len(loco1) == 1 and loco1[0]["stable_tripod"]
 
 
-@pytest.mark.parametrize("entry", [e for e in INDEX if e.get("name") == "LOCO1"],
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stable_tripod"]],
                          ids=lambda e: e["genome"])
-def test_loco1_walks_as_recorded_on_its_first_noise_seed(entry):
+def test_every_stable_tripod_walks_as_recorded_on_its_first_noise_seed(entry):
     d = load_experiment(ROOT / entry["experiment"])
     g = parse_genome((ROOT / entry["genome"]).read_text())
     tr = trace_of(resimulate(d, g, entry["noise_seeds"][0], poses=False)["envs"][0])
