@@ -37,6 +37,14 @@ from typing import Any
 
 from .. import protocol as P
 from .log import RunLog
+from .workers import (
+    HealthPolicy,
+    WorkerState,
+    adapt_depth,
+    new_worker,
+    record_incident,
+    record_valid,
+)
 
 log = logging.getLogger("sgoce.coordinator")
 
@@ -49,30 +57,6 @@ class _Eval:
     assigned: dict[int, str] = field(default_factory=dict)   # attempt -> worker id
     sent: dict[int, float] = field(default_factory=dict)      # attempt -> monotonic send time
     first_sent: float = 0.0
-
-
-@dataclass
-class _Worker:
-    wid: str
-    kind: str
-    slots: int
-    credits: int
-    token: str = ""              # the liveliness key it was admitted with
-    outstanding: dict[tuple[int, int], float] = field(default_factory=dict)  # -> deadline
-    penalty_until: float = 0.0
-    n_results: int = 0
-    alive: bool = True
-    ewma_eval: float = 0.0       # seconds per evaluation (worker side)
-    ewma_overhead: float = 0.0   # round trip minus time held by the worker
-    expired_streak: int = 0      # deadline incidents since the last valid result
-    incident_until: float = 0.0  # expiries before this belong to the current incident
-    quarantined: bool = False
-    leaving: bool = False        # it said it is shutting down: no new work
-
-    def free(self, now: float) -> int:
-        if not self.alive or self.leaving or now < self.penalty_until:
-            return 0
-        return self.credits - len(self.outstanding)
 
 
 @dataclass
@@ -117,9 +101,10 @@ class Coordinator:
         self.listen, self.connect, self.lease_ms = listen, connect, lease_ms
         self.deadline_s, self.max_attempts = deadline_s, max_attempts
         self.depth, self.batch_max, self.max_depth = depth, batch_max, max(depth, max_depth)
+        self.policy = HealthPolicy(deadline_s=deadline_s, depth=depth,
+                                   max_depth=self.max_depth)
         self._events: list = []                # integration events, logged once per loop
         self.min_workers = int(min_workers)    # wait for that many workers before starting
-        self.quarantine_after, self.quarantine_s = 3, 60.0
         self._started = False
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
         self.snapshot_s = snapshot_s
@@ -139,7 +124,7 @@ class Coordinator:
 
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.rejections = P.RejectionCounter(log, f"coordinator {cid}: ")
-        self.workers: dict[str, _Worker] = {}
+        self.workers: dict[str, WorkerState] = {}
         self.open: dict[int, _Eval] = {}
         self.done_ids: set[int] = set()
         self.ready: deque[int] = deque()       # eval ids waiting for a worker
@@ -330,8 +315,7 @@ class Coordinator:
             self._reject(P.Rejection("kind", f"worker {tok.wid} of kind {tok.kind} not used"),
                          tok.wid)
             return
-        self.workers[tok.wid] = _Worker(tok.wid, tok.kind, tok.slots, tok.slots * self.depth,
-                                        token=key)
+        self.workers[tok.wid] = new_worker(tok.wid, tok.kind, tok.slots, key, self.policy)
         log.info("coordinator %s: worker %s joined (%s, %d slots)", self.cid, tok.wid, tok.kind,
                  tok.slots)
         if self.log:
@@ -353,23 +337,10 @@ class Coordinator:
             if ev is not None and ev.attempt == att:
                 self._reissue(eid, f"worker {wid} vanished")
 
-    def _adapt(self, w: _Worker, ev: _Eval, att: int, it: dict, now: float) -> None:
+    def _adapt(self, w: WorkerState, ev: _Eval, att: int, it: dict, now: float) -> None:
         sent = ev.sent.get(att)
-        if sent is None:
-            return
-        # The worker's timings are only claims: each is clamped into this coordinator's
-        # own round trip, so absurd values (finite but huge, reversed) can neither
-        # overflow the averages nor skew the depth beyond what the round trip allows.
-        rtt = max(0.0, now - sent)
-        held = min(rtt, max(0.0, it["t_end"] - it["t_recv"]))
-        eval_t = min(max(rtt, 1e-6), max(1e-6, it["t_end"] - it["t_start"]))
-        overhead = rtt - held
-        a = 0.1 if w.n_results > 1 else 1.0
-        w.ewma_eval += a * (eval_t - w.ewma_eval)
-        w.ewma_overhead += a * (overhead - w.ewma_overhead)
-        ratio = w.ewma_overhead / max(w.ewma_eval, 1e-6)
-        d = self.depth + (math.ceil(ratio) if math.isfinite(ratio) else self.max_depth)
-        w.credits = w.slots * min(self.max_depth, d)
+        if sent is not None:
+            adapt_depth(w, now - sent, it["t_recv"], it["t_start"], it["t_end"], self.policy)
 
     def _release(self, wid: str, eid: int, att: int) -> bool:
         w = self.workers.get(wid)
@@ -488,43 +459,25 @@ class Coordinator:
         except Exception as e:
             self._reject(P.Rejection("migrants_refused", f"migrants: {e}"[:300]), msg["coord"])
 
-    def _cleared(self, w: _Worker) -> None:
+    def _cleared(self, w: WorkerState) -> None:
         """A valid result from ``w``: its incidents are forgiven, quarantine lifted."""
-        w.expired_streak = 0
-        w.penalty_until = 0.0
-        w.incident_until = 0.0
-        if w.quarantined:
-            w.quarantined = False
+        if record_valid(w):
             log.info("coordinator %s: worker %s answers again: quarantine lifted", self.cid,
                      w.wid)
             if self.log:
                 self.log.write("/worker", {"worker": w.wid, "event": "released"})
 
-    def _incident(self, w: _Worker, now: float, what: str) -> None:
-        """``w`` lost an attempt (deadline passed, nack, invalid result). Losses within
-        one deadline of the first are one incident (a stall of a worker holding many
-        items); after each, ``w`` gets no new work for min(deadline, 5 s), so the attempt
-        is re-issued to another worker if there is one, and after ``quarantine_after``
-        incidents without a valid result in between, for ``quarantine_s`` (unless nobody
-        else is available). A valid result lifts both (:meth:`_cleared`)."""
-        if now >= w.incident_until:
-            w.expired_streak += 1
-            w.incident_until = now + self.deadline_s
+    def _incident(self, w: WorkerState, now: float, what: str) -> None:
+        """``w`` lost an attempt (deadline passed, nack, invalid result): the rules of
+        :func:`.workers.record_incident`; a new quarantine is logged."""
         others = any(o is not w and o.alive and o.penalty_until <= now
                      for o in self.workers.values())
-        if w.expired_streak >= self.quarantine_after and others:
-            # alive but answering nothing usable (hung evaluator, no MuJoCo, fake
-            # worker...): no new work for a long while; a late valid result lifts it
-            w.penalty_until = now + self.quarantine_s
-            if not w.quarantined:
-                w.quarantined = True
-                log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
-                            "incidents (last: %s)", self.cid, w.wid, self.quarantine_s,
-                            w.expired_streak, what)
-                if self.log:
-                    self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
-        else:
-            w.penalty_until = max(w.penalty_until, now + min(self.deadline_s, 5.0))
+        if record_incident(w, others, now, self.policy):
+            log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
+                        "incidents (last: %s)", self.cid, w.wid, self.policy.quarantine_s,
+                        w.expired_streak, what)
+            if self.log:
+                self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
 
     def _check_deadlines(self, now: float) -> None:
         """Expire attempts past their deadline (each an incident of its worker,

@@ -78,7 +78,7 @@ def test_three_incidents_quarantine_and_any_valid_result_lifts_it(coord):
         hold(coord, wa.wid, range(10 * k, 10 * k + 5), deadline=t)
         coord._check_deadlines(t + 0.1)
     assert wa.expired_streak == 3 and wa.quarantined
-    assert wa.penalty_until == pytest.approx(140.1 + coord.quarantine_s)
+    assert wa.penalty_until == pytest.approx(140.1 + coord.policy.quarantine_s)
     assert wa.free(141.0) == 0
     # a late result for an evaluation that another worker has already done: still valid
     del coord.open[3]
