@@ -137,4 +137,21 @@ class EvalResult:
                    str(d.get("reason", "")))
 
 
-__all__ = ["EAConfig", "EvalResult", "EvalTask", "EvolverError"]
+def normalise_result(fitness: float, terms: Mapping, failed: bool, reason: str) -> dict:
+    """An evaluation's outcome as every side reports it (worker, replay): a failed result
+    has fitness ``-inf`` and a reason (``"failed"`` when none was given); a non-finite
+    fitness or term makes it failed with reason ``"non-finite fitness"``; non-finite terms
+    are dropped; a successful result has no reason. Strings are capped at 1000 chars."""
+    fitness = float(fitness)
+    terms = {str(k): float(v) for k, v in dict(terms).items()}
+    finite = {k: v for k, v in terms.items() if math.isfinite(v)}
+    if failed:
+        return {"fitness": -math.inf, "terms": finite, "failed": True,
+                "reason": str(reason)[:1000] or "failed"}
+    if not math.isfinite(fitness) or len(finite) != len(terms):
+        return {"fitness": -math.inf, "terms": finite, "failed": True,
+                "reason": "non-finite fitness"}
+    return {"fitness": fitness, "terms": terms, "failed": False, "reason": ""}
+
+
+__all__ = ["EAConfig", "EvalResult", "EvalTask", "EvolverError", "normalise_result"]

@@ -27,6 +27,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from sgoce_dist.core.eatypes import normalise_result
 from sgoce_dist.core.runner import experiment_spec
 from sgoce_dist.core.tree import Genome
 from sgoce_dist.sim.environment import Circle, Environment
@@ -123,14 +124,8 @@ def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: in
     except Exception as exc:  # as the worker's safe(): the evaluation fails
         fitness, terms, failed = -math.inf, {}, True
         reason = f"{type(exc).__name__}: {exc}"[:1000]
-    # the worker's safe() wrapper: failures and non-finite numbers are -inf
-    if failed:
-        fitness, terms = -math.inf, {k: v for k, v in terms.items() if math.isfinite(v)}
-        reason = reason or "failed"
-    elif not math.isfinite(fitness) or not all(math.isfinite(v) for v in terms.values()):
-        fitness, failed, reason = -math.inf, True, "non-finite fitness"
-        terms = {k: v for k, v in terms.items() if math.isfinite(v)}
-    out.update(fitness=fitness, terms=terms, failed=failed, reason=reason)
+    # the worker's rule, the same function: failures and non-finite numbers are -inf
+    out.update(normalise_result(fitness, terms, failed, reason))
     if plan is not None:
         body = plan.config.body
         out["body"] = {"torso_half": [s / 2 for s in body.torso_size],

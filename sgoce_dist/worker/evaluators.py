@@ -33,6 +33,8 @@ from typing import Any
 
 import msgpack
 
+from ..core.eatypes import normalise_result
+
 Evaluator = Callable[[Any, int], dict]
 
 #: evaluator kinds that do CPU work in Python (threads would serialise on the GIL)
@@ -122,17 +124,10 @@ def make_evaluator(experiment: dict) -> Evaluator:
 
 
 def _normalise(r: Any) -> dict:
-    """One evaluator result as a checked dict (non-finite numbers -> failed)."""
-    fitness = float(r["fitness"])
-    terms = {str(k): float(v) for k, v in dict(r.get("terms", {})).items()}
-    finite = {k: v for k, v in terms.items() if math.isfinite(v)}
-    if bool(r.get("failed", False)):
-        return {"fitness": -math.inf, "terms": finite, "failed": True,
-                "reason": str(r.get("reason", ""))[:1000] or "failed"}
-    if not math.isfinite(fitness) or len(finite) != len(terms):
-        return {"fitness": -math.inf, "terms": finite, "failed": True,
-                "reason": "non-finite fitness"}
-    return {"fitness": fitness, "terms": terms, "failed": False, "reason": ""}
+    """One evaluator result as a checked dict (:func:`~sgoce_dist.core.eatypes.normalise_result`,
+    the rule replay applies too)."""
+    return normalise_result(r["fitness"], r.get("terms", {}), bool(r.get("failed", False)),
+                            str(r.get("reason", "")))
 
 
 def _crashed(e: Exception) -> dict:

@@ -326,3 +326,20 @@ def test_toy_problem_improves_under_gram1() -> None:
     assert last["median"] > first["median"] + 5.0
     assert res.fitness == pytest.approx(bias_sum(EvalTask(0, 0, res.genome, 0)).fitness)
     SPEC1.validate(res.genome)
+
+
+def test_normalise_result_is_the_one_rule_for_failures_and_non_finite_numbers():
+    import math
+
+    from sgoce_dist.core.eatypes import normalise_result
+
+    ok = normalise_result(1.5, {"x": 1.0}, False, "goal reached")
+    assert ok == {"fitness": 1.5, "terms": {"x": 1.0}, "failed": False, "reason": ""}
+    bad = normalise_result(2.0, {"x": 1.0, "y": math.nan}, True, "")
+    assert bad == {"fitness": -math.inf, "terms": {"x": 1.0}, "failed": True,
+                   "reason": "failed"}
+    nan = normalise_result(math.nan, {"x": 1.0}, False, "")
+    assert nan["failed"] and nan["reason"] == "non-finite fitness" and nan["terms"] == {"x": 1.0}
+    inf_term = normalise_result(0.5, {"x": math.inf}, False, "")
+    assert inf_term["failed"] and inf_term["fitness"] == -math.inf and inf_term["terms"] == {}
+    assert len(normalise_result(0.0, {}, True, "r" * 5000)["reason"]) == 1000
