@@ -475,6 +475,32 @@ def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
 
 
 # ---------------------------------------------------------------- zenoh configuration
+ENDPOINT_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
+
+
+def check_endpoint(endpoint: str) -> str:
+    """``endpoint`` if it is a Zenoh endpoint we can use (``<protocol>/<host>:<port>``, or
+    ``unixsock-stream/<path>``); else ValueError with one line saying how to write it."""
+    ep = str(endpoint).strip()
+    proto, sep, addr = ep.partition("/")
+    if not sep:
+        hint = f"tcp/{ep}" if ":" in ep else f"tcp/{ep}:7447"
+        raise ValueError(f"endpoint {ep!r} has no protocol: write it as "
+                         f"<protocol>/<host>:<port>, e.g. {hint}")
+    if proto not in ENDPOINT_PROTOCOLS:
+        raise ValueError(f"endpoint {ep!r}: unknown protocol {proto!r} "
+                         f"(one of {', '.join(ENDPOINT_PROTOCOLS)})")
+    if proto == "unixsock-stream":
+        if not addr:
+            raise ValueError(f"endpoint {ep!r}: no socket path")
+        return ep
+    host, colon, port = addr.split("?")[0].split("#")[0].rpartition(":")
+    if not colon or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"endpoint {ep!r}: expected {proto}/<host>:<port> with a port in "
+                         "0..65535")
+    return ep
+
+
 def zenoh_config(*, listen: list[str] | None = None, connect: list[str] | None = None,
                  mode: str = "peer", lease_ms: int | None = None,
                  config_file: str | None = None, extra: dict[str, Any] | None = None):

@@ -175,3 +175,24 @@ def test_leaving_nack_may_be_empty_and_leaving_must_be_a_bool():
     bad = {**P.make_eval_nack("r", "c0", "w", item), "leaving": "yes"}
     rej = P.decode(P.pack(bad), "eval_nack", run="r")
     assert not rej and rej.reason == "wrong_type"
+
+
+@pytest.mark.parametrize(("ep", "needle"), [
+    ("127.0.0.1:7447", "no protocol: write it as <protocol>/<host>:<port>, e.g. "
+                       "tcp/127.0.0.1:7447"),
+    ("myhost", "e.g. tcp/myhost:7447"),
+    ("tpc/127.0.0.1:7447", "unknown protocol 'tpc'"),
+    ("tcp/127.0.0.1", "expected tcp/<host>:<port>"),
+    ("tcp/127.0.0.1:99999", "port in 0..65535"),
+    ("unixsock-stream/", "no socket path"),
+])
+def test_bad_endpoints_are_explained(ep, needle):
+    with pytest.raises(ValueError, match="endpoint") as e:
+        P.check_endpoint(ep)
+    assert needle in str(e.value)
+
+
+def test_good_endpoints_pass():
+    for ep in ("tcp/127.0.0.1:7447", "tls/router.lab:7447", "tcp/[::1]:0",
+               "quic/10.0.0.2:7447?iface=eth0", "unixsock-stream//tmp/z.sock"):
+        assert P.check_endpoint(ep) == ep

@@ -27,7 +27,23 @@ import time
 from pathlib import Path
 from typing import Any
 
+from .. import protocol as P
+
 log = logging.getLogger("sgoce.evolve")
+
+
+def join_line(run: str, cid: str, listen: list[str], n_local: int) -> str:
+    """What the coordinator says at start: where it listens, its run, how to join it."""
+    ep = listen[0]
+    proto, _, addr = ep.partition("/")
+    host, _, port = addr.rpartition(":")
+    remote = ep if host not in ("0.0.0.0", "[::]") else f"{proto}/<this-host>:{port}"
+    where = ("loopback only: add --listen tcp/0.0.0.0:PORT for other machines"
+             if host in ("127.0.0.1", "localhost", "[::1]") else "")
+    return (f"coordinator {cid} of run {run} listening on {', '.join(listen)}"
+            f" ({n_local} local worker{'s' if n_local != 1 else ''}"
+            + (f"; {where}" if where else "") + f"); join with: sgoce worker --connect "
+            f"{remote} --run {run}")
 
 
 def free_port() -> int:
@@ -198,6 +214,12 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
+    try:
+        for ep in [*listen, *(args.connect or [])]:
+            P.check_endpoint(ep)
+    except ValueError as exc:
+        print(f"sgoce evolve: {exc}", file=sys.stderr)
+        return 2
     busy = [ep for ep in listen if not endpoint_free(ep)]
     if busy:
         print(f"sgoce evolve: cannot listen on {busy[0]}: the address is in use (another "
@@ -237,6 +259,8 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")
     procs = spawn_workers(n_workers, endpoint, run, args.slots, args.lease_ms,
                           args.worker_zenoh_config, args.log_level)
+    if not args.quiet:
+        print(join_line(run, args.cid, listen, n_workers), file=sys.stderr)
     interrupted = False
     summary: dict = {}
     t_started = time.monotonic()

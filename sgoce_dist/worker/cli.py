@@ -44,12 +44,25 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    from .. import protocol as P
     from .node import Worker
 
     extra = {}
-    for kv in args.zenoh_set:
-        k, _, v = kv.partition("=")
-        extra[k] = json.loads(v)
+    try:
+        for ep in [*args.connect, *(args.listen or [])]:
+            P.check_endpoint(ep)
+        for kv in args.zenoh_set:
+            k, eq, v = kv.partition("=")
+            if not eq:
+                raise ValueError(f"--zenoh-set {kv!r}: expected PATH=JSON")
+            try:
+                extra[k] = json.loads(v)
+            except ValueError:
+                raise ValueError(f"--zenoh-set {kv!r}: the value is not JSON "
+                                 "(strings need quotes: PATH='\"text\"')") from None
+    except ValueError as exc:
+        print(f"sgoce worker: {exc}", file=sys.stderr)
+        return 2
     try:
         w = Worker(run=args.run, connect=args.connect or None, listen=args.listen,
                    slots=args.slots, wid=args.wid, kind=args.kind, pool=args.pool,

@@ -46,6 +46,7 @@ from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
 
 log = logging.getLogger("sgoce.worker")
 LABEL_MAX = 55  # --id length: the address adds "." and 8 hex digits (ids are <= 64)
+REACH_CHECK_S = 3.0  # after this, the worker says whether it reached anyone
 
 
 def default_worker_id() -> str:
@@ -78,6 +79,7 @@ class Worker:
         self.outbox: queue.SimpleQueue = queue.SimpleQueue()  # (coord, kind, item)
         self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
         self.dropped = 0  # evaluations dropped past their deadline
+        self._seen_coords: set[str] = set()  # coordinators of our run seen alive
         self.configs: dict[str, dict] = {}
         self.evaluators: dict[str, Any] = {}
         self.executors: dict[str, Executor] = {}
@@ -338,6 +340,37 @@ class Worker:
                 except Exception as e:
                     log.warning("worker %s: cannot send results: %s", self.wid, e)
 
+    def _on_coordinator(self, sample: Any) -> None:
+        """A coordinator of our run appeared or left (liveliness): say so, once each."""
+        try:
+            cid = str(sample.key_expr).rsplit("/", 1)[-1]
+            gone = "DELETE" in str(sample.kind).upper()
+        except Exception:  # noqa: BLE001 (a callback must never raise)
+            return
+        if gone:
+            self._seen_coords.discard(cid)
+            log.warning("worker %s: coordinator %s of run %s is gone; waiting for another",
+                        self.wid, cid, self.run)
+        elif cid not in self._seen_coords:
+            self._seen_coords.add(cid)
+            log.info("worker %s: serving run %s for coordinator %s", self.wid, self.run, cid)
+
+    def _say_reach(self, session: Any) -> None:
+        """A few seconds after start: whether anything is reachable, and what to check."""
+        try:
+            peers = list(session.info.peers_zid()) + list(session.info.routers_zid())
+        except Exception:  # noqa: BLE001
+            return
+        if not peers:
+            log.warning("worker %s: nothing reachable at %s after %.0f s (is a coordinator "
+                        "or router listening there? a firewall?); retrying every second",
+                        self.wid, ", ".join(self.connect or ["(no --connect)"]),
+                        REACH_CHECK_S)
+        elif not self._seen_coords:
+            log.warning("worker %s: connected, but no coordinator of run %s yet (wrong "
+                        "--run? the coordinator prints its run name); waiting", self.wid,
+                        self.run)
+
     # -------------------------------------------------------------- main loop
     def serve(self) -> int:
         import zenoh
@@ -355,7 +388,10 @@ class Worker:
                 P.key_alive_worker(self.run, self.wid, self.kind, self.slots))
             log.info("worker %s ready (run %s, kind %s, %d slots, protocol %d.%d)", self.wid,
                      self.run, self.kind, self.slots, P.PROTOCOL_MAJOR, P.PROTOCOL_MINOR)
+            coords = session.liveliness().declare_subscriber(
+                P.key_alive_coordinator(self.run, "*"), self._on_coordinator, history=True)
             last_parent_check = time.monotonic()
+            reach_check = last_parent_check + REACH_CHECK_S
             try:
                 while not self.stop_event.is_set():
                     # block until a request or a finished evaluation (None) wakes us: no
@@ -376,6 +412,9 @@ class Worker:
                             self._handle(more)
                     self._flush()
                     now = time.monotonic()
+                    if reach_check and now >= reach_check:
+                        reach_check = 0.0
+                        self._say_reach(session)
                     if self.parent_pid and now - last_parent_check > 0.5:
                         last_parent_check = now
                         if os.getppid() != self.parent_pid:
@@ -394,6 +433,7 @@ class Worker:
                         proc.terminate()
                 self._flush()
                 token.undeclare()
+                coords.undeclare()
                 sub.undeclare()
                 self._session = None
         log.info("worker %s stopped after %d evaluations; rejections: %s", self.wid,

@@ -312,6 +312,7 @@ def test_an_oscillation_evaluator_with_a_bad_key_is_one_line_before_the_run(tmp_
     ("", ["--window", "0"], "window must be an integer >= 1"),
     ("", ["--rerun", "bogus:x"], "--rerun 'bogus:x': expected save:PATH.rrd"),
     ("pop_sise = 3", [], "[evolution]: unknown key(s) ['pop_sise']"),
+    ("", ["--connect", "10.0.0.1"], "endpoint '10.0.0.1' has no protocol"),
 ])
 def test_bad_options_are_one_line_and_write_nothing(tmp_path, evolution, cli, needle):
     exp = write_experiment(tmp_path / "e.toml", kind="null")
@@ -355,3 +356,15 @@ def test_a_finished_run_says_what_it_did_and_leaves_its_history(tmp_path):
     assert float(rows[-1]["best"]) == pytest.approx(summary["best"], rel=1e-5)
     assert [int(x["evaluations"]) for x in rows] == sorted(int(x["evaluations"]) for x in rows)
     assert (out / "history.png").stat().st_size > 1000
+
+
+def test_the_coordinator_says_where_it_listens_and_how_to_join(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null", pop=8)
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "10",
+                        "--workers", "1", "--out", str(tmp_path / "o"), "--run", "joinme"],
+                       env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    line = next(x for x in r.stderr.splitlines() if x.startswith("coordinator c0 of run"))
+    assert "of run joinme listening on tcp/127.0.0.1:" in line and "loopback only" in line
+    port = line.split("listening on tcp/127.0.0.1:")[1].split(" ")[0]
+    assert line.endswith(f"join with: sgoce worker --connect tcp/127.0.0.1:{port} --run joinme")

@@ -246,3 +246,28 @@ def test_sigterm_hands_back_queued_work_at_once_and_running_work_after_the_drain
             for d in decls:
                 d.undeclare()
 
+
+
+def test_a_malformed_endpoint_is_one_line_and_exit_2():
+    for args, needle in ((["--connect", "127.0.0.1:7447"], "e.g. tcp/127.0.0.1:7447"),
+                         (["--connect", "tcp/127.0.0.1:1", "--zenoh-set", "a/b=x"],
+                          "the value is not JSON")):
+        r = subprocess.run([sys.executable, "-m", "sgoce_dist.cli", "worker", *args],
+                           env=env(), capture_output=True, text=True, timeout=30)
+        assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_worker_says_when_nothing_is_reachable(tmp_path):
+    log = tmp_path / "w.log"
+    with open(log, "wb") as f:
+        p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect",
+                              f"tcp/127.0.0.1:{free_port()}", "--run", "r"], env=env(),
+                             stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            t_end = time.monotonic() + 20
+            while time.monotonic() < t_end and "nothing reachable" not in log.read_text():
+                time.sleep(0.1)
+            assert "nothing reachable at tcp/127.0.0.1:" in log.read_text()
+        finally:
+            p.send_signal(signal.SIGTERM)
+            p.wait(timeout=10)
