@@ -14,6 +14,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "demo": ("sgoce_dist.demo", "evolve tripod oscillations without physics (no simulator)"),
     "evolve": ("sgoce_dist.coordinator.cli_evolve", "run an experiment (coordinator + workers)"),
     "worker": ("sgoce_dist.worker.cli", "run a stateless evaluation worker"),
+    "router": ("sgoce_dist.router", "a Zenoh router for runs across machines"),
     "resume": ("sgoce_dist.coordinator.cli_resume", "continue a run from its MCAP log"),
     "inspect": ("sgoce_dist.coordinator.cli_inspect", "summarise an MCAP run log"),
     "validate": ("sgoce_dist.coordinator.cli_validate",

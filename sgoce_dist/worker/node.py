@@ -371,14 +371,43 @@ class Worker:
                         "--run? the coordinator prints its run name); waiting", self.wid,
                         self.run)
 
+    def _open(self, cfg: Any) -> Any:
+        """The Zenoh session, retried with backoff (1, 2, 4 ... 10 s) while nothing is
+        reachable; None if the worker is stopped meanwhile."""
+        import zenoh
+
+        delay = 1.0
+        while True:
+            try:
+                return zenoh.open(cfg)
+            except zenoh.ZError as exc:
+                if self.stop_event.is_set():
+                    return None
+                log.warning("worker %s: nothing reachable at %s (%s); is a coordinator or "
+                            "router listening there? retrying in %.0f s", self.label,
+                            ", ".join(self.connect or []), str(exc).split(" at ")[0][:200],
+                            delay)
+                if self.stop_event.wait(delay):
+                    return None
+                delay = min(10.0, 2 * delay)
+
     # -------------------------------------------------------------- main loop
     def serve(self) -> int:
         import zenoh
 
+        # client mode: a worker talks only to what it connects to (a coordinator or a
+        # router, which routes for clients); peers would need direct links to each other
+        mode = "client" if self.connect and not self.listen else "peer"
+        extra = dict(self.zextra or {})
+        if mode == "client":  # try each endpoint for a few seconds, then say so and retry
+            extra.setdefault("connect/timeout_ms", int(REACH_CHECK_S * 1000))
         cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
-                             config_file=self.zcfg_file, extra=self.zextra)
+                             mode=mode, config_file=self.zcfg_file, extra=extra)
         self._block = zenoh.CongestionControl.BLOCK
-        with zenoh.open(cfg) as session:
+        session = self._open(cfg)
+        if session is None:  # stopped before anything was reachable
+            return 0
+        with session:
             self._session = session
             self.wid = f"{self.label}.{str(session.info.zid())[:8]}"
             self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
