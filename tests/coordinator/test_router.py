@@ -7,7 +7,16 @@ from collections import Counter
 
 import pytest
 
-from .helpers import PY, check_complete, dispatched, env, free_port, wait_for, write_experiment
+from .helpers import (
+    PY,
+    check_complete,
+    dispatched,
+    env,
+    free_port,
+    label,
+    wait_for,
+    write_experiment,
+)
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -39,3 +48,70 @@ def test_a_malformed_router_endpoint_is_one_line(tmp_path):
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "router", "--listen", "0.0.0.0:7447"],
                        env=env(), capture_output=True, text=True, timeout=30)
     assert r.returncode == 2 and "e.g. tcp/0.0.0.0:7447" in r.stderr
+
+
+def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
+    """``deploy/zenoh/router-acl.json5``: the coordinator and the worker authenticate and
+    the run completes; a client with no credentials or a wrong password cannot connect,
+    and an authenticated user outside the ACL's subjects connects but injects nothing."""
+    import time
+
+    import zenoh
+
+    from sgoce_dist import protocol as P
+
+    from .helpers import REPO
+
+    deploy = REPO / "deploy" / "zenoh"
+    cred = tmp_path / "credentials.txt"
+    cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\nobserver:opw\n")
+    cred.chmod(0o600)
+    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
+             "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
+    cfgs = {}
+    for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5"):
+        text = (deploy / name).read_text()
+        for a, b in subst.items():
+            text = text.replace(a, b)
+        (tmp_path / name).write_text(text)
+        cfgs[name] = str(tmp_path / name)
+    router_ep = f"tcp/127.0.0.1:{free_port()}"
+    procs.start(["router", "--listen", router_ep, "--zenoh-config", cfgs["router-acl.json5"]],
+                tmp_path / "router.log")
+    wait_for(lambda: "listening on" in (tmp_path / "router.log").read_text(), 20, "router")
+    procs.worker(router_ep, "acl", "wa", tmp_path / "wa.log", "--zenoh-config",
+                 cfgs["worker-usrpwd.json5"])
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    out = tmp_path / "out"
+    coord = procs.start(["evolve", str(exp), "--budget", "200", "--workers", "0",
+                         "--connect", router_ep, "--listen", f"tcp/127.0.0.1:{free_port()}",
+                         "--zenoh-config", cfgs["coordinator-usrpwd.json5"], "--run", "acl",
+                         "--out", str(out), "--quiet", "--flush-s", "0.1"],
+                        tmp_path / "coord.log")
+    mcap = out / "run.mcap"
+    from .helpers import count_results
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 10, 30, "first results")
+    user, pw = "transport/auth/usrpwd/user", "transport/auth/usrpwd/password"
+    item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,
+            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
+    for extra, reaches in (({user: "observer", pw: "opw"}, True), ({}, False),
+                           ({user: "worker", pw: "wrong"}, False)):
+        cfg = P.zenoh_config(connect=[router_ep], mode="client",
+                             extra={**extra, "connect/timeout_ms": 2000})
+        try:
+            s = zenoh.open(cfg)
+        except zenoh.ZError:
+            assert not reaches, extra
+            continue
+        with s:
+            assert reaches and list(s.info.routers_zid()), extra
+            for _ in range(3):
+                s.put(P.key_results("acl", "c0"), P.pack(P.make_eval_result(
+                    "acl", "c0", "wa", [item])))
+                s.liveliness().declare_token(P.key_alive_worker("acl", "evil", "sim", 64))
+            time.sleep(0.3)
+    assert coord.wait(timeout=60) == 0, (tmp_path / "coord.log").read_text()
+    f = check_complete(mcap, 208)
+    assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
+    assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
