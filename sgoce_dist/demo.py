@@ -3,18 +3,24 @@
 Runs the sequential driver :func:`sgoce_dist.core.evolve.evolve` (the same decisions
 as the distributed runtime in ordered mode with W = 1) on
 ``experiments/demo_oscillation.toml`` (or another experiment with an ``oscillation``
-evaluator), shows a progress line and writes the champion's genome and network.
+evaluator), shows a progress line and writes the champion's genome and network, and an MCAP run log
+(``run.mcap``: the same records a coordinator writes, so ``sgoce inspect`` reads it)
+with ``history.csv`` / ``history.png``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
+from . import protocol as P
 from .config import add_initial_genomes, load_experiment
+from .coordinator.log import RunLog
 from .core.evolve import EvalTask, evolve
 from .core.oscillation import DEFAULT_DT, LEGS, TRIPOD_A, run_open_loop
 from .core.runner import evaluate_genome, experiment_spec, oscillation_options
@@ -57,7 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--budget", type=int, help="offspring events (default: the file's)")
     p.add_argument("--seed", type=int, help="run seed (default: the file's)")
     p.add_argument("--pop", type=int, help="population size (default: the file's)")
-    p.add_argument("--out", default="runs/demo", help="output directory")
+    p.add_argument("--out", default=None,
+                   help="output directory (default runs/demo-s<seed>-<date>-<time>; an "
+                        "existing run folder is refused unless --force)")
+    p.add_argument("--force", action="store_true", help="overwrite the run in --out")
     p.add_argument("--no-figures", action="store_true", help="skip champion/motor_traces.png")
     p.add_argument("--init", nargs="+", action="extend", default=None, metavar="GENOME",
                    help="genome files that take the first slots of the initial population")
@@ -68,6 +77,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.init:
         d = add_initial_genomes(d, args.init)
     spec = experiment_spec(d)
+    out = Path(args.out or f"runs/demo-s{spec.seed}-{time.strftime('%Y%m%d-%H%M%S')}")
+    if (out / "run.mcap").exists() and not args.force:
+        print(f"sgoce demo: {out} already holds a run; choose another --out (or --force)",
+              file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    runlog = RunLog(out / "run.mcap")
+    runlog.write("/run", {"run": f"demo-{spec.name}-s{spec.seed}", "coordinator": "demo",
+                          "experiment": d, "config_hash": P.config_hash(d),
+                          "seed": spec.seed, "budget": spec.budget, "mode": "ordered",
+                          "window": spec.ea.window, "protocol": list(P.VERSION)})
+    t_started = time.monotonic()
     bar = ProgressLine(spec.budget, "demo", unit="events")
     state: dict = {"evaluations": 0, "first_success": None}
 
@@ -83,12 +104,22 @@ def main(argv: list[str] | None = None) -> int:
         bar.update(int(rec["events"]), float(rec["best"]),
                    f"median {rec.get('median', float('nan')):.3g}")
 
-    res = evolve(spec.genome_spec, evaluate, spec.budget, spec.seed, spec.ea, progress)
+    def record(topic: str, m: dict) -> None:
+        runlog.write(topic, m)
+        runlog.maybe_flush()
+
+    try:
+        res = evolve(spec.genome_spec, evaluate, spec.budget, spec.seed, spec.ea, progress,
+                     record)
+        runlog.write("/summary", {"integrated": res.evaluations, "failures": 0,
+                                  "rejections": {}, "dropped": 0, "done": True,
+                                  "best": res.fitness, "champion_fitness": res.fitness,
+                                  "digest": res.digest})
+    finally:
+        runlog.close()
     bar.update(spec.budget, res.fitness, final=True)
     champ = evaluate_genome(d, res.genome, 0)
     dev = spec.develop(res.genome)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     (out / "champion.genome").write_text(res.genome.to_text() + "\n")
     (out / "champion.network.json").write_text(json.dumps(dev.network.to_wire()))
     summary = {"experiment": spec.name, "seed": spec.seed, "budget": spec.budget,
@@ -110,4 +141,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"champion fitness {res.fitness:.4f} (success: {ok}; {when}) after "
           f"{res.evaluations} evaluations; {dev.sizes.interneurons_after} interneurons, "
           f"{dev.sizes.connections_after} connections after pruning; written to {out}/")
+    try:  # the same summary, history.csv and history.png as `sgoce evolve`
+        from .coordinator.report import report
+
+        _, lines = report(out / "run.mcap", out, time.monotonic() - t_started,
+                          res.evaluations)
+        print("\n".join([f"history: {out / 'history.csv'}, {out / 'history.png'}",
+                         *lines[1:]]))
+    except Exception as exc:  # noqa: BLE001 (the run itself is done and written)
+        print(f"no run report: {exc}", file=sys.stderr)
     return 0

@@ -66,19 +66,23 @@ class EvolutionResult:
 
 def evolve(spec: GenomeSpec, evaluate: Callable[[EvalTask], EvalResult], budget: int,
            seed: int, config: EAConfig | None = None,
-           progress: Callable[[dict], None] | None = None) -> EvolutionResult:
+           progress: Callable[[dict], None] | None = None,
+           record: Callable[[str, dict], None] | None = None) -> EvolutionResult:
     """Run the EA in-process: ask, evaluate, tell, one at a time.
 
     With the default ``window = 1`` this is the paper's sequential algorithm and makes
     exactly the decisions of a distributed ordered run with ``W = 1`` (any ``W`` in
     ordered mode gives that ``W``'s run). ``progress`` gets each history record.
+    ``record(topic, message)`` gets the run-log records a coordinator would write for the
+    same run (``/request`` at each ask, ``/result`` and the Evolver's ``/event`` at each
+    tell; plain dicts, so the core stays free of any log format).
     """
     cfg = config if config is not None else EAConfig()
     ev = Evolver(cfg, spec, seed, budget)
     history: list[dict] = []
     every = cfg.pop_size
 
-    def record() -> None:
+    def snapshot_history() -> None:
         rec = {"events": ev.offspring_integrated, "evaluations": ev.integrated, **ev.stats()}
         history.append(rec)
         if progress is not None:
@@ -89,13 +93,25 @@ def evolve(spec: GenomeSpec, evaluate: Callable[[EvalTask], EvalResult], budget:
         task = ev.ask()
         if task is None:  # cannot happen sequentially; guard against a logic error
             raise RuntimeError("evolver stalled with no task to ask")
-        ev.tell(task.eval_id, evaluate(task))
+        if record is not None:
+            record("/request", {"eval_id": task.eval_id, "attempt": 0, "island": task.island,
+                                "seed": task.seed, "worker": "", "new": True,
+                                "genome": task.genome.to_wire()})
+        result = evaluate(task)
+        events = ev.tell(task.eval_id, result)
+        if record is not None:
+            record("/result", {"eval_id": task.eval_id, "attempt": 1, "worker": "in-process",
+                               "fitness": float(result.fitness), "terms": dict(result.terms),
+                               "failed": bool(result.failed), "reason": str(result.reason),
+                               "island": task.island})
+            if events:
+                record("/event", {"events": events})
         n_off = ev.offspring_integrated
         if ev.integrated >= ev.n_initial and n_off != last and n_off % every == 0:
-            record()
+            snapshot_history()
             last = n_off
     if not history or history[-1]["events"] != ev.offspring_integrated:
-        record()
+        snapshot_history()
     g, f = ev.champion()
     return EvolutionResult(g, f, history, ev.integrated, ev.state_digest())
 

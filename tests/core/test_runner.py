@@ -46,4 +46,13 @@ def test_demo_runs_and_is_reproducible(tmp_path, capsys) -> None:
     assert set(sa["terms"]) >= {"hopf", "tripod", "success", "mu"}
     assert (tmp_path / "a" / "champion.genome").read_text().startswith("0: JP(k=6)")
     assert (tmp_path / "a" / "champion" / "motor_traces.png").stat().st_size > 1000
-    assert "champion fitness" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "champion fitness" in out and f"history: {tmp_path / 'a' / 'history.csv'}" in out
+    # the demo logs like a coordinator: every evaluation requested, told and integrated
+    from sgoce_dist.coordinator.viz_records import scan
+
+    s = scan(tmp_path / "a" / "run.mcap", want="champion")
+    assert (s.requested, s.results, s.integrated) == (40, 40, 40) and not s.truncated
+    assert s.wanted.result["fitness"] == sa["fitness"]
+    assert demo_main([*args, "--out", str(tmp_path / "a")]) == 2   # refused: holds a run
+    assert demo_main([*args, "--out", str(tmp_path / "a"), "--force"]) == 0
