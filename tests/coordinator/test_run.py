@@ -35,9 +35,10 @@ pytestmark = pytest.mark.timeout(60)
 def test_embedded_evolve_writes_log_and_champion(tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="null", islands=2)
     out = tmp_path / "out"
+    run = f"t-s3-{os.getpid()}"  # unique: another test run may share the machine
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "300",
-                        "--workers", "2", "--out", str(out), "--seed", "3"], env=env(),
-                       capture_output=True, timeout=60)
+                        "--workers", "2", "--out", str(out), "--seed", "3", "--run", run],
+                       env=env(), capture_output=True, timeout=60)
     assert r.returncode == 0, r.stderr.decode()
     err = r.stderr.decode()
     assert "evals/s" in err and "best" in err and "ETA" in err and "done:" in err
@@ -65,7 +66,7 @@ def test_embedded_evolve_writes_log_and_champion(tmp_path):
             if e["type"] == "migrate"]
     assert migr  # islands inside one coordinator migrate (Evolver events are logged)
     # no leaked workers: they were stopped by the coordinator
-    ps = subprocess.run(["pgrep", "-f", "connect.*run t-s3"], capture_output=True)
+    ps = subprocess.run(["pgrep", "-f", f"connect.*run {run} "], capture_output=True)
     assert ps.stdout.strip() == b""
 
 
@@ -160,7 +161,7 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     """SIGTERM (what batch schedulers send) stops a run exactly as Ctrl-C does."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.05)
     out = tmp_path / "out"
-    run = f"sig{int(sig)}"
+    run = f"sig{int(sig)}-{os.getpid()}"  # unique: another test run may share the machine
     # --depth 2: shallow pipelines keep the run long enough for the signal to land mid-run
     p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
                      "--run", run, "--quiet", "--flush-s", "0.1", "--depth", "2"],

@@ -103,7 +103,10 @@ WID = ["w1"]  # the harness worker's address (its label "w1" + "." + its session
 
 def send(s, msg_or_bytes, wid=None):
     data = msg_or_bytes if isinstance(msg_or_bytes, bytes) else P.pack(msg_or_bytes)
-    s.put(P.key_worker_eval("r", wid or WID[0]), data)
+    # BLOCK, as the coordinator sends: Zenoh's default for puts (DROP) may drop a message,
+    # e.g. the 16 MiB one below, when the link's queue is full
+    s.put(P.key_worker_eval("r", wid or WID[0]), data,
+          congestion_control=zenoh.CongestionControl.BLOCK)
 
 
 def request(h, ids, attempt=1, **over):
