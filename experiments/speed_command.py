@@ -9,6 +9,7 @@ for the whole evaluation and report the mean distance of ``--runs`` noise seeds 
 interval and > ``--walk`` m (0.10) in each False interval after the first.
 
     .venv/bin/python experiments/speed_command.py runs/speed_s0 [--out docs/figures/speed_s0]
+        [--champion 0]
 """
 
 from __future__ import annotations
@@ -50,6 +51,9 @@ def main() -> int:
     p.add_argument("--runs", type=int, default=10, help="noise seeds per clamped value")
     p.add_argument("--still", type=float, default=0.05)
     p.add_argument("--walk", type=float, default=0.10)
+    p.add_argument("--champion", type=int, default=None, metavar="S",
+                   help="commit the champion as experiments/champions/speed_seed<S>.genome "
+                        "with its measurements in experiments/champions/index.json")
     a = p.parse_args()
     exp, _ = logged_run(a.folder)
     genome = parse_genome((a.folder / "champion.genome").read_text())
@@ -102,7 +106,31 @@ def main() -> int:
         ax.grid(alpha=0.3)
         _save(fig, a.out / "speed_distance_vs_command.png")
         (a.out / "speed_report.json").write_text(json.dumps(report, indent=1, default=str))
+    if a.champion is not None:
+        commit_champion(a.folder, a.champion, a.seeds, report)
     return 0
+
+
+def commit_champion(folder: Path, seed: int, noise_seeds: list[int], report: dict) -> None:
+    """Write the champion genome and its index entry (stage ``speed_boolean``)."""
+    root = Path(__file__).resolve().parent
+    d = root / "champions"
+    name = f"speed_seed{seed}.genome"
+    (d / name).write_text((folder / "champion.genome").read_text())
+    entry = {"stage": "speed_boolean", "genome": f"experiments/champions/{name}",
+             "experiment": "experiments/speed_boolean.toml", "seed": seed,
+             "frozen": "experiments/champions/locomotion_seed3.genome",
+             "noise_seeds": noise_seeds,
+             "moves": [[[bool(on), round(float(x), 3)] for on, x in report["seeds"][s]["moves"]]
+                       for s in noise_seeds],
+             "training_success": [bool(report["seeds"][s]["ok"]) for s in noise_seeds],
+             "clamped": {str(k): round(float(v), 3) for k, v in report["clamped"].items()}}
+    index_path = d / "index.json"
+    index = [e for e in json.loads(index_path.read_text()) if e.get("genome") != entry["genome"]]
+    index.append(entry)
+    index.sort(key=lambda e: (e["stage"], e["genome"]))
+    index_path.write_text(json.dumps(index, indent=1) + "\n")
+    print(f"wrote {d / name} and {index_path}")
 
 
 if __name__ == "__main__":

@@ -18,16 +18,23 @@ FIELDS = {"stage", "genome", "experiment", "seed", "noise_seeds", "distance",
           "stable_fraction", "falls", "gait", "stable_tripod"}
 
 
+STAGE_FIELDS = {"speed_boolean": {"stage", "genome", "experiment", "seed", "noise_seeds",
+                                  "frozen", "moves", "training_success", "clamped"}}
+
+
 def test_index_entries_are_complete_and_name_one_loco1():
     for e in INDEX:
-        assert set(e) >= FIELDS, e.get("genome")
+        assert set(e) >= STAGE_FIELDS.get(e["stage"], FIELDS), e.get("genome")
         assert (ROOT / e["genome"]).is_file() and (ROOT / e["experiment"]).is_file()
-        assert len(e["distance"]) == len(e["noise_seeds"]) == len(e["gait"])
+        if e["stage"] == "locomotion":
+            assert len(e["distance"]) == len(e["noise_seeds"]) == len(e["gait"])
+        else:
+            assert (ROOT / e["frozen"]).is_file()
     loco1 = [e for e in INDEX if e.get("name") == "LOCO1"]
     assert len(loco1) == 1 and loco1[0]["stable_tripod"]
 
 
-@pytest.mark.parametrize("entry", [e for e in INDEX if e["stable_tripod"]],
+@pytest.mark.parametrize("entry", [e for e in INDEX if e.get("stable_tripod")],
                          ids=lambda e: e["genome"])
 def test_every_stable_tripod_walks_as_recorded_on_its_first_noise_seed(entry):
     d = load_experiment(ROOT / entry["experiment"])
@@ -36,3 +43,17 @@ def test_every_stable_tripod_walks_as_recorded_on_its_first_noise_seed(entry):
     assert tr.distance == pytest.approx(entry["distance"][0], abs=2e-3)
     assert tr.stable.mean() == pytest.approx(entry["stable_fraction"][0], abs=2e-3)
     assert gait.classify(tr).label == entry["gait"][0] == "tripod"
+
+
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "speed_boolean"],
+                         ids=lambda e: e["genome"])
+def test_every_speed_champion_moves_as_recorded_on_its_first_noise_seed(entry):
+    d = load_experiment(ROOT / entry["experiment"])
+    g = parse_genome((ROOT / entry["genome"]).read_text())
+    tr = trace_of(resimulate(d, g, entry["noise_seeds"][0], poses=False)["envs"][0])
+    import numpy as np
+
+    cuts = [0, 200, 400, 600, 800, 1000]   # the experiment's schedule
+    moved = [float(np.hypot(*(tr.com[b - 1, :2] - tr.com[a, :2])))
+             for a, b in zip(cuts, cuts[1:], strict=False)]
+    assert moved == pytest.approx([x for _on, x in entry["moves"][0]], abs=2e-3)
