@@ -5,7 +5,10 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections import deque
 from typing import TextIO
+
+RATE_WINDOW_S = 30.0  # the rate shown is over about this many seconds
 
 
 class ProgressLine:
@@ -28,19 +31,33 @@ class ProgressLine:
         self.min_interval = min_interval if self.tty else max(min_interval, 5.0)
         self.t0 = time.monotonic()
         self._last = -math.inf
+        self._samples: deque[tuple[float, int]] = deque()  # (time, done) for the rate
 
     def format(self, done: int, best: float, extra: str = "") -> str:
         """The status text for ``done`` units and the best fitness so far."""
-        elapsed = max(time.monotonic() - self.t0, 1e-9)
-        rate = done / elapsed
+        rate = self.rate(done)
         pct = 100.0 * done / self.total if self.total else 100.0
         left = (self.total - done) / rate if rate > 0 else math.inf
         eta = "?" if math.isinf(left) else f"{left:.0f}s"
         best_s = "-" if not math.isfinite(best) else f"{best:.4g}"
         per = "evals/s" if self.unit == "evaluations" else f"{self.unit}/s"
-        text = (f"[{self.label}] {done}/{self.total} {self.unit} ({pct:.1f}%) {rate:.1f} {per} "
+        rate_s = "-" if math.isnan(rate) else f"{rate:.1f}"
+        text = (f"[{self.label}] {done}/{self.total} {self.unit} ({pct:.1f}%) {rate_s} {per} "
                 f"best {best_s} ETA {eta}")
         return f"{text} | {extra}" if extra else text
+
+    def rate(self, done: int, now: float | None = None) -> float:
+        """Units per second over the last :data:`RATE_WINDOW_S` seconds of samples (NaN
+        until a second has passed: never the first sample over a few microseconds, nor,
+        after a resume, the replayed count over the time since start)."""
+        now = time.monotonic() if now is None else now
+        q = self._samples
+        if not q or q[-1] != (now, done):
+            q.append((now, done))
+        while len(q) > 2 and now - q[1][0] >= RATE_WINDOW_S:
+            q.popleft()
+        t_old, d_old = q[0]
+        return (done - d_old) / (now - t_old) if now - t_old >= 1.0 else math.nan
 
     def update(self, done: int, best: float, extra: str = "", final: bool = False) -> None:
         """Show the line if ``min_interval`` has passed (always when ``final``)."""
