@@ -10,6 +10,7 @@ import random
 import shutil
 import signal
 import subprocess
+import sys
 from collections import Counter
 
 import pytest
@@ -18,13 +19,14 @@ from ..coordinator.helpers import (
     check_complete,
     count_results,
     dispatched,
+    env,
     label,
     records,
     wait_for,
     write_experiment,
 )
 
-pytestmark = pytest.mark.timeout(120)
+pytestmark = pytest.mark.timeout(240)
 HOSTS = ("router", "coord", "w1", "w2", "w3", "w4")
 
 
@@ -64,7 +66,8 @@ def cluster():
             r = sh(*st)
             if r.returncode != 0:
                 pytest.skip(f"cannot build the cluster ({' '.join(st)}): {r.stderr.strip()}")
-        yield {"ns": ns, "router": f"tcp/{net}.1:7447", "coord_ip": f"{net}.2"}
+        yield {"ns": ns, "router": f"tcp/{net}.1:7447", "coord_ip": f"{net}.2",
+               "dev": {h: f"v{k}{tag}" for k, h in enumerate(HOSTS[1:], start=2)}}
     finally:
         for n in made:
             sh("ip", "netns", "del", n)
@@ -100,3 +103,93 @@ def test_a_run_across_six_hosts_with_workers_joining_and_leaving(procs, tmp_path
     assert set(served) == {"w1", "w2", "w3", "w4"}, served
     events = [(label(m["worker"]), m["event"]) for t, m in f["records"] if t == "/worker"]
     assert ("w2", "leaving") in events and ("w4", "joined") in events
+
+
+def _configs(tmp_path) -> dict[str, str]:
+    """The shipped router ACL and client credentials, with a test dictionary."""
+    from ..coordinator.helpers import REPO
+
+    cred = tmp_path / "credentials.txt"
+    cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\n")
+    cred.chmod(0o600)
+    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
+             "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
+    out = {}
+    for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5"):
+        text = (REPO / "deploy" / "zenoh" / name).read_text()
+        for a, b in subst.items():
+            text = text.replace(a, b)
+        (tmp_path / name).write_text(text)
+        out[name] = str(tmp_path / name)
+    return out
+
+
+def test_faults_across_hosts_with_authentication_and_an_exact_result(procs, tmp_path, cluster):
+    """With the router's user/password ACL on: a worker host's link is cut and restored,
+    the router is killed and restarted, a client without credentials tries to join; the
+    run still integrates every evaluation once and, in ordered mode, ends in the state of
+    the same run on one machine, bit for bit."""
+    ns, router = cluster["ns"], cluster["router"]
+    cfg = _configs(tmp_path)
+
+    def on(host: str) -> list[str]:
+        return ["ip", "netns", "exec", ns[host]]
+
+    def start_router(k: int):
+        log = tmp_path / f"router{k}.log"
+        p = procs.start(["router", "--listen", router, "--zenoh-config",
+                         cfg["router-acl.json5"]], log, prefix=on("router"))
+        wait_for(lambda: "listening on" in log.read_text(), 20, "router")
+        return p
+
+    rt = start_router(0)
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    common = ["--budget", "400", "--window", "8", "--seed", "7"]
+    out = tmp_path / "out"
+    procs.start(["evolve", str(exp), *common, "--workers", "0", "--min-workers", "4",
+                 "--connect", router, "--listen", f"tcp/{cluster['coord_ip']}:7447",
+                 "--zenoh-config", cfg["coordinator-usrpwd.json5"], "--lease-ms", "1000",
+                 "--deadline", "20", "--run", "fx", "--out", str(out), "--quiet",
+                 "--flush-s", "0.1"], tmp_path / "coord.log", prefix=on("coord"))
+    for w in ("w1", "w2", "w3", "w4"):
+        procs.worker(router, "fx", w, tmp_path / f"{w}.log", "--lease-ms", "1000",
+                     "--zenoh-config", cfg["worker-usrpwd.json5"], prefix=on(w))
+    mcap = out / "run.mcap"
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 50, 40, "first results")
+    # a worker host drops off the network, then comes back
+    dev = cluster["dev"]["w3"]
+    assert sh("ip", "-n", ns["w3"], "link", "set", dev, "down").returncode == 0
+    wait_for(lambda: any(t == "/worker" and m["event"] == "left" and label(m["worker"]) == "w3"
+                         for t, m in records(mcap)), 20, "the cut worker to be dropped")
+    assert sh("ip", "-n", ns["w3"], "link", "set", dev, "up").returncode == 0
+    # the router dies and is restarted on the same address
+    n_before = count_results(mcap)
+    os.killpg(rt.pid, signal.SIGKILL)
+    rt.wait(timeout=10)
+    start_router(1)
+    wait_for(lambda: count_results(mcap) > n_before + 20, 40, "results after the restart")
+    # a client without credentials cannot join through the router
+    anon = subprocess.run([*on("w4"), sys.executable, "-c", (
+        "import zenoh,sys; from sgoce_dist import protocol as P\n"
+        f"c=P.zenoh_config(connect=['{router}'], mode='client', "
+        "extra={'connect/timeout_ms': 2000})\n"
+        "try:\n    zenoh.open(c)\nexcept zenoh.ZError:\n    sys.exit(3)\n")],
+        capture_output=True, text=True, timeout=30, env=env())
+    assert anon.returncode == 3, anon.stderr[-500:]
+    wait_for(lambda: (out / "summary.json").exists(), 90, "the run to finish")
+    f = check_complete(mcap, 408)
+    events = [(label(m["worker"]), m["event"]) for t, m in f["records"] if t == "/worker"]
+    assert ("w3", "left") in events
+    joins = Counter(w for w, e in events if e == "joined")
+    assert all(joins[w] >= 2 for w in ("w1", "w2", "w3", "w4")), events  # all came back
+    # the same run on one machine, in-process workers, no network
+    ref = tmp_path / "ref"
+    r = subprocess.run([sys.executable, "-m", "sgoce_dist.cli", "evolve", str(exp), *common,
+                        "--workers", "2", "--out", str(ref), "--quiet"], env=env(),
+                       capture_output=True, text=True, timeout=90)
+    assert r.returncode == 0, r.stderr
+
+    def final(p):
+        return [m for t, m in records(p) if t == "/snapshot"][-1]["state"]
+
+    assert final(mcap) == final(ref / "run.mcap")
