@@ -1,0 +1,112 @@
+"""Throughput through ``sgoce router``: N worker processes against one.
+
+A router, a coordinator (no local workers, connected to the router) and N worker
+processes (connected to the router only), with the ``sleep`` evaluator (a CPU-free
+evaluation of fixed duration). For each N the run's rate is measured from its log (first
+to last result) and compared with N times the one-worker rate.
+
+    .venv/bin/python bench/bench_router.py [--workers 1 4 32] [--seconds 0.05] [--slots 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+PY = sys.executable
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start(args: list[str], log: Path) -> subprocess.Popen:
+    return subprocess.Popen([PY, "-m", "sgoce_dist.cli", *args], stdout=open(log, "wb"),  # noqa: SIM115
+                            stderr=subprocess.STDOUT, start_new_session=True,
+                            env={**os.environ, "RERUN_ANALYTICS": "0"})
+
+
+def stop(procs: list[subprocess.Popen]) -> None:
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+
+
+def rate(mcap: Path) -> tuple[float, int]:
+    from sgoce_dist.coordinator.log import read_log
+
+    ts = [t for topic, _m, t in read_log(mcap) if topic == "/result"]
+    return (len(ts) - 1) / ((ts[-1] - ts[0]) / 1e9), len(ts)
+
+
+def one(n: int, seconds: float, slots: int, budget: int, d: Path) -> float:
+    exp = d / "e.toml"
+    exp.write_text(f"""[experiment]
+name = "routerbench"
+[setup]
+builder = "locomotion"
+[evolution]
+pop_size = 100
+[evaluator]
+kind = "sleep"
+seconds = {seconds}
+""")
+    router = f"tcp/127.0.0.1:{free_port()}"
+    procs = [start(["router", "--listen", router, "--log-level", "WARNING"], d / "router.log")]
+    try:
+        time.sleep(1.0)
+        for k in range(n):
+            procs.append(start(["worker", "--connect", router, "--run", f"rb{n}", "--slots",
+                                str(slots), "--id", f"w{k}", "--log-level", "WARNING"],
+                               d / f"w{k}.log"))
+        out = d / f"out{n}"
+        r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget",
+                            str(budget), "--workers", "0", "--min-workers", str(n),
+                            "--connect", router, "--run", f"rb{n}", "--out", str(out),
+                            "--quiet", "--depth", "2", "--window", "1000000",
+                            "--unordered"], capture_output=True, text=True, timeout=1800)
+        if r.returncode != 0:
+            raise SystemExit(f"N = {n}: the run failed: {r.stderr[-500:]}")
+        return rate(out / "run.mcap")[0]
+    finally:
+        stop(procs)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--workers", type=int, nargs="+", default=[1, 4, 32])
+    p.add_argument("--seconds", type=float, default=0.05)
+    p.add_argument("--slots", type=int, default=1)
+    p.add_argument("--evals-per-slot", type=int, default=60,
+                   help="budget = this x workers x slots (so each N runs about as long)")
+    a = p.parse_args()
+    base = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for n in a.workers:
+            d = Path(tmp) / f"n{n}"
+            d.mkdir()
+            r = one(n, a.seconds, a.slots, a.evals_per_slot * n * a.slots, d)
+            base = r if base is None and n == a.workers[0] else base
+            ideal = base * n / a.workers[0]
+            print(f"N = {n:3d} workers x {a.slots} slots, {a.seconds} s evaluations: "
+                  f"{r:7.1f} evaluations/s = {r / ideal:.2f} x N x the {a.workers[0]}-worker "
+                  f"rate ({base:.1f}/s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
