@@ -383,6 +383,10 @@ class Worker:
             except zenoh.ZError as exc:
                 if self.stop_event.is_set():
                     return None
+                if self.parent_pid and os.getppid() != self.parent_pid:
+                    log.warning("worker %s: parent %d gone before anything was reachable, "
+                                "exiting", self.label, self.parent_pid)
+                    return None
                 log.warning("worker %s: nothing reachable at %s (%s); is a coordinator or "
                             "router listening there? retrying in %.0f s", self.label,
                             ", ".join(self.connect or []), str(exc).split(" at ")[0][:200],

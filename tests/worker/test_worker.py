@@ -274,3 +274,12 @@ def test_a_worker_says_when_nothing_is_reachable(tmp_path):
         finally:
             p.send_signal(signal.SIGTERM)
             p.wait(timeout=10)
+
+
+def test_an_embedded_worker_whose_parent_died_before_it_connected_exits():
+    """--parent-pid names a process that is not its parent (as when the coordinator died
+    before listening): the worker must not retry forever as an orphan."""
+    r = subprocess.run([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect",
+                        f"tcp/127.0.0.1:{free_port()}", "--run", "r", "--parent-pid", "1"],
+                       env=env(), capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "parent 1 gone before anything was reachable" in r.stderr
