@@ -501,6 +501,13 @@ def check_endpoint(endpoint: str) -> str:
     return ep
 
 
+def check_endpoints(*groups: list[str] | None) -> None:
+    """:func:`check_endpoint` on every endpoint of the given lists (None: none)."""
+    for group in groups:
+        for ep in group or []:
+            check_endpoint(ep)
+
+
 def zenoh_config(*, listen: list[str] | None = None, connect: list[str] | None = None,
                  mode: str = "peer", lease_ms: int | None = None,
                  config_file: str | None = None, extra: dict[str, Any] | None = None):

@@ -41,8 +41,7 @@ def main(argv: list[str] | None = None) -> int:
 
     listen = args.listen or ["tcp/0.0.0.0:7447"]
     try:
-        for ep in [*listen, *(args.connect or [])]:
-            P.check_endpoint(ep)
+        P.check_endpoints(listen, args.connect)
     except ValueError as exc:
         print(f"sgoce router: {exc}", file=sys.stderr)
         return 2

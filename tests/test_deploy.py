@@ -1,8 +1,9 @@
 """The deployment recipes in ``deploy/`` call the commands with flags that exist.
 
 Each ``sgoce`` command line in the systemd units and the Slurm script is parsed by that
-subcommand's own argument parser (placeholders filled in), and its endpoints are checked
-as the commands check them, so a renamed flag or a mistyped endpoint breaks this test.
+subcommand's own argument parser, with example values substituted for the unit and shell
+variables, and its endpoints are checked as the commands check them, so a renamed flag or
+a mistyped endpoint breaks this test.
 """
 
 from __future__ import annotations
@@ -54,8 +55,7 @@ def test_every_recipe_command_parses(where, line):
     argv = shlex.split(line)
     assert argv[0].endswith("sgoce"), (where, argv)
     args = parsers()[argv[1]].parse_args(argv[2:])
-    for ep in [*(getattr(args, "connect", None) or []), *(getattr(args, "listen", None) or [])]:
-        P.check_endpoint(ep)
+    P.check_endpoints(getattr(args, "connect", None), getattr(args, "listen", None))
 
 
 def test_the_recipes_cover_router_coordinator_and_workers():

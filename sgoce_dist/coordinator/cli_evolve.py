@@ -215,8 +215,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
     try:
-        for ep in [*listen, *(args.connect or [])]:
-            P.check_endpoint(ep)
+        P.check_endpoints(listen, args.connect)
     except ValueError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
         return 2

@@ -49,8 +49,7 @@ def main(argv: list[str] | None = None) -> int:
 
     extra = {}
     try:
-        for ep in [*args.connect, *(args.listen or [])]:
-            P.check_endpoint(ep)
+        P.check_endpoints(args.connect, args.listen)
         for kv in args.zenoh_set:
             k, eq, v = kv.partition("=")
             if not eq:

@@ -22,16 +22,14 @@ from ..coordinator.helpers import (
     env,
     label,
     records,
+    router_acl_configs,
+    sh,
     wait_for,
     write_experiment,
 )
 
 pytestmark = pytest.mark.timeout(240)
 HOSTS = ("router", "coord", "w1", "w2", "w3", "w4")
-
-
-def sh(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, timeout=10)
 
 
 @pytest.fixture
@@ -105,32 +103,13 @@ def test_a_run_across_six_hosts_with_workers_joining_and_leaving(procs, tmp_path
     assert ("w2", "leaving") in events and ("w4", "joined") in events
 
 
-def _configs(tmp_path) -> dict[str, str]:
-    """The shipped router ACL and client credentials, with a test dictionary."""
-    from ..coordinator.helpers import REPO
-
-    cred = tmp_path / "credentials.txt"
-    cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\n")
-    cred.chmod(0o600)
-    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
-             "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
-    out = {}
-    for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5"):
-        text = (REPO / "deploy" / "zenoh" / name).read_text()
-        for a, b in subst.items():
-            text = text.replace(a, b)
-        (tmp_path / name).write_text(text)
-        out[name] = str(tmp_path / name)
-    return out
-
-
 def test_faults_across_hosts_with_authentication_and_an_exact_result(procs, tmp_path, cluster):
     """With the router's user/password ACL on: a worker host's link is cut and restored,
     the router is killed and restarted, a client without credentials tries to join; the
     run still integrates every evaluation once and, in ordered mode, ends in the state of
     the same run on one machine, bit for bit."""
     ns, router = cluster["ns"], cluster["router"]
-    cfg = _configs(tmp_path)
+    cfg = router_acl_configs(tmp_path)
 
     def on(host: str) -> list[str]:
         return ["ip", "netns", "exec", ns[host]]

@@ -129,3 +129,30 @@ def dispatched(recs: list[tuple[str, dict]]) -> list[tuple[str, int, int]]:
     """(worker label, eval id, attempt) of every evaluation sent (the /dispatch records)."""
     return [(label(m["worker"]), e, a) for t, m in recs if t == "/dispatch"
             for e, a in m["items"]]
+
+
+def sh(*args: str) -> subprocess.CompletedProcess:
+    """A short system command (ip netns ...), its output captured."""
+    return subprocess.run(list(args), capture_output=True, text=True, timeout=10)
+
+
+def deploy_config(tmp: Path, name: str, subst: dict[str, str]) -> str:
+    """``deploy/zenoh/<name>`` with test values substituted, written into ``tmp``."""
+    text = (REPO / "deploy" / "zenoh" / name).read_text()
+    for a, b in subst.items():
+        text = text.replace(a, b)
+    out = tmp / name
+    out.write_text(text)
+    return str(out)
+
+
+def router_acl_configs(tmp: Path, users: str = "") -> dict[str, str]:
+    """The shipped router ACL and the coordinator's and worker's credentials, with a test
+    dictionary (router, coordinator, worker, plus ``users`` lines ``name:password``)."""
+    cred = tmp / "credentials.txt"
+    cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\n" + users)
+    cred.chmod(0o600)
+    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
+             "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
+    return {name: deploy_config(tmp, name, subst)
+            for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5")}

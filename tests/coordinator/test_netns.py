@@ -6,7 +6,6 @@ from __future__ import annotations
 import os
 import random
 import shutil
-import subprocess
 
 import pytest
 
@@ -16,15 +15,12 @@ from .helpers import (
     dispatched,
     label,
     records,
+    sh,
     wait_for,
     write_experiment,
 )
 
 pytestmark = pytest.mark.timeout(60)
-
-
-def sh(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(list(args), capture_output=True, text=True, timeout=10)
 
 
 @pytest.fixture

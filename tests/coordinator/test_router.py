@@ -3,17 +3,23 @@
 from __future__ import annotations
 
 import subprocess
+import time
 from collections import Counter
 
 import pytest
+import zenoh
+
+from sgoce_dist import protocol as P
 
 from .helpers import (
     PY,
     check_complete,
+    count_results,
     dispatched,
     env,
     free_port,
     label,
+    router_acl_configs,
     wait_for,
     write_experiment,
 )
@@ -54,27 +60,7 @@ def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
     """``deploy/zenoh/router-acl.json5``: the coordinator and the worker authenticate and
     the run completes; a client with no credentials or a wrong password cannot connect,
     and an authenticated user outside the ACL's subjects connects but injects nothing."""
-    import time
-
-    import zenoh
-
-    from sgoce_dist import protocol as P
-
-    from .helpers import REPO
-
-    deploy = REPO / "deploy" / "zenoh"
-    cred = tmp_path / "credentials.txt"
-    cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\nobserver:opw\n")
-    cred.chmod(0o600)
-    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
-             "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
-    cfgs = {}
-    for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5"):
-        text = (deploy / name).read_text()
-        for a, b in subst.items():
-            text = text.replace(a, b)
-        (tmp_path / name).write_text(text)
-        cfgs[name] = str(tmp_path / name)
+    cfgs = router_acl_configs(tmp_path, "observer:opw\n")
     router_ep = f"tcp/127.0.0.1:{free_port()}"
     procs.start(["router", "--listen", router_ep, "--zenoh-config", cfgs["router-acl.json5"]],
                 tmp_path / "router.log")
@@ -89,7 +75,6 @@ def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
                          "--out", str(out), "--quiet", "--flush-s", "0.1"],
                         tmp_path / "coord.log")
     mcap = out / "run.mcap"
-    from .helpers import count_results
     wait_for(lambda: mcap.exists() and count_results(mcap) > 10, 30, "first results")
     user, pw = "transport/auth/usrpwd/user", "transport/auth/usrpwd/password"
     item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,

@@ -185,7 +185,7 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     check_complete(out / "run.r1.mcap", 508)
 
 
-def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_path):
+def test_unordered_mode_completes_and_refuses_other_major_and_robot_workers(procs, tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="null")
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "out"
@@ -194,13 +194,18 @@ def test_unordered_mode_completes_and_refuses_other_major_workers(procs, tmp_pat
                          "--log-level", "INFO"], tmp_path / "c.log")
     with zenoh.open(P.zenoh_config(connect=[ep])) as s:
         tok = s.liveliness().declare_token(P.key_alive_worker("un", "future", "sim", 8, (2, 0)))
+        robot = s.liveliness().declare_token(P.key_alive_worker("un", "sect", "robot", 1))
         time.sleep(0.5)
         procs.worker(ep, "un", "wa", tmp_path / "wa.log")
         assert coord.wait(timeout=40) == 0
         tok.undeclare()
+        robot.undeclare()
     f = check_complete(out / "run.mcap", 3008)
     assert f["header"]["mode"] == "unordered"
     assert f["summary"]["rejections"].get("version") == 1
+    # a robot endpoint never joins a simulation run (sgoce evolve accepts sim workers only)
+    assert f["summary"]["rejections"].get("kind") == 1
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
     text = (tmp_path / "c.log").read_text()
     assert "worker future speaks protocol 2.0, we speak 1.1: refused" in text
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
 import zenoh
@@ -20,6 +19,7 @@ from .helpers import (
     REPO,
     check_complete,
     count_results,
+    deploy_config,
     free_port,
     label,
     wait_for,
@@ -28,15 +28,6 @@ from .helpers import (
 
 pytestmark = pytest.mark.timeout(60)
 DEPLOY = REPO / "deploy" / "zenoh"
-
-
-def configure(tmp: Path, name: str, subst: dict[str, str]) -> str:
-    text = (DEPLOY / name).read_text()
-    for a, b in subst.items():
-        text = text.replace(a, b)
-    out = tmp / name
-    out.write_text(text)
-    return str(out)
 
 
 def inject(endpoint: str, extra: dict, run: str) -> int:
@@ -87,8 +78,8 @@ def test_usrpwd_and_acl(procs, tmp_path):
     cred.chmod(0o600)
     subst = {"/etc/sgoce/credentials.txt": str(cred),
              "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
-    coord_cfg = configure(tmp_path, "coordinator-acl.json5", subst)
-    worker_cfg = configure(tmp_path, "worker-usrpwd.json5", subst)
+    coord_cfg = deploy_config(tmp_path, "coordinator-acl.json5", subst)
+    worker_cfg = deploy_config(tmp_path, "worker-usrpwd.json5", subst)
     user = "transport/auth/usrpwd/user"
     pw = "transport/auth/usrpwd/password"
     injectors = [({user: "observer", pw: "opw"}, 1),     # connects, but the ACL denies it
@@ -106,8 +97,8 @@ def test_mtls(procs, tmp_path):
     subprocess.run(["sh", str(REPO / "deploy" / "gen-certs.sh"), str(other), "coordinator",
                     "worker"], check=True, capture_output=True)
     subst = {"/etc/sgoce/certs": str(certs)}
-    coord_cfg = configure(tmp_path, "coordinator-mtls.json5", subst)
-    worker_cfg = configure(tmp_path, "worker-mtls.json5", subst)
+    coord_cfg = deploy_config(tmp_path, "coordinator-mtls.json5", subst)
+    worker_cfg = deploy_config(tmp_path, "worker-mtls.json5", subst)
     tls = "transport/link/tls/"
     injectors = [({tls + "root_ca_certificate": str(certs / "ca.pem")}, 0),  # no client cert
                  ({tls + "root_ca_certificate": str(certs / "ca.pem"),       # another CA's
