@@ -29,6 +29,11 @@ class FitnessSpec:
         stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
             ``(1 - stability + stability * s_bar)`` with ``s_bar`` the stable fraction of
             the cycles (0 = the paper's fitness; 1 = distance times stable fraction).
+        stable_min: a stability gate on ``locomotion``'s distance: with ``stable_min`` > 0,
+            ``x`` is further multiplied by ``min(1, s_bar / stable_min) ** stable_power``, so
+            a walker stable less than ``stable_min`` of the time loses distance steeply
+            (0 = no gate).
+        stable_power: exponent of the stability gate (see ``stable_min``).
         walk_min, pass_score, pulse_cycles, s1_window, s2_gap: the ``switch`` stage's
             conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
             walking (m), score that passes a phase, stimulus pulse length (cycles), range
@@ -42,6 +47,8 @@ class FitnessSpec:
     goal_radius: float = 0.1
     stable_weight: float = 1.0
     stability: float = 0.0
+    stable_min: float = 0.0
+    stable_power: float = 2.0
     walk_min: float = 0.3
     pass_score: float = 0.8
     pulse_cycles: int = 20
@@ -59,6 +66,10 @@ class FitnessSpec:
             raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
         if not 0.0 <= self.stability <= 1.0:
             raise ValueError(f"FitnessSpec.stability must be in [0, 1], got {self.stability!r}")
+        if not 0.0 <= self.stable_min <= 1.0:
+            raise ValueError(f"FitnessSpec.stable_min must be in [0, 1], got {self.stable_min!r}")
+        if not self.stable_power >= 0.0:
+            raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
 
     @property
     def stops_at_goal(self) -> bool:
@@ -83,21 +94,27 @@ def _forward(rec: Recording) -> float:
 
 
 def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
-    """f = x(T) * (1 - a + a * s_bar) + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
+    """f = x(T) * (1 - a + a * s_bar) * g + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
 
     x is the CoM displacement along the initial heading, ``a`` = ``f.stability`` (0, the
-    paper's fitness, by default) and ``s_bar`` the stable fraction of the cycles. Terms:
-    ``x``, ``motion``, and ``stable`` (``s_bar``) when ``a > 0``.
+    paper's fitness, by default), ``s_bar`` the stable fraction of the cycles and ``g`` the
+    stability gate ``min(1, s_bar / f.stable_min) ** f.stable_power`` (1 when
+    ``stable_min`` = 0, the default). Terms: ``x``, ``motion``, ``stable`` (``s_bar``) when
+    ``a > 0`` or the gate is on, and ``gate`` (``g``) when it is on.
     """
     th = np.vstack([rec.theta0, rec.theta])
     h = np.vstack([rec.h0, rec.h])
     motion = float(np.abs(np.diff(th, axis=0)).sum() + np.abs(np.diff(h, axis=0)).sum())
     x = _forward(rec)
-    if f.stability == 0.0:
+    if f.stability == 0.0 and f.stable_min == 0.0:
         return {"x": x, "motion": motion}, x + f.epsilon * motion
     s_bar = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
-    total = x * (1.0 - f.stability + f.stability * s_bar) + f.epsilon * motion
-    return {"x": x, "motion": motion, "stable": s_bar}, total
+    share = x * (1.0 - f.stability + f.stability * s_bar)
+    if f.stable_min == 0.0:
+        return {"x": x, "motion": motion, "stable": s_bar}, share + f.epsilon * motion
+    gate = min(1.0, s_bar / f.stable_min) ** f.stable_power
+    total = share * gate + f.epsilon * motion
+    return {"x": x, "motion": motion, "stable": s_bar, "gate": gate}, total
 
 
 def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:

@@ -32,7 +32,7 @@ from sgoce_dist.core.runner import experiment_spec
 from sgoce_dist.core.tree import Genome
 from sgoce_dist.sim.environment import Circle, Environment
 from sgoce_dist.sim.model import LEGS
-from sgoce_dist.sim.runner import _mean, sim_plan, simulate_genomes
+from sgoce_dist.sim.runner import aggregate, sim_plan, simulate_genomes
 
 FORMAT = "sgoce-resim/1"
 
@@ -99,7 +99,8 @@ def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: in
     """Re-run one evaluation as a worker does; msgpack-ready result (module docstring).
 
     Keys: ``fitness``, ``terms``, ``failed``, ``reason`` (as the worker reports them),
-    ``envs`` (per environment: ``trace`` = ``Trace.to_wire()``, ``poses``, obstacles,
+    ``envs`` (per environment and ``repeats`` noise seed, environment-major, the first
+    repeat on ``seed`` itself: ``trace`` = ``Trace.to_wire()``, ``poses``, obstacles,
     sources), ``network`` (``NetworkSpec.to_wire()`` or None), ``body`` (torso half
     sizes, foot radius, leg names), ``dt``, ``versions``.
     """
@@ -112,10 +113,12 @@ def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: in
         out["network"] = spec.develop(g).network.to_wire()
         rec = PoseRecorder() if poses else None
         results = simulate_genomes(experiment, [g], [int(seed)], rec)[0]
-        r = _mean(results)
+        r = aggregate(experiment, results)
         fitness, terms = float(r.fitness), {str(k): float(v) for k, v in r.terms.items()}
         failed, reason = bool(r.failed), str(r.reason)[:1000]
-        for i, (env, sr) in enumerate(zip(plan.envs, results, strict=True)):
+        # one entry per environment and repeat (environment-major; repeat 0 = ``seed``)
+        envs = [env for env in plan.envs for _ in range(plan.repeats)]
+        for i, (env, sr) in enumerate(zip(envs, results, strict=True)):
             e = {**_env_wire(env), "total": float(sr.total), "failed": bool(sr.failed),
                  "reason": sr.reason, "trace": sr.trace.to_wire()}
             if rec is not None and i < len(rec.runs):  # start + one frame per cycle

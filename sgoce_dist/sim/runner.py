@@ -15,7 +15,11 @@ CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]``
   ``body_model`` = ``upright`` (default) | ``slung``: the animat
   (:mod:`sgoce_dist.sim.profiles`), both overridden by explicit keys below;
 * :class:`~sgoce_dist.sim.evaluate.SimConfig` fields (``noise``, ``neural_dt``, ...) and
-  ``body`` = a table of :class:`~sgoce_dist.sim.model.BodyConfig` overrides.
+  ``body`` = a table of :class:`~sgoce_dist.sim.model.BodyConfig` overrides;
+* ``repeats`` (default 1): simulations per environment, each with its own bias-noise seed
+  (the first is the evaluation's seed, the others derived from it: :func:`repeat_seeds`),
+  combined by ``repeat_score`` = ``mean`` (default) | ``min``: one noisy simulation
+  flatters the genome that selection keeps.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import msgpack
+import numpy as np
 
 from sgoce_dist.core.evolve import EvalResult
 from sgoce_dist.core.experiment import ExperimentError, canonical
@@ -52,18 +57,35 @@ from sgoce_dist.sim.trace import SimResult
 _FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
 _SIM = {f.name for f in dataclasses.fields(SimConfig)} - {"body"}
 _OWN = {"kind", "fitness", "duration_cycles", "schedule", "environment", "environments",
-        "terrain_seed", "terrain_amplitude", "body", "profile", "body_model"}
+        "terrain_seed", "terrain_amplitude", "body", "profile", "body_model", "repeats",
+        "repeat_score"}
+REPEAT_SCORES = ("mean", "min")
 
 
 @dataclasses.dataclass(frozen=True)
 class SimPlan:
-    """Everything but the network: environments, schedule, duration, config, fitness."""
+    """Everything but the network: environments, schedule, duration, config, fitness,
+    and how many noise seeds each environment is simulated with (``repeats``) and how
+    their totals combine (``repeat_score``)."""
 
     envs: tuple[Environment, ...]
     schedule: InputSchedule
     duration: int
     config: SimConfig
     fitness: FitnessSpec
+    repeats: int = 1
+    repeat_score: str = "mean"
+
+
+def repeat_seeds(seed: int, repeats: int) -> list[int]:
+    """The bias-noise seeds of ``repeats`` simulations of one evaluation: ``seed`` itself
+    first (so ``repeats = 1`` is the plain evaluation), then 63 bits of
+    ``SeedSequence([seed, r])`` for r = 1, 2, ..."""
+    out = [int(seed)]
+    for r in range(1, repeats):
+        lo, hi = np.random.SeedSequence([int(seed), r]).generate_state(2, np.uint32)
+        out.append(((int(hi) << 32) | int(lo)) >> 1)
+    return out
 
 
 ENV_KEYS = {"name", "source", "terrain_seed", "terrain_amplitude", "circles", "boxes",
@@ -117,9 +139,15 @@ def plan_from_evaluator(ev: Mapping[str, Any]) -> SimPlan:
             raise ValueError(f"environment {ev['environment']!r}: expected flat or rough")
         schedule = InputSchedule(tuple((int(c), tuple(float(v) for v in vals))
                                        for c, *vals in ev.get("schedule", [])))
+        repeats, how = ev.get("repeats", 1), str(ev.get("repeat_score", "mean"))
+        if not isinstance(repeats, int) or isinstance(repeats, bool) or repeats < 1:
+            raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
+        if how not in REPEAT_SCORES:
+            raise ValueError(f"repeat_score {how!r}: expected one of {REPEAT_SCORES}")
     except (TypeError, ValueError, KeyError) as exc:
         raise ExperimentError(f"[evaluator]: {exc}") from exc
-    return SimPlan(envs, schedule, int(ev.get("duration_cycles", 1000)), cfg, fit)
+    return SimPlan(envs, schedule, int(ev.get("duration_cycles", 1000)), cfg, fit,
+                   repeats, how)
 
 
 @functools.lru_cache(maxsize=16)
@@ -132,37 +160,58 @@ def sim_plan(experiment: Mapping[str, Any]) -> SimPlan:
     return _plan(msgpack.packb(canonical(experiment["evaluator"]), use_bin_type=True))
 
 
-def _mean(results: Sequence[SimResult]) -> EvalResult:
+def _mean(results: Sequence[SimResult], repeats: int = 1, how: str = "mean") -> EvalResult:
+    """One evaluation's result from its simulations (environment-major, ``repeats`` per
+    environment): terms are means over all; the total is the mean over environments of
+    each environment's repeats combined by ``how`` (``mean`` or ``min``)."""
     bad = [r for r in results if r.failed]
     if bad:
         return EvalResult(float("-inf"), dict(bad[0].terms), True, bad[0].reason)
     if len(results) == 1:
         return EvalResult(results[0].total, dict(results[0].terms))
     terms = {k: sum(r.terms[k] for r in results) / len(results) for k in results[0].terms}
-    terms.update({f"env{i}.total": r.total for i, r in enumerate(results)})
-    return EvalResult(sum(r.total for r in results) / len(results), terms)
+    if repeats == 1:
+        terms.update({f"env{i}.total": r.total for i, r in enumerate(results)})
+        return EvalResult(sum(r.total for r in results) / len(results), terms)
+    per_env = []
+    for e in range(len(results) // repeats):
+        totals = [r.total for r in results[e * repeats:(e + 1) * repeats]]
+        terms.update({f"env{e}.rep{j}.total": t for j, t in enumerate(totals)})
+        per_env.append(min(totals) if how == "min" else sum(totals) / repeats)
+    return EvalResult(sum(per_env) / len(per_env), terms)
+
+
+def aggregate(experiment: Mapping[str, Any], results: Sequence[SimResult]) -> EvalResult:
+    """One genome's :class:`EvalResult` from its :func:`simulate_genomes` results."""
+    plan = sim_plan(experiment)
+    return _mean(results, plan.repeats, plan.repeat_score)
 
 
 def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
                      seeds: Sequence[int], observer: Callable[[Any], None] | None = None
                      ) -> list[list[SimResult]]:
-    """Develop and simulate genomes; per genome, one :class:`SimResult` per environment.
-    ``observer`` is passed to :func:`~sgoce_dist.sim.evaluate.evaluate_batch`."""
+    """Develop and simulate genomes; per genome, one :class:`SimResult` per environment
+    and repeat (environment-major: environment 0's ``repeats`` noise seeds first; the
+    first repeat of each uses the genome's own seed). ``observer`` is passed to
+    :func:`~sgoce_dist.sim.evaluate.evaluate_batch`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
-    nets = [spec.develop(g).network for g in genomes]
+    k = plan.repeats
+    nets = [spec.develop(g).network for g in genomes for _ in range(k)]
+    run_seeds = [s for seed in seeds for s in repeat_seeds(seed, k)]
     if plan.fitness.name == "switch":
-        per_env = [evaluate_switch(nets, env, plan.duration, list(seeds), plan.config,
+        per_env = [evaluate_switch(nets, env, plan.duration, run_seeds, plan.config,
                                    plan.fitness, observer) for env in plan.envs]
     else:
-        per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, list(seeds),
+        per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, run_seeds,
                                   plan.config, plan.fitness, observer) for env in plan.envs]
-    return [[per_env[e][i] for e in range(len(plan.envs))] for i in range(len(genomes))]
+    return [[per_env[e][i * k + j] for e in range(len(plan.envs)) for j in range(k)]
+            for i in range(len(genomes))]
 
 
 def evaluate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
                      seeds: Sequence[int]) -> list[EvalResult]:
     """Evaluate several genomes in one batch (same results as one at a time)."""
-    return [_mean(rs) for rs in simulate_genomes(experiment, genomes, seeds)]
+    return [aggregate(experiment, rs) for rs in simulate_genomes(experiment, genomes, seeds)]
 
 
 def evaluate_genome(experiment: Mapping[str, Any], genome: Genome, seed: int) -> EvalResult:

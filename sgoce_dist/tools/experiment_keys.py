@@ -161,7 +161,10 @@ def generate() -> str:
             "`reference` (docs/sim.md)"),
            ("body_model", f'`"{DEFAULT_BODY_MODEL}"`',
             f"the animat: {', '.join(f'`{k}`' for k in BODY_MODELS)} (docs/sim.md)"),
-           ("body", "`{}`", "a table of body overrides (below)")]
+           ("body", "`{}`", "a table of body overrides (below)"),
+           ("repeats", "`1`", "simulations per environment, each with its own bias-noise "
+            "seed (the first is the evaluation's)"),
+           ("repeat_score", '`"mean"`', "how the repeats' totals combine: `mean` or `min`")]
     out += ["### kind `sim`", "", "The evaluation:", ""] + _table(own)
     out += ["Fitness constants:", ""] + _table(_dataclass_rows(FitnessSpec, skip={"name"}))
     out += ["Simulation settings (a `profile` sets several of them; explicit keys win):",

@@ -123,6 +123,29 @@ def test_locomotion_stability_share_pays_distance_only_while_stable(tripod_resul
         FitnessSpec(stability=1.5)
 
 
+def test_locomotion_stability_gate_cuts_distance_below_stable_min(tripod_result):
+    """stable_min = m, stable_power = k: the distance share is multiplied by
+    min(1, s_bar / m) ** k; a walker above the gate keeps it, one below loses it steeply."""
+    eps = FitnessSpec().epsilon
+    base = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(stability=1.0))
+    s_bar = base.terms["stable"]
+    for m, k in ((0.5, 2.0), (1.0, 2.0), (1.0, 4.0)):
+        r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                     fitness=FitnessSpec(stability=1.0, stable_min=m, stable_power=k))
+        assert r.terms["x"] == base.terms["x"] and r.terms["stable"] == s_bar
+        gate = min(1.0, s_bar / m) ** k
+        assert r.terms["gate"] == pytest.approx(gate)
+        assert r.total == pytest.approx(r.terms["x"] * s_bar * gate + eps * r.terms["motion"])
+    assert s_bar > 0.5  # the reference tripod passes a gate at 0.5 untouched
+    # the gate works without the stability share too (a = 0: x * g)
+    r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(stable_min=1.0))
+    assert r.total == pytest.approx(r.terms["x"] * s_bar ** 2 + eps * r.terms["motion"])
+    assert "gate" not in base.terms
+    for bad in ({"stable_min": 1.5}, {"stable_min": -0.1}, {"stable_power": -1.0}):
+        with pytest.raises(ValueError, match="stable_"):
+            FitnessSpec(**bad)
+
+
 def test_speed_control_rewards_standing():
     sched = InputSchedule.boolean((100, 200))
     stand = evaluate(constant_net({"PS.L1": 0.0}), FLAT, sched, 250, 0, fitness="speed")

@@ -66,6 +66,21 @@ def test_without_poses_same_numbers():
     assert "poses" not in b["envs"][0]
 
 
+def test_repeats_match_the_worker_and_trace_each_noise_seed():
+    """With ``repeats``, the re-simulation scores as the worker does and has one trace per
+    repeat; the first is the plain simulation on the seed itself."""
+    exp = validate_experiment({**EXP, "evaluator": {**EXP["evaluator"], "repeats": 2,
+                                                    "repeat_score": "min"}})
+    g = genomes(1, seed=3)[0]
+    r = resim.resimulate(exp, g.to_wire(), 21, poses=True)
+    w = make_evaluator(exp)(g.to_wire(), 21)
+    assert bits(r["fitness"]) == bits(w["fitness"]) and r["terms"] == w["terms"]
+    assert len(r["envs"]) == 2 and all(e["poses"]["n"] == 81 for e in r["envs"])
+    plain = resim.resimulate(EXP, g.to_wire(), 21, poses=False)
+    assert r["envs"][0]["trace"] == plain["envs"][0]["trace"]
+    assert r["fitness"] == min(e["total"] for e in r["envs"])
+
+
 def test_failed_evaluation_matches_the_worker():
     bad = Genome(genomes(1)[0].subprograms[:1])  # one subprogram: development refuses it
     r = resim.resimulate(EXP, bad.to_wire(), 1)

@@ -7,7 +7,13 @@ import pytest
 
 from sgoce_dist.core.experiment import ExperimentError, parse_experiment
 from sgoce_dist.core.runner import experiment_spec
-from sgoce_dist.sim.runner import evaluate_genome, evaluate_genomes, plan_from_evaluator
+from sgoce_dist.sim.runner import (
+    evaluate_genome,
+    evaluate_genomes,
+    plan_from_evaluator,
+    repeat_seeds,
+    simulate_genomes,
+)
 
 TEXT = """
 [experiment]
@@ -57,3 +63,40 @@ def test_bad_evaluator_tables_name_the_problem(ev: dict, needle: str) -> None:
     with pytest.raises(ExperimentError) as info:
         plan_from_evaluator(ev)
     assert needle in str(info.value)
+
+
+@pytest.mark.parametrize("how", ["mean", "min"])
+def test_repeats_simulate_each_genome_on_several_noise_seeds(how: str) -> None:
+    """repeats = 3: three simulations per genome, the first on the evaluation's own seed
+    (the plain evaluation, bit for bit), the total their mean or min."""
+    noisy = TEXT.replace("epsilon = 0.004", "epsilon = 0.004\nnoise = 0.1")
+    plain = parse_experiment(noisy)
+    rep = parse_experiment(noisy.replace("noise = 0.1",
+                                         f'noise = 0.1\nrepeats = 3\nrepeat_score = "{how}"'))
+    rng = np.random.default_rng(5)
+    gs = [experiment_spec(plain).genome_spec.random_genome(rng) for _ in range(2)]
+    seeds = repeat_seeds(11, 3)
+    assert seeds[0] == 11 and len(set(seeds)) == 3 and repeat_seeds(11, 1) == [11]
+    runs = simulate_genomes(rep, gs, [11, 12])
+    assert [len(r) for r in runs] == [3, 3]
+    for g, seed, rs in zip(gs, [11, 12], runs, strict=True):
+        alone = [evaluate_genome(plain, g, s) for s in repeat_seeds(seed, 3)]
+        assert [r.total for r in rs] == [a.fitness for a in alone]
+    batch = evaluate_genomes(rep, gs, [11, 12])
+    for r, rs in zip(batch, runs, strict=True):
+        totals = [x.total for x in rs]
+        want = min(totals) if how == "min" else sum(totals) / 3
+        assert r.fitness == pytest.approx(want)
+        assert [r.terms[f"env0.rep{j}.total"] for j in range(3)] == totals
+        assert r.terms["x"] == pytest.approx(sum(x.terms["x"] for x in rs) / 3)
+    assert evaluate_genome(rep, gs[0], 11) == batch[0]
+
+
+@pytest.mark.parametrize("ev, needle", [
+    ({"kind": "sim", "repeats": 0}, "repeats"),
+    ({"kind": "sim", "repeats": 1.5}, "repeats"),
+    ({"kind": "sim", "repeat_score": "max"}, "repeat_score"),
+])
+def test_bad_repeats_name_the_problem(ev: dict, needle: str) -> None:
+    with pytest.raises(ExperimentError, match=needle):
+        plan_from_evaluator(ev)
