@@ -1,0 +1,293 @@
+"""One trial on a robot: the real-time control loop, its timing, its fitness.
+
+Each tick ``k`` (scheduled at ``t0 + k * period``): read the driver, feed the network,
+wait for its outputs until the tick's end, map them to servo targets, pass them through
+the :class:`~sgoce_dist.robot.safety.Limiter`, command the driver, kick the watchdog,
+sleep to the next tick. Anything wrong ends the trial in the safe pose with a failed
+result that says why: an e-stop, an abort (the coordinator left, the endpoint stops), a
+driver error, a network that did not answer within its tick (stalled or stopped
+process), non-finite outputs.
+
+Timing (``terms``): ``jitter_rms_ms`` / ``jitter_max_ms`` (tick start against its
+schedule), ``missed_deadlines`` (ticks whose command left after the tick's end),
+``loop_ms_max``. Fitness: ``distance``, the forward displacement the position source
+measured. The trace (a :class:`~sgoce_dist.sim.trace.Trace`: leg-up raster from the
+vertical servos read back, positions where known) gives the gait class.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.ctrnn import CTRNN
+from ..core.network import NetworkSpec
+from ..core.runner import experiment_spec
+from ..core.tree import Genome
+from ..sim.gait import classify
+from ..sim.trace import Trace
+from .brain import Brain, BrainError
+from .calibration import LEGS, SERVOS
+from .driver import Driver, DriverError
+from .mapping import MotorMap
+from .safety import EStop, Limiter, Watchdog
+
+TRIAL_KEYS = ("duration_cycles", "period_s", "neural_dt", "noise", "leg_tau", "swan_speed",
+              "leg_up")
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """The ``[evaluator]`` table of a ``robot`` experiment (all optional)."""
+
+    duration_cycles: int = 1000
+    period_s: float = 0.01
+    neural_dt: float = 0.1
+    noise: float = 0.0
+    leg_tau: float = 0.2
+    swan_speed: float = 1.0
+    leg_up: float = -0.7  # vertical servo read back above this = the leg is raised (on
+    #                       sim-sect the foot leaves flat ground at about -0.85)
+
+    @classmethod
+    def from_evaluator(cls, ev: dict) -> TrialConfig:
+        unknown = sorted(set(ev) - {"kind", *TRIAL_KEYS})
+        if unknown:
+            raise ValueError(f"unknown [evaluator] key(s) {unknown} for kind 'robot'; known: "
+                             f"{sorted(TRIAL_KEYS)}")
+        cfg = cls(**{k: ev[k] for k in TRIAL_KEYS if k in ev})
+        if not (isinstance(cfg.duration_cycles, int) and 1 <= cfg.duration_cycles <= 100_000):
+            raise ValueError(f"duration_cycles must be an integer in 1..100000, got "
+                             f"{cfg.duration_cycles!r}")
+        if not 0.001 <= cfg.period_s <= 1.0:
+            raise ValueError(f"period_s must be in [0.001, 1], got {cfg.period_s!r}")
+        return cfg
+
+
+# -- networks: in the endpoint's process, or in their own (Brain) -------------------------
+class InlineNet:
+    """The :class:`Brain` interface in-process (deterministic lockstep runs, evolution)."""
+
+    def load(self, experiment: dict, genome_wire: Any, seed: int, dt: float, noise: float,
+             timeout_s: float = 60.0) -> dict:
+        try:
+            dev = experiment_spec(experiment).develop(Genome.from_wire(genome_wire))
+        except Exception as e:  # noqa: BLE001
+            raise BrainError(f"{type(e).__name__}: {e}"[:500]) from None
+        spec = dev.network
+        self.net = CTRNN([spec], dt=dt, noise=noise, seeds=[seed])
+        return {"spec": spec.to_wire(), "interneurons": spec.n_neurons - len(spec.motor_names),
+                "connections": len(spec.weight)}
+
+    def send(self, inputs: np.ndarray) -> None:
+        self._out = self.net.step(np.asarray(inputs, float)[None, :])[0].copy()
+
+    def receive(self, timeout_s: float) -> np.ndarray:
+        return self._out
+
+
+# -- where the robot is ---------------------------------------------------------------------
+class PositionSource(ABC):
+    """Measures the robot's progress: ``start()`` before the trial, ``sample()`` each
+    tick (``(x, y)`` or None where unknown), ``distance()`` after it (forward, m)."""
+
+    def start(self) -> None:  # noqa: B027
+        pass
+
+    def sample(self) -> tuple[float, float] | None:
+        return None
+
+    @abstractmethod
+    def distance(self) -> float: ...
+
+
+class GroundTruth(PositionSource):
+    """The simulator's own pose (``sim-sect``): forward = the start heading."""
+
+    def __init__(self, driver: Driver):
+        self.driver = driver
+
+    def start(self) -> None:
+        self.x0, self.y0, self.h0 = self.driver.ground_truth()
+
+    def sample(self) -> tuple[float, float]:
+        x, y, _ = self.driver.ground_truth()
+        return x, y
+
+    def distance(self) -> float:
+        x, y, _ = self.driver.ground_truth()
+        return (x - self.x0) * math.cos(self.h0) + (y - self.y0) * math.sin(self.h0)
+
+
+class OperatorEntry(PositionSource):
+    """A person measures the distance after the trial and types it (``ask`` prompts)."""
+
+    def __init__(self, ask: Callable[[str], str] = input):
+        self.ask = ask
+
+    def distance(self) -> float:
+        while True:
+            text = self.ask("distance walked forward in metres (negative if backwards): ")
+            try:
+                d = float(text)
+                if math.isfinite(d) and abs(d) < 100:
+                    return d
+            except ValueError:
+                pass
+            print(f"not a distance: {text!r}; type a number such as 0.42")
+
+
+class Tracker(PositionSource):
+    """An external tracker (motion capture, overhead camera): ``pose()`` returns the
+    latest ``(x, y, heading)`` in metres / radians, or None while it has none."""
+
+    def __init__(self, pose: Callable[[], tuple[float, float, float] | None]):
+        self.pose = pose
+        self.first: tuple[float, float, float] | None = None
+        self.last: tuple[float, float, float] | None = None
+
+    def start(self) -> None:
+        self.first = self.last = self.pose()
+
+    def sample(self) -> tuple[float, float] | None:
+        p = self.pose()
+        if p is not None:
+            self.last = p
+            if self.first is None:
+                self.first = p
+        return None if p is None else (p[0], p[1])
+
+    def distance(self) -> float:
+        if self.first is None or self.last is None:
+            raise DriverError("the tracker never saw the robot")
+        x0, y0, h0 = self.first
+        return (self.last[0] - x0) * math.cos(h0) + (self.last[1] - y0) * math.sin(h0)
+
+
+# -- the trial ------------------------------------------------------------------------------
+class TrialAbort(Exception):
+    """The trial stops early for a reason that is not the genome's fitness."""
+
+
+@dataclass
+class Guard:
+    """What keeps a trial safe, owned by the endpoint: the limiter, the watchdog, the
+    e-stop, and ``abort`` (set with ``abort_reason`` by whoever wants the trial ended)."""
+
+    limiter: Limiter
+    estop: EStop
+    watchdog: Watchdog | None = None
+    abort: threading.Event | None = None
+    abort_reason: str = ""
+
+    def check(self) -> None:
+        if self.estop.tripped:
+            raise TrialAbort(f"emergency stop: {self.estop.reason}")
+        if self.abort is not None and self.abort.is_set():
+            raise TrialAbort(self.abort_reason or "aborted")
+
+
+def _failed(reason: str, terms: dict | None = None, **extra: Any) -> dict:
+    return {"fitness": -math.inf, "terms": terms or {}, "failed": True, "reason": reason[:1000],
+            **extra}
+
+
+def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_wire: Any,
+              seed: int, cfg: TrialConfig, source: PositionSource, guard: Guard,
+              realtime: bool = True) -> dict:
+    """One evaluation on the robot (see the module docstring); never raises for what the
+    genome, the driver or a stop request does: the result says it."""
+    try:
+        info = net.load(experiment, genome_wire, seed, cfg.neural_dt, cfg.noise)
+    except BrainError as e:
+        return _failed(f"development failed: {e}")
+    spec = NetworkSpec.from_wire(info["spec"])
+    cal = driver.calibration
+    mapping = MotorMap(spec, dt=cfg.neural_dt, leg_tau=cfg.leg_tau, swan_speed=cfg.swan_speed,
+                       safe=cal.arrays()["safe"])
+    T, P = cfg.duration_cycles, cfg.period_s
+    leg_up, com = np.zeros((len(LEGS), T), bool), np.full((T, 3), np.nan)
+    stable = np.ones(T, bool)
+    late, loop = np.zeros(T), np.zeros(T)
+    v_idx = [SERVOS.index(f"V.{g}") for g in LEGS]
+    missed, k, reason = 0, 0, ""
+    try:
+        guard.check()
+        obs = driver.read()
+        t0 = time.monotonic()
+        guard.limiter.reset(cal.to_pulse(obs.positions), t0)
+        source.start()
+        if guard.watchdog:
+            guard.watchdog.arm()
+        for k in range(T):  # noqa: B007 (k is read after the loop)
+            due = t0 + k * P
+            if realtime:
+                wait = due - time.monotonic()
+                if wait > 0:
+                    time.sleep(wait)
+            ts = time.monotonic()
+            late[k] = ts - due if realtime else 0.0
+            guard.check()
+            obs = driver.read()
+            net.send(mapping.inputs(obs))
+            out = net.receive(due + P - time.monotonic() if realtime else 60.0)
+            if out is None:
+                raise TrialAbort(f"controller stalled: the network did not answer within its "
+                                 f"{P * 1000:.0f} ms tick")
+            if not np.isfinite(out).all():
+                raise TrialAbort("non-finite motor output")
+            pos, spd = mapping.targets(out)
+            guard.check()
+            # the limiter's clock: the wall clock, or in lockstep the simulated one
+            now = time.monotonic() if realtime else due + P
+            pulses, speeds = guard.limiter.limit(cal.to_pulse(pos), cal.to_speed(spd), now)
+            driver.command(pulses, speeds)
+            te = time.monotonic()
+            loop[k] = te - ts
+            missed += int(realtime and te > due + P)
+            if guard.watchdog:
+                guard.watchdog.kick()
+            leg_up[:, k] = obs.positions[v_idx] > cfg.leg_up
+            p = source.sample()
+            if p is not None:
+                com[k, :2] = p
+            ok = driver.stable()
+            stable[k] = True if ok is None else ok
+        k = T
+    except (TrialAbort, DriverError) as e:
+        reason = str(e)
+    finally:
+        if guard.watchdog:
+            guard.watchdog.disarm()
+        try:
+            driver.safe_pose()
+        except DriverError as e:
+            reason = reason or f"safe pose failed: {e}"
+    n = max(k, 1)
+    terms = {"jitter_rms_ms": float(np.sqrt(np.mean(late[:n] ** 2)) * 1000),
+             "jitter_max_ms": float(np.max(np.abs(late[:n])) * 1000),
+             "missed_deadlines": float(missed), "loop_ms_max": float(loop[:n].max() * 1000),
+             "ticks": float(k)}
+    trace = Trace(dt=P, leg_up=leg_up[:, :k], com=com[:k], stable=stable[:k], speed=0.0,
+                  distance=0.0)
+    extra = {"interneurons": info["interneurons"], "connections": info["connections"]}
+    if reason:
+        return _failed(reason, terms, trace=trace, **extra)
+    try:
+        dist = float(source.distance())
+    except DriverError as e:
+        return _failed(str(e), terms, trace=trace, **extra)
+    terms["distance"] = dist
+    terms["stable_fraction"] = float(stable.mean())
+    gait = classify(trace).label
+    trace = Trace(dt=P, leg_up=trace.leg_up, com=trace.com, stable=trace.stable,
+                  speed=dist / (T * P), distance=dist)
+    return {"fitness": dist, "terms": terms, "failed": False, "reason": "", "trace": trace,
+            "gait": gait, **extra}
