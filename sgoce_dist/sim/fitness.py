@@ -34,6 +34,12 @@ class FitnessSpec:
             a walker stable less than ``stable_min`` of the time loses distance steeply
             (0 = no gate).
         stable_power: exponent of the stability gate (see ``stable_min``).
+        lift_min: a stepping factor on ``locomotion``'s distance: with ``lift_min`` > 0,
+            ``x`` is further multiplied by the mean over the legs of ``min(1, u_p /
+            lift_min)``, ``u_p`` the fraction of the cycles foot p is higher than
+            ``lift_height``, so feet that never clear the ground (a shuffle) lose the
+            distance (0 = no factor).
+        lift_height: foot slide above which a foot counts as lifted for ``lift_min``, m.
         walk_min, pass_score, pulse_cycles, s1_window, s2_gap: the ``switch`` stage's
             conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
             walking (m), score that passes a phase, stimulus pulse length (cycles), range
@@ -49,6 +55,8 @@ class FitnessSpec:
     stability: float = 0.0
     stable_min: float = 0.0
     stable_power: float = 2.0
+    lift_min: float = 0.0
+    lift_height: float = 0.01
     walk_min: float = 0.3
     pass_score: float = 0.8
     pulse_cycles: int = 20
@@ -70,6 +78,8 @@ class FitnessSpec:
             raise ValueError(f"FitnessSpec.stable_min must be in [0, 1], got {self.stable_min!r}")
         if not self.stable_power >= 0.0:
             raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
+        if not 0.0 <= self.lift_min <= 1.0:
+            raise ValueError(f"FitnessSpec.lift_min must be in [0, 1], got {self.lift_min!r}")
 
     @property
     def stops_at_goal(self) -> bool:
@@ -94,27 +104,37 @@ def _forward(rec: Recording) -> float:
 
 
 def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
-    """f = x(T) * (1 - a + a * s_bar) * g + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
+    """f = x(T) * (1 - a + a * s_bar) * g * l + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
 
     x is the CoM displacement along the initial heading, ``a`` = ``f.stability`` (0, the
-    paper's fitness, by default), ``s_bar`` the stable fraction of the cycles and ``g`` the
+    paper's fitness, by default), ``s_bar`` the stable fraction of the cycles, ``g`` the
     stability gate ``min(1, s_bar / f.stable_min) ** f.stable_power`` (1 when
-    ``stable_min`` = 0, the default). Terms: ``x``, ``motion``, ``stable`` (``s_bar``) when
-    ``a > 0`` or the gate is on, and ``gate`` (``g``) when it is on.
+    ``stable_min`` = 0, the default) and ``l`` the stepping factor: the mean over legs of
+    ``min(1, u_p / f.lift_min)``, ``u_p`` the fraction of cycles foot p is above
+    ``f.lift_height`` (1 when ``lift_min`` = 0, the default). Terms: ``x``, ``motion``,
+    ``stable`` (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``) and ``lift``
+    (``l``) when they are on.
     """
     th = np.vstack([rec.theta0, rec.theta])
     h = np.vstack([rec.h0, rec.h])
     motion = float(np.abs(np.diff(th, axis=0)).sum() + np.abs(np.diff(h, axis=0)).sum())
     x = _forward(rec)
-    if f.stability == 0.0 and f.stable_min == 0.0:
-        return {"x": x, "motion": motion}, x + f.epsilon * motion
-    s_bar = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
-    share = x * (1.0 - f.stability + f.stability * s_bar)
-    if f.stable_min == 0.0:
-        return {"x": x, "motion": motion, "stable": s_bar}, share + f.epsilon * motion
-    gate = min(1.0, s_bar / f.stable_min) ** f.stable_power
-    total = share * gate + f.epsilon * motion
-    return {"x": x, "motion": motion, "stable": s_bar, "gate": gate}, total
+    terms = {"x": x, "motion": motion}
+    if f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0:
+        return terms, x + f.epsilon * motion
+    share = x
+    if f.stability > 0.0 or f.stable_min > 0.0:
+        s_bar = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
+        terms["stable"] = s_bar
+        share = x * (1.0 - f.stability + f.stability * s_bar)
+        if f.stable_min > 0.0:
+            terms["gate"] = min(1.0, s_bar / f.stable_min) ** f.stable_power
+            share *= terms["gate"]
+    if f.lift_min > 0.0:
+        up = (rec.h > f.lift_height).mean(axis=0) if rec.cycles else np.zeros(rec.h.shape[1])
+        terms["lift"] = float(np.minimum(1.0, up / f.lift_min).mean())
+        share *= terms["lift"]
+    return terms, share + f.epsilon * motion
 
 
 def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:

@@ -146,6 +146,28 @@ def test_locomotion_stability_gate_cuts_distance_below_stable_min(tripod_result)
             FitnessSpec(**bad)
 
 
+def test_locomotion_lift_factor_pays_distance_only_for_lifted_feet(tripod_result):
+    """lift_min = u: the distance share is multiplied by the mean over legs of
+    min(1, u_p / u), u_p = fraction of cycles foot p is above lift_height; the stepping
+    tripod keeps most of it, feet that never clear the height lose all of it."""
+    eps = FitnessSpec().epsilon
+    up = tripod_result.trace.leg_up.mean(axis=1)  # the trace's 1 cm threshold
+    for u in (0.05, 0.5):
+        r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                     fitness=FitnessSpec(stability=1.0, stable_min=0.9, lift_min=u))
+        lift = float(np.minimum(1.0, up / u).mean())
+        assert r.terms["lift"] == pytest.approx(lift)
+        assert r.total == pytest.approx(r.terms["x"] * r.terms["stable"] * r.terms["gate"]
+                                        * lift + eps * r.terms["motion"])
+    assert up.min() > 0.05  # every foot of the reference tripod steps above 1 cm
+    high = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                    fitness=FitnessSpec(lift_min=0.5, lift_height=1.0))  # never that high
+    assert high.terms["lift"] == 0.0 and "stable" not in high.terms
+    assert high.total == pytest.approx(eps * high.terms["motion"])
+    with pytest.raises(ValueError, match="lift_min"):
+        FitnessSpec(lift_min=2.0)
+
+
 def test_speed_control_rewards_standing():
     sched = InputSchedule.boolean((100, 200))
     stand = evaluate(constant_net({"PS.L1": 0.0}), FLAT, sched, 250, 0, fitness="speed")
