@@ -15,6 +15,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "evolve": ("sgoce_dist.coordinator.cli_evolve", "run an experiment (coordinator + workers)"),
     "worker": ("sgoce_dist.worker.cli", "run a stateless evaluation worker"),
     "router": ("sgoce_dist.router", "a Zenoh router for runs across machines"),
+    "robot": ("sgoce_dist.robot.cli", "a SECT robot endpoint (sim-sect or a serial servo "
+              "controller), and its operator commands"),
     "resume": ("sgoce_dist.coordinator.cli_resume", "continue a run from its MCAP log"),
     "inspect": ("sgoce_dist.coordinator.cli_inspect", "summarise an MCAP run log"),
     "validate": ("sgoce_dist.coordinator.cli_validate",

@@ -19,6 +19,9 @@ Key expressions (``<run>``, ``<id>`` are ``[A-Za-z0-9_.-]{1,64}``)::
     sgoce/<run>/migrants/<island>           migrants for an island (any coordinator)
     sgoce/<run>/alive/worker/<wid>/<kind>/<slots>/<major>.<minor>   worker liveliness token
     sgoce/<run>/alive/coordinator/<cid>     coordinator liveliness token
+    sgoce/<run>/robot/<wid>/estop           trip a robot's emergency stop
+    sgoce/<run>/robot/<wid>/estop/clear     clear it (an operator's credentials only)
+    sgoce/<run>/robot/<wid>/gate            an operator confirms the robot's start pose
 
 Liveliness tokens have no payload in Zenoh, so the worker token's key carries kind,
 slots and protocol version after the ``alive/worker/<wid>`` prefix. A worker's ``<wid>``
@@ -41,7 +44,7 @@ import msgpack
 log = logging.getLogger("sgoce.protocol")
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 1
+PROTOCOL_MINOR = 2  # 1.2: results may carry trace/info; robot e-stop and gate
 VERSION = (PROTOCOL_MAJOR, PROTOCOL_MINOR)
 
 # ---------------------------------------------------------------- size limits (bytes)
@@ -54,6 +57,8 @@ MAX_TERMS = 64              # fitness terms per result
 MAX_STR = 4096              # reason strings etc.
 MAX_GENOME_DEPTH = 16       # nesting depth of a genome wire form
 MAX_INT = 2**63 - 1
+MAX_TRACE_BYTES = 2 * 1024 * 1024  # a result's optional trace (a robot's own record)
+MAX_INFO = 16                       # entries of a result's optional info map
 
 MSG_LIMITS = {
     "eval_req": MAX_REQUEST_BYTES,
@@ -61,6 +66,8 @@ MSG_LIMITS = {
     "eval_nack": MAX_RESULT_BYTES,
     "config": MAX_CONFIG_BYTES,
     "migrants": MAX_MIGRANTS_BYTES,
+    "estop": 4096,
+    "gate": 4096,
 }
 MAX_ANY_BYTES = max(MSG_LIMITS.values())
 
@@ -107,6 +114,18 @@ def key_alive_workers(run: str) -> str:
 
 def key_alive_coordinator(run: str, cid: str) -> str:
     return f"sgoce/{run}/alive/coordinator/{cid}"
+
+
+def key_robot_estop(run: str, wid: str) -> str:
+    return f"sgoce/{run}/robot/{wid}/estop"
+
+
+def key_robot_estop_clear(run: str, wid: str) -> str:
+    return f"sgoce/{run}/robot/{wid}/estop/clear"
+
+
+def key_robot_gate(run: str, wid: str) -> str:
+    return f"sgoce/{run}/robot/{wid}/gate"
 
 
 @dataclass(frozen=True)
@@ -235,6 +254,17 @@ def make_eval_nack(run: str, coord: str, worker: str, items: list[dict],
     be empty)."""
     extra = {"leaving": True} if leaving else {}
     return _envelope("eval_nack", run=run, coord=coord, worker=worker, items=items, **extra)
+
+
+def make_estop(run: str, robot: str, by: str, reason: str = "") -> dict:
+    """Trip (on ``key_robot_estop``) or clear (on ``key_robot_estop_clear``) a robot's
+    e-stop; ``by`` names who did it (logged by the robot)."""
+    return _envelope("estop", run=run, robot=robot, by=by, reason=reason)
+
+
+def make_gate(run: str, robot: str, by: str) -> dict:
+    """An operator says the robot is in its start pose: the next trial may start."""
+    return _envelope("gate", run=run, robot=robot, by=by)
 
 
 def make_config(h: str, experiment: dict) -> dict:
@@ -377,11 +407,57 @@ def check_result_item(it: dict) -> Rejection | None:
         _str(it, "reason", wi)
         for k in ("t_recv", "t_start", "t_end"):
             _float(it, k, wi)
+        if "trace" in it:
+            _check_trace(it["trace"], f"{wi}.trace")
+        if "info" in it:
+            _check_info(it["info"], f"{wi}.info")
     except _Bad as e:
         return Rejection(e.reason, e.detail)
     except Exception as e:
         return Rejection("invalid", f"{type(e).__name__}: {e}"[:300])
     return None
+
+
+def _check_trace(tr: Any, where: str) -> None:
+    """A flat map of named scalars, strings, byte strings and lists of strings."""
+    if not isinstance(tr, dict) or len(tr) > MAX_TERMS:
+        raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_TERMS} fields")
+    size = 0
+    for k, v in tr.items():
+        if not isinstance(k, str) or len(k) > 64:
+            raise _Bad("wrong_type", f"{where} has a bad field name")
+        if isinstance(v, bytes | str):
+            size += len(v)
+        elif isinstance(v, list):
+            if len(v) > 64 or not all(isinstance(x, str) and len(x) <= 64 for x in v):
+                raise _Bad("wrong_type", f"{where}.{k}: a list of at most 64 short strings")
+        elif isinstance(v, float) and not math.isfinite(v):
+            raise _Bad("non_finite", f"{where}.{k} is not finite")
+        elif not isinstance(v, int | float | bool):
+            raise _Bad("wrong_type", f"{where}.{k}: unsupported {type(v).__name__}")
+    if size > MAX_TRACE_BYTES:
+        raise _Bad("oversized", f"{where}: {size} bytes > {MAX_TRACE_BYTES}")
+
+
+def _check_info(info: Any, where: str) -> None:
+    if not isinstance(info, dict) or len(info) > MAX_INFO:
+        raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_INFO} entries")
+    for k, v in info.items():
+        if not isinstance(k, str) or len(k) > 64:
+            raise _Bad("wrong_type", f"{where} has a bad key")
+        if isinstance(v, str):
+            if len(v) > 256:
+                raise _Bad("too_long", f"{where}.{k}: longer than 256 characters")
+        elif isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise _Bad("wrong_type", f"{where}.{k}: a short string or a finite number")
+
+
+def _check_estop(msg: dict) -> None:
+    for k in ("run", "robot"):
+        _ident(msg, k, msg["t"])
+    _str(msg, "by", msg["t"], 128)
+    if msg["t"] == "estop":
+        _str(msg, "reason", "estop", 512)
 
 
 def _check_nack(msg: dict) -> None:
@@ -430,6 +506,8 @@ _CHECKERS = {
     "eval_nack": _check_nack,
     "config": _check_config,
     "migrants": _check_migrants,
+    "estop": _check_estop,
+    "gate": _check_estop,
 }
 
 

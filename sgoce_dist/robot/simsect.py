@@ -78,11 +78,9 @@ def build_model(world: SectWorld) -> mujoco.MjModel:
     for k, side in enumerate(("left", "right")):
         s = 1 if k == 0 else -1
         yaw = s * math.radians(20)
-        torso.add_site(name=f"ir.{side}", pos=[0.15, s * 0.08, 0],
-                       euler=[0, math.pi / 2, 0], size=[0.005, 0, 0])
         # rangefinders look along the site's +z: turn it forward (y-rot) then outwards
-        site = spec.site(f"ir.{side}")
-        site.quat = _quat_mul(_quat_z(yaw), _quat_y(math.pi / 2))
+        torso.add_site(name=f"ir.{side}", pos=[0.15, s * 0.08, 0], size=[0.005, 0, 0],
+                       quat=_quat_mul(_quat_z(yaw), _quat_y(math.pi / 2)))
         ant = torso.add_body(name=f"antenna.{side}", pos=[0.15, s * 0.04, 0.01])
         tip = [0.10 * math.cos(yaw), 0.10 * math.sin(yaw), 0]
         ant.add_geom(name=f"antennageom.{side}", type=G.mjGEOM_CAPSULE, size=[0.004, 0, 0],

@@ -237,10 +237,10 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
             guard.check()
             obs = driver.read()
             net.send(mapping.inputs(obs))
-            out = net.receive(due + P - time.monotonic() if realtime else 60.0)
+            out = net.receive(due + P / 2 - time.monotonic() if realtime else 60.0)
             if out is None:
-                raise TrialAbort(f"controller stalled: the network did not answer within its "
-                                 f"{P * 1000:.0f} ms tick")
+                raise TrialAbort(f"controller stalled: the network did not answer within "
+                                 f"{P * 500:.0f} ms (half its tick)")
             if not np.isfinite(out).all():
                 raise TrialAbort("non-finite motor output")
             pos, spd = mapping.targets(out)

@@ -40,6 +40,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def zenoh_extra(pairs: list[str]) -> dict:
+    """``--zenoh-set PATH=JSON`` values as a dict; ValueError (one line) if malformed."""
+    extra = {}
+    for kv in pairs:
+        k, eq, v = kv.partition("=")
+        if not eq:
+            raise ValueError(f"--zenoh-set {kv!r}: expected PATH=JSON")
+        try:
+            extra[k] = json.loads(v)
+        except ValueError:
+            raise ValueError(f"--zenoh-set {kv!r}: the value is not JSON "
+                             "(strings need quotes: PATH='\"text\"')") from None
+    return extra
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
@@ -47,18 +62,9 @@ def main(argv: list[str] | None = None) -> int:
     from .. import protocol as P
     from .node import Worker
 
-    extra = {}
     try:
         P.check_endpoints(args.connect, args.listen)
-        for kv in args.zenoh_set:
-            k, eq, v = kv.partition("=")
-            if not eq:
-                raise ValueError(f"--zenoh-set {kv!r}: expected PATH=JSON")
-            try:
-                extra[k] = json.loads(v)
-            except ValueError:
-                raise ValueError(f"--zenoh-set {kv!r}: the value is not JSON "
-                                 "(strings need quotes: PATH='\"text\"')") from None
+        extra = zenoh_extra(args.zenoh_set)
     except ValueError as exc:
         print(f"sgoce worker: {exc}", file=sys.stderr)
         return 2

@@ -92,6 +92,8 @@ class Worker:
         self._lock = threading.Lock()
         self.n_done = 0
         self._session = None
+        # how requests' configs become evaluators (the robot endpoint has its own)
+        self.make_evaluator = make_batch_evaluator
 
     # -------------------------------------------------------------- zenoh plumbing
     def _on_request(self, sample: Any) -> None:
@@ -163,6 +165,10 @@ class Worker:
         if self.leaving:
             self._nack(msg["coord"], msg["items"], "worker leaving", leaving=True)
             return
+        refused = self._refuse(msg)
+        if refused:
+            self._nack(msg["coord"], msg["items"], refused)
+            return
         self._coords.add(msg["coord"])
         t_recv = time.time()
         coord, h = msg["coord"], msg["config"]
@@ -176,7 +182,7 @@ class Worker:
         ev = self.evaluators.get(h)
         if ev is None:
             try:
-                ev = self.evaluators[h] = make_batch_evaluator(exp)
+                ev = self.evaluators[h] = self.make_evaluator(exp)
             except Exception as e:
                 self._nack(coord, msg["items"], f"cannot build evaluator: {e}"[:500])
                 return
@@ -258,12 +264,24 @@ class Worker:
             self._wake()
         return cb
 
+    def _refuse(self, msg: dict) -> str:
+        """Why this request is not taken ("" = taken); the robot endpoint refuses a second
+        coordinator and requests while its e-stop is latched."""
+        return ""
+
+    def _on_session(self, session: Any) -> list:
+        """Extra declarations once the session is open (undeclared at exit)."""
+        return []
+
     def _emit(self, coord: str, eid: int, att: int, r: dict, t_recv: float, t0: float,
               t1: float) -> None:
-        self.outbox.put((coord, "res", {
-            "eval_id": eid, "attempt": att, "fitness": r["fitness"], "terms": r["terms"],
-            "failed": r["failed"], "reason": r["reason"],
-            "t_recv": t_recv, "t_start": t0, "t_end": t1}))
+        item = {"eval_id": eid, "attempt": att, "fitness": r["fitness"], "terms": r["terms"],
+                "failed": r["failed"], "reason": r["reason"],
+                "t_recv": t_recv, "t_start": t0, "t_end": t1}
+        for k in ("trace", "info"):  # optional (protocol 1.2): a robot's own record
+            if k in r:
+                item[k] = r[k]
+        self.outbox.put((coord, "res", item))
 
     def _nack(self, coord: str, items: list[dict], reason: str, leaving: bool = False) -> None:
         log.warning("worker %s: nack %d evaluations: %s", self.wid, len(items), reason)
@@ -423,6 +441,7 @@ class Worker:
                      self.run, self.kind, self.slots, P.PROTOCOL_MAJOR, P.PROTOCOL_MINOR)
             coords = session.liveliness().declare_subscriber(
                 P.key_alive_coordinator(self.run, "*"), self._on_coordinator, history=True)
+            extra_decl = self._on_session(session)
             last_parent_check = time.monotonic()
             reach_check = last_parent_check + REACH_CHECK_S
             try:
@@ -465,6 +484,8 @@ class Worker:
                     for proc in list((getattr(ex, "_processes", None) or {}).values()):
                         proc.terminate()
                 self._flush()
+                for d in extra_decl:
+                    d.undeclare()
                 token.undeclare()
                 coords.undeclare()
                 sub.undeclare()

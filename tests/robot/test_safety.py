@@ -1,0 +1,137 @@
+"""The watchdog, the e-stop and the network process: stalls end in the safe pose within
+one control period, stops latch."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+
+import pytest
+
+from sgoce_dist.robot.brain import Brain
+from sgoce_dist.robot.safety import EStop, Limiter, Watchdog
+from sgoce_dist.robot.trial import GroundTruth, Guard, InlineNet, TrialConfig, run_trial
+
+from .helpers import RecordingDriver, champion_wire, robot_experiment
+
+PERIOD = 0.01
+
+
+def test_watchdog_fires_within_one_period_of_the_missed_tick():
+    fired = []
+    wd = Watchdog(PERIOD, lambda why: fired.append((time.monotonic(), why)))
+    try:
+        for _ in range(5):
+            wd.arm()
+            for _ in range(20):  # a loop that ticks on time: no firing
+                time.sleep(PERIOD / 2)
+                wd.kick()
+            assert not wd.fired.is_set()
+            last = time.monotonic()
+            wd.kick()
+            assert wd.fired.wait(1.0)
+            t, why = fired[-1]
+            assert "stalled" in why
+            assert t - (last + PERIOD) < PERIOD  # within one period of the missed tick
+        assert max(wd.latencies) < PERIOD
+    finally:
+        wd.close()
+
+
+def test_estop_latches_until_an_operator_clears_it():
+    e, seen = EStop(), []
+    e.listeners.append(seen.append)
+    assert not e.clear("op")  # nothing to clear
+    e.trip("first")
+    e.trip("second")
+    assert e.tripped and e.reason == "first" and seen == ["first", "second"]
+    assert e.clear("op") and not e.tripped
+
+
+def _guard(drv, watchdog=True):
+    g = Guard(Limiter(drv.calibration, PERIOD), EStop(), None, threading.Event())
+
+    def fire(why):
+        drv.safe_pose()
+        g.abort_reason = f"watchdog: {why}"
+        g.abort.set()
+    if watchdog:
+        g.watchdog = Watchdog(PERIOD, fire)
+    return g
+
+
+class _NoPosition(GroundTruth):
+    def __init__(self):
+        pass
+
+    def start(self):
+        pass
+
+    def sample(self):
+        return None
+
+    def distance(self):
+        return 0.0
+
+
+def test_a_blocked_driver_trips_the_watchdog_and_the_safe_pose():
+    drv = RecordingDriver()
+    g = _guard(drv)
+    threading.Timer(0.3, drv.block.set).start()
+    try:
+        t0 = time.monotonic()
+        r = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1, TrialConfig(),
+                      _NoPosition(), g)
+        assert r["failed"] and "watchdog" in r["reason"], r["reason"]
+        last_cmd = max(t for t, _, _ in drv.commands)
+        first_safe = min(t for t in drv.safe_times if t > last_cmd)
+        assert first_safe - (last_cmd + PERIOD) < PERIOD  # one period after the missed tick
+        assert time.monotonic() - t0 < 7.0
+    finally:
+        drv.release.set()
+        g.watchdog.close()
+
+
+def test_a_stopped_network_process_fails_the_trial_in_the_safe_pose():
+    drv = RecordingDriver()
+    g = _guard(drv, watchdog=False)
+    brain = Brain()
+    try:
+        def stop_it():
+            os.kill(brain.pid, signal.SIGSTOP)
+        threading.Timer(1.5, stop_it).start()  # after the spawn and development
+        r = run_trial(drv, brain, robot_experiment(), champion_wire(), 1, TrialConfig(),
+                      _NoPosition(), g)
+        assert r["failed"] and "controller stalled" in r["reason"], r["reason"]
+        last_cmd = max(t for t, _, _ in drv.commands)
+        assert min(t for t in drv.safe_times if t > last_cmd) - last_cmd < 2 * PERIOD
+    finally:
+        brain.kill()
+
+
+def test_estop_mid_trial_ends_it_and_refuses_the_next():
+    drv = RecordingDriver()
+    g = _guard(drv, watchdog=False)
+    g.estop.listeners.append(lambda why: drv.safe_pose())
+    threading.Timer(0.3, g.estop.trip, ("operator pressed the button",)).start()
+    r = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1, TrialConfig(),
+                  _NoPosition(), g)
+    assert r["failed"] and "emergency stop: operator pressed" in r["reason"]
+    n = len(drv.commands)
+    r2 = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1, TrialConfig(),
+                   _NoPosition(), g)
+    assert r2["failed"] and "emergency stop" in r2["reason"] and len(drv.commands) == n
+    assert drv.safe_times
+
+
+@pytest.mark.parametrize("genome, words", [({"not": "a genome"}, "development failed")])
+def test_a_genome_that_cannot_develop_is_a_failed_result(genome, words):
+    drv, brain = RecordingDriver(), Brain()
+    try:
+        r = run_trial(drv, brain, robot_experiment(), genome, 1, TrialConfig(), _NoPosition(),
+                      _guard(drv, watchdog=False))
+    finally:
+        brain.close()
+    assert r["failed"] and words in r["reason"] and not drv.commands
