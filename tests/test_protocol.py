@@ -100,8 +100,8 @@ def test_config_hash_checked():
 
 def test_worker_token_keys():
     k = P.key_alive_worker("r", "w1.0a1b2c3d", "sim", 4)
-    assert k == "sgoce/r/alive/worker/w1.0a1b2c3d/sim/4/1.1"
-    assert P.parse_worker_token("r", k) == P.WorkerToken("w1.0a1b2c3d", "sim", 4, (1, 1))
+    assert k == f"sgoce/r/alive/worker/w1.0a1b2c3d/sim/4/{P.PROTOCOL_MAJOR}.{P.PROTOCOL_MINOR}"
+    assert P.parse_worker_token("r", k) == P.WorkerToken("w1.0a1b2c3d", "sim", 4, P.VERSION)
     old = P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/4/1.0")  # minor: accepted
     assert old == P.WorkerToken("w1", "sim", 4, (1, 0))
     assert P.parse_worker_token("r", "sgoce/r/alive/worker/w1/sim/4/2.0").reason == "version"
@@ -196,3 +196,37 @@ def test_good_endpoints_pass():
     for ep in ("tcp/127.0.0.1:7447", "tls/router.lab:7447", "tcp/[::1]:0",
                "quic/10.0.0.2:7447?iface=eth0", "unixsock-stream//tmp/z.sock"):
         assert P.check_endpoint(ep) == ep
+
+
+def _res_item(**extra):
+    return {"eval_id": 0, "attempt": 1, "fitness": 1.0, "terms": {}, "failed": False,
+            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0, **extra}
+
+
+def test_result_items_may_carry_a_trace_and_info():
+    ok = _res_item(trace={"dt": 0.01, "T": 3, "legs": ["L1"], "leg_up": b"\x00"},
+                   info={"gait": "tripod", "interneurons": 12})
+    assert P.check_result_item(ok) is None
+    for bad, reason in [
+        (_res_item(trace={"x": b"\x00" * (P.MAX_TRACE_BYTES + 1)}), "oversized"),
+        (_res_item(trace={"x": {"nested": 1}}), "wrong_type"),
+        (_res_item(trace={"x": float("nan")}), "non_finite"),
+        (_res_item(trace=[1, 2]), "wrong_type"),
+        (_res_item(info={"gait": "x" * 300}), "too_long"),
+        (_res_item(info={f"k{i}": 1 for i in range(P.MAX_INFO + 1)}), "wrong_type"),
+        (_res_item(info={"k": float("inf")}), "wrong_type"),
+        (_res_item(info={"k": [1]}), "wrong_type"),
+    ]:
+        assert P.check_result_item(bad).reason == reason, bad
+
+
+def test_estop_and_gate_messages():
+    m = P.decode(P.pack(P.make_estop("r", "sect.1", "op", "leg caught")), "estop", run="r")
+    assert m and m["by"] == "op" and m["reason"] == "leg caught"
+    assert P.decode(P.pack(P.make_gate("r", "sect.1", "op")), "gate", run="r")
+    assert P.decode(P.pack(P.make_estop("other", "sect.1", "op")), "estop",
+                    run="r").reason == "wrong_run"
+    bad = P.make_estop("r", "sect/1", "op")
+    assert P.decode(P.pack(bad), "estop").reason == "bad_id"
+    assert P.decode(P.pack(P.make_gate("r", "s", "x" * 200)), "gate").reason == "too_long"
+    assert P.decode(P.pack(P.make_gate("r", "s", "op")), "estop").reason == "wrong_type"

@@ -315,10 +315,12 @@ def check_experiment(experiment: dict) -> str | None:
     """Why the experiment cannot run (None: it can): its setup, genome files, evolution
     and development parameters are built by the core, its evaluator checked."""
     from ..core.experiment import ExperimentError, build_experiment
+    from .robots import RobotPlan, RobotPlanError
 
     try:
         build_experiment(experiment)
-    except ExperimentError as exc:
+        RobotPlan.of(experiment)
+    except (ExperimentError, RobotPlanError) as exc:
         return str(exc).splitlines()[0]
     return check_evaluator(experiment)
 

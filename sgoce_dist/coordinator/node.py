@@ -37,6 +37,7 @@ from typing import Any
 
 from .. import protocol as P
 from .log import RunLog
+from .robots import RobotDesk, RobotPlan
 from .workers import (
     HealthPolicy,
     WorkerState,
@@ -134,6 +135,9 @@ class Coordinator:
         self._session = None
         self._t0 = time.monotonic()
         self._integrated_at_start = 0
+        plan = RobotPlan.of(experiment)
+        self.robots = RobotDesk(plan, self.run, self.cid, runlog.write if runlog else None) \
+            if plan else None
 
     # ============================================================ replay (resume)
     def replay(self, records: Iterable[tuple[str, dict]]) -> int:
@@ -212,6 +216,8 @@ class Coordinator:
             key = str(query.key_expr)
             if key == P.key_config(self.run, self.config_hash):
                 query.reply(key, self._config_payload)
+            elif self.robots and key == P.key_config(self.run, self.robots.plan.hash):
+                query.reply(key, self._robot_config_payload)
         except Exception as e:
             log.warning("config query failed: %s", e)
 
@@ -311,6 +317,9 @@ class Coordinator:
         w = self.workers.get(tok.wid)
         if w is not None and w.alive:
             return
+        if tok.kind == "robot" and self.robots is not None:
+            self.robots.joined(tok, key)  # chosen evaluations only, never the population's
+            return
         if self.accept_kinds is not None and tok.kind not in self.accept_kinds:
             self._reject(P.Rejection("kind", f"worker {tok.wid} of kind {tok.kind} not used"),
                          tok.wid)
@@ -354,6 +363,8 @@ class Coordinator:
             w = next((w for w in self.workers.values() if w.token == key), None)
             if w is not None:
                 self._worker_left(w.wid)
+            elif self.robots is not None:
+                self.robots.left(key)
             return
         tok = P.parse_worker_token(self.run, key)
         if not isinstance(tok, P.WorkerToken):
@@ -369,6 +380,8 @@ class Coordinator:
         wid = msg["worker"]
         if msg["coord"] != self.cid:
             self._reject(P.Rejection("wrong_coordinator", f"for {msg['coord']}"), wid)
+            return
+        if self.robots is not None and self.robots.handle(msg):
             return
         if msg["t"] == "eval_nack":
             w = self.workers.get(wid)
@@ -442,6 +455,8 @@ class Coordinator:
                    "latency": now - ev.first_sent, "island": int(getattr(ev.task, "island", 0))}
             if self.log:
                 self.log.write("/result", rec)
+            if self.robots is not None:
+                self.robots.offer(eid, ev.task.genome.to_wire(), ev.task.seed, rec)
             self._tell(eid, _result_obj(self.result_cls, rec["fitness"], dict(it["terms"]),
                                         it["failed"], it["reason"]))
 
@@ -567,6 +582,16 @@ class Coordinator:
                                                        for it in items]})
 
     # ============================================================ main loop
+    def _robot_pump(self) -> None:
+        """Send queued robot trials to idle robots; expire the ones past deadline (their
+        requests carry the wall clock, like the workers')."""
+        self.robots.expire()
+        for key, payload in self.robots.pump():
+            try:
+                self._session.put(key, payload, congestion_control=self._block)
+            except Exception as e:  # noqa: BLE001
+                log.warning("coordinator %s: robot request failed: %s", self.cid, e)
+
     def _progress_dict(self) -> dict:
         el = max(1e-9, time.monotonic() - self._t0)
         done = self.stats.integrated
@@ -606,6 +631,9 @@ class Coordinator:
         import zenoh
 
         self._config_payload = P.pack(P.make_config(self.config_hash, self.experiment))
+        if self.robots is not None:
+            self._robot_config_payload = P.pack(P.make_config(self.robots.plan.hash,
+                                                              self.robots.plan.experiment))
         self._write_header()
         if replay is not None:
             self.replay(replay)
@@ -632,9 +660,12 @@ class Coordinator:
             self._t0 = time.monotonic()
             last_dl = last_snap = last_prog = time.monotonic()
             try:
-                while not self.evolver.done and not self.stop_event.is_set():
+                while ((not self.evolver.done or (self.robots and self.robots.busy()))
+                       and not self.stop_event.is_set()):
                     now = time.monotonic()
                     self._dispatch(now)
+                    if self.robots is not None:
+                        self._robot_pump()
                     try:
                         item = self.inbox.get(timeout=0.01)
                     except queue.Empty:

@@ -4,9 +4,11 @@ An experiment file has the sections ``[experiment]`` (name, description),
 ``[setup]`` (which developmental setup, frozen modules), ``[evolution]`` (the EA's
 parameters, budget and seed), ``[development]`` (guard rails, pruning) and
 ``[evaluator]`` (what a worker computes: ``kind`` = ``sim`` | ``oscillation`` |
-``null`` | ``sleep`` and its parameters). Workers receive experiments as dicts, by
-content hash, so the dict — not the file — is the unit of identity: its hash is the
-sha256 of its canonical msgpack encoding (keys sorted at every level).
+``null`` | ``sleep`` | ``robot`` and its parameters), optionally ``[robot]`` (which
+evaluations the coordinator also sends to robot endpoints: ``coordinator/robots.py``).
+Workers receive experiments as dicts, by content hash, so the dict — not the file — is
+the unit of identity: its hash is the sha256 of its canonical msgpack encoding (keys
+sorted at every level).
 
 Reading files is I/O and lives in :func:`sgoce_dist.config.load_experiment`.
 """
@@ -30,8 +32,12 @@ from .setups import SETUPS, GenomeTemplate
 from .substrate import DevConfig, Setup
 from .tree import Genome, Tree, TreeError, parse_tree
 
-SECTIONS = ("experiment", "setup", "evolution", "development", "evaluator")
+SECTIONS = ("experiment", "setup", "evolution", "development", "evaluator", "robot")
 REQUIRED = ("experiment", "setup", "evaluator")
+ROBOT_EVALUATOR_KEYS = ("duration_cycles", "period_s", "neural_dt", "noise", "leg_tau",
+                        "swan_speed", "leg_up")
+"""Keys of an ``[evaluator]`` of kind ``robot`` (and of ``[robot.evaluator]``): what a
+robot endpoint's trial takes (``robot/trial.py``)."""
 
 
 class ExperimentError(ValueError):

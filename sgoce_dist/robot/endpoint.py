@@ -89,6 +89,7 @@ class RobotEndpoint(Worker):
         self.guard.abort_reason = reason
         self.guard.abort.set()
         self._safe_now(reason)
+        log.warning("robot %s: safe pose: %s", self.wid, reason)
 
     def _on_estop(self, reason: str) -> None:
         self._abort(f"emergency stop: {reason}")

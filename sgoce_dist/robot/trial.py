@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..core.ctrnn import CTRNN
+from ..core.experiment import ROBOT_EVALUATOR_KEYS
 from ..core.network import NetworkSpec
 from ..core.runner import experiment_spec
 from ..core.tree import Genome
@@ -39,8 +40,7 @@ from .driver import Driver, DriverError
 from .mapping import MotorMap
 from .safety import EStop, Limiter, Watchdog
 
-TRIAL_KEYS = ("duration_cycles", "period_s", "neural_dt", "noise", "leg_tau", "swan_speed",
-              "leg_up")
+TRIAL_KEYS = ROBOT_EVALUATOR_KEYS
 
 
 @dataclass(frozen=True)

@@ -207,7 +207,8 @@ def test_unordered_mode_completes_and_refuses_other_major_and_robot_workers(proc
     assert f["summary"]["rejections"].get("kind") == 1
     assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
     text = (tmp_path / "c.log").read_text()
-    assert "worker future speaks protocol 2.0, we speak 1.1: refused" in text
+    assert (f"worker future speaks protocol 2.0, we speak {P.PROTOCOL_MAJOR}."
+            f"{P.PROTOCOL_MINOR}: refused") in text
 
 
 def test_sim_evaluator_end_to_end(tmp_path):

@@ -14,10 +14,13 @@ from sgoce_dist import protocol as P
 class FakeCoordinator:
     """Serves one experiment config, sends eval requests, collects results and nacks."""
 
-    def __init__(self, port: int, run: str, experiment: dict, cid: str = "c-test"):
+    def __init__(self, port: int, run: str, experiment: dict, cid: str = "c-test",
+                 connect: bool = False, extra: dict | None = None):
         self.run, self.cid, self.experiment = run, cid, experiment
         self.hash = P.config_hash(experiment)
-        cfg = P.zenoh_config(listen=[f"tcp/127.0.0.1:{port}"], mode="peer")
+        ep = [f"tcp/127.0.0.1:{port}"]
+        cfg = P.zenoh_config(listen=None if connect else ep, connect=ep if connect else None,
+                             mode="peer", extra=extra)
         self.session = zenoh.open(cfg)
         self.inbox: queue.Queue = queue.Queue()
         self.token = self.session.liveliness().declare_token(
@@ -25,6 +28,13 @@ class FakeCoordinator:
         self.sub = self.session.declare_subscriber(
             P.key_results(run, cid), lambda s: self.inbox.put(bytes(s.payload.to_bytes())))
         self.qbl = self.session.declare_queryable(P.key_config(run, self.hash), self._config)
+
+    def serve(self, experiment: dict) -> None:
+        """Serve (and send requests for) another experiment from now on."""
+        self.qbl.undeclare()
+        self.experiment, self.hash = experiment, P.config_hash(experiment)
+        self.qbl = self.session.declare_queryable(P.key_config(self.run, self.hash),
+                                                  self._config)
 
     def _config(self, query: Any) -> None:
         query.reply(P.key_config(self.run, self.hash),

@@ -132,7 +132,8 @@ def get_results(q, n, timeout=10):
 def test_worker_announces_fetches_config_once_and_evaluates(harness):
     wid = harness["wid"]
     assert re.fullmatch(r"w1\.[0-9a-f]{8}", wid)  # the label and this process's session
-    assert harness["token"] == f"sgoce/r/alive/worker/{wid}/sim/2/1.1"
+    v = f"{P.PROTOCOL_MAJOR}.{P.PROTOCOL_MINOR}"
+    assert harness["token"] == f"sgoce/r/alive/worker/{wid}/sim/2/{v}"
     s, h = harness["s"], harness["hash"]
     send(s, request(h, [0, 1, 2]))
     send(s, request(h, [3, 4], attempt=2))

@@ -1,0 +1,174 @@
+"""The robot endpoint as a process on the bus: an evaluation with its trace and timing,
+the e-stop over the bus and from the operator's command, one coordinator at a time, a
+killed coordinator, and the robot-side ACL."""
+
+from __future__ import annotations
+
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from sgoce_dist import protocol as P
+from sgoce_dist.sim.trace import Trace
+from tests.coordinator.helpers import PY, REPO, deploy_config, env, free_port, wait_for
+
+from .bus import FakeCoordinator
+from .helpers import champion_wire, robot_experiment
+
+pytestmark = pytest.mark.timeout(90)
+
+
+def robot(procs, tmp_path, port, run, *extra, listen=False):
+    ep = f"tcp/127.0.0.1:{port}"
+    return procs.start(["robot", "--listen" if listen else "--connect", ep, "--run", run,
+                        "--id", "sect", *extra], tmp_path / "robot.log")
+
+
+def log_of(tmp_path) -> str:
+    return (tmp_path / "robot.log").read_text()
+
+
+def test_an_evaluation_over_the_bus(procs, tmp_path):
+    port = free_port()
+    c = FakeCoordinator(port, "r1", robot_experiment(duration_cycles=200))
+    try:
+        robot(procs, tmp_path, port, "r1")
+        rid = c.robots()[0]
+        assert rid.startswith("sect.")
+        c.send(rid, champion_wire(), seed=1001)
+        m = c.receive()
+        assert m["t"] == "eval_res", m
+        it = m["items"][0]
+        assert not it["failed"], it["reason"]
+        assert it["info"]["driver"] == "SimSectDriver" and it["info"]["interneurons"] > 0
+        t = Trace.from_wire(it["trace"])
+        assert t.leg_up.shape == (6, 200) and t.leg_up.any()
+        assert np.isfinite(t.com[:, :2]).all()  # sim-sect: the ground truth at every tick
+        assert it["fitness"] == pytest.approx(it["terms"]["distance"])
+        assert it["terms"]["ticks"] == 200 and it["terms"]["missed_deadlines"] <= 5
+        assert it["terms"]["jitter_rms_ms"] < 5.0
+        # a simulation experiment is refused: the robot runs only kind = "robot"
+        c.serve({**robot_experiment(), "evaluator": {"kind": "sim"}})
+        c.send(rid, champion_wire(), eval_id=1)
+        m = c.receive(timeout=20)
+        assert m["t"] == "eval_nack" and "runs only [evaluator] kind = 'robot'" in \
+            m["items"][0]["reason"]
+    finally:
+        c.close()
+
+
+def test_estop_latches_over_the_bus_until_an_operator_clears_it(procs, tmp_path):
+    port = free_port()
+    c = FakeCoordinator(port, "r2", robot_experiment(duration_cycles=3000))
+    try:
+        robot(procs, tmp_path, port, "r2")
+        rid = c.robots()[0]
+        c.send(rid, champion_wire(), eval_id=0)
+        wait_for(lambda: "trial" in log_of(tmp_path) or "serving coordinator c-test"
+                 in log_of(tmp_path), 20, "the trial to start")
+        time.sleep(0.5)
+        t = time.monotonic()
+        cmd = [PY, "-m", "sgoce_dist.cli", "robot", "estop", rid, "--connect",
+               f"tcp/127.0.0.1:{port}", "--run", "r2", "--by", "tester", "--reason", "stuck"]
+        assert subprocess.run(cmd, env=env(), cwd=REPO, timeout=30).returncode == 0
+        m = c.receive(timeout=10)
+        assert time.monotonic() - t < 10
+        it = m["items"][0]
+        assert it["failed"] and "emergency stop: stuck (by tester)" in it["reason"]
+        assert it["terms"]["ticks"] < 3000
+        c.send(rid, champion_wire(), eval_id=1)
+        m = c.receive(timeout=10)
+        assert m["t"] == "eval_nack" and "e-stop latched" in m["items"][0]["reason"]
+        cmd[4] = "clear"
+        assert subprocess.run(cmd, env=env(), cwd=REPO, timeout=30).returncode == 0
+        wait_for(lambda: "e-stop cleared by tester" in log_of(tmp_path), 10, "the clear")
+        c.serve(robot_experiment(duration_cycles=50))
+        c.send(rid, champion_wire(), eval_id=2)
+        m = c.receive(timeout=20)
+        assert m["t"] == "eval_res" and not m["items"][0]["failed"]
+        # an operator command for a robot that is not there says so
+        cmd[5] = "nobody"
+        r = subprocess.run(cmd, env=env(), cwd=REPO, timeout=30, capture_output=True,
+                           text=True)
+        assert r.returncode == 1 and "no robot 'nobody'" in r.stderr
+    finally:
+        c.close()
+
+
+def test_one_coordinator_at_a_time(procs, tmp_path):
+    port = free_port()
+    c = FakeCoordinator(port, "r3", robot_experiment(duration_cycles=50))
+    c2 = FakeCoordinator(port, "r3", robot_experiment(duration_cycles=50), cid="c-two",
+                         connect=True)
+    try:
+        robot(procs, tmp_path, port, "r3")
+        rid = c.robots()[0]
+        c.send(rid, champion_wire())
+        assert c.receive()["t"] == "eval_res"
+        c2.send(rid, champion_wire())
+        m = c2.receive(timeout=10)
+        assert m["t"] == "eval_nack" and "serves coordinator c-test" in m["items"][0]["reason"]
+    finally:
+        c2.close()
+        c.close()
+
+
+def test_a_killed_coordinator_stops_the_trial(procs, tmp_path):
+    port = free_port()
+    coord = subprocess.Popen([PY, "-m", "tests.robot.coord_proc", str(port), "r4", "3000"],
+                             env=env(), cwd=REPO, stdout=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    procs.procs.append(coord)
+    robot(procs, tmp_path, port, "r4")
+    assert coord.stdout.readline().startswith("sent")
+    wait_for(lambda: "serving coordinator" in log_of(tmp_path), 20, "the trial to start")
+    time.sleep(1.0)
+    coord.kill()
+    t = time.monotonic()
+    wait_for(lambda: "coordinator c-test gone" in log_of(tmp_path), 10, "the abort")
+    assert time.monotonic() - t < 3.0
+    wait_for(lambda: "trial 1: coordinator c-test gone" in log_of(tmp_path), 10,
+             "the failed trial")
+
+
+def test_the_robot_acl_admits_only_coordinators_and_operators(procs, tmp_path):
+    cred = tmp_path / "credentials.txt"
+    cred.write_text("coordinator:cpw\noperator:opw\nworker:wpw\n")
+    cred.chmod(0o600)
+    cfg = deploy_config(tmp_path, "robot-acl.json5",
+                        {"/etc/sgoce/credentials.txt": str(cred),
+                         "CHANGE-ME-robot-password": "rpw"})
+    port = free_port()
+    robot(procs, tmp_path, port, "r5", "--zenoh-config", cfg, listen=True)
+
+    def creds(user, pw):
+        return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": pw}
+
+    c = FakeCoordinator(port, "r5", robot_experiment(duration_cycles=50), connect=True,
+                        extra=creds("coordinator", "cpw"))
+    evil = FakeCoordinator(port, "r5", robot_experiment(duration_cycles=50), cid="c-test",
+                           connect=True, extra=creds("worker", "wpw"))
+    op = FakeCoordinator(port, "r5", {}, cid="op", connect=True, extra=creds("operator", "opw"))
+    try:
+        rid = c.robots()[0]
+        c.send(rid, champion_wire(), eval_id=0)
+        assert c.receive()["t"] == "eval_res"
+        # worker credentials: its requests, e-stop trips and clears never reach the robot
+        evil.send(rid, champion_wire(), eval_id=1)
+        evil.put(P.key_robot_estop("r5", rid), P.make_estop("r5", rid, "evil", "x"))
+        time.sleep(1.0)
+        assert c.inbox.empty() and "evil" not in log_of(tmp_path)
+        # the coordinator may trip the e-stop, not clear it
+        c.put(P.key_robot_estop("r5", rid), P.make_estop("r5", rid, "coordinator", "why"))
+        wait_for(lambda: "EMERGENCY STOP" in log_of(tmp_path), 5, "the trip")
+        c.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "coordinator"))
+        evil.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "evil"))
+        time.sleep(0.5)
+        assert "cleared" not in log_of(tmp_path)
+        op.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "operator"))
+        wait_for(lambda: "e-stop cleared by operator" in log_of(tmp_path), 5, "the clear")
+    finally:
+        for x in (op, evil, c):
+            x.close()
