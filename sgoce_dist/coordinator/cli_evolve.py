@@ -330,6 +330,14 @@ def check_evaluator(experiment: dict) -> str | None:
     it), asked of a child process so that the coordinator never imports MuJoCo; a run whose
     every evaluation would fail is refused before it starts."""
     ev = experiment.get("evaluator") or {}
+    if ev.get("kind") in ("sect", "robot"):
+        from ..core.experiment import ROBOT_EVALUATOR_KEYS
+
+        bad = sorted(set(ev) - {"kind", *ROBOT_EVALUATOR_KEYS})
+        if bad:
+            return (f"unknown [evaluator] key(s) {bad} for kind {ev['kind']!r}; known: "
+                    f"{sorted(ROBOT_EVALUATOR_KEYS)}")
+        return None
     if ev.get("kind") == "oscillation":
         from ..core.runner import check_evaluator as check_oscillation
 

@@ -243,7 +243,41 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3),), (10, 11), names)
 
 
-SETUPS = {"locomotion": locomotion_setup, "speed_control": speed_control_setup,
+SECT_MOTORS = ("HP", "VP", "HS", "VS")
+"""A SECT leg's motoneurons: end positions of the horizontal and vertical swings, and the
+speeds of those swings (paper section 5.6; ``robot/mapping.py``)."""
+SECT_MOTOR_LOCAL = {"HP": (0.5, 1.0), "HS": (-0.5, 1.0), "VP": (0.0, 1.5), "VS": (0.0, 0.5)}
+SECT_MOTOR_BIAS = {"HP": 0.0, "VP": -3.0, "HS": 0.0, "VS": 0.0}
+"""HP at sigma(0) = 0.5 holds a leg at mid-swing; VP at sigma(-3) = 0.05 keeps its foot
+down (it leaves flat ground above about 0.08); speeds at half the servos' maximum."""
+SECT_SENSORS = {"ir.left": (-2.5, 4.0), "ir.right": (2.5, 4.0), "touch.left": (-1.0, 4.0),
+                "touch.right": (1.0, 4.0)}
+"""The robot's infra-red range finders and tactile antennae, at the front of module 0."""
+
+
+def sect_setup(grammar: Grammar = GRAM1) -> tuple[Setup, GenomeTemplate]:
+    """Figure 1's substrate for the SECT robot: the six leg precursors, per leg the
+    motoneurons ``HP HS VP VS`` and the angle sensor (the horizontal servo read back), and
+    the robot's IR and tactile sensors; subprograms 0-5 ``JP(k=6)``, 6 evolves (GRAM1)."""
+    sensors, motors, precs = [], [], []
+    for j, leg in enumerate(LEGS):
+        s = _side(leg)
+        p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s, j)
+        precs.append(p)
+        sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
+        for m in SECT_MOTORS:
+            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*SECT_MOTOR_LOCAL[m]),
+                                     bias=SECT_MOTOR_BIAS[m]))
+    sensors += [SensorCell(n, 0, pos) for n, pos in SECT_SENSORS.items()]
+    setup = Setup("sect", (_module(0, "locomotion"),), tuple(sensors), tuple(motors),
+                  tuple(precs), description="SECT robot: locomotion with its servos and "
+                  "sensors (GRAM1)")
+    fixed = tuple([_jp(6)] * 6) + (None,)
+    names = tuple(f"precursor {leg}: JP 6" for leg in LEGS) + ("locomotion (evolved)",)
+    return setup, GenomeTemplate(fixed, ((6, grammar),), (), names)
+
+
+SETUPS = {"locomotion": locomotion_setup, "sect": sect_setup, "speed_control": speed_control_setup,
           "switch": switch_setup, "goal_seeking": goal_seeking_setup,
           "obstacle_avoidance": obstacle_avoidance_setup}
 """Builders by name (the frozen trees are keyword arguments of the later stages)."""
@@ -255,6 +289,6 @@ def make_genome(template: GenomeTemplate, evolved: Tree | Sequence[Tree] | Mappi
     return template.genome(evolved, frozen)
 
 
-__all__ = ["LEGS", "MUSCLES", "SETUPS", "GenomeTemplate", "aim", "goal_seeking_setup",
-           "locomotion_setup", "make_genome", "module_bounds", "obstacle_avoidance_setup",
-           "speed_control_setup", "switch_setup"]
+__all__ = ["LEGS", "MUSCLES", "SECT_MOTORS", "SETUPS", "GenomeTemplate", "aim",
+           "goal_seeking_setup", "locomotion_setup", "make_genome", "module_bounds",
+           "obstacle_avoidance_setup", "sect_setup", "speed_control_setup", "switch_setup"]

@@ -24,6 +24,7 @@ fast as the CPU goes; evolution and tests).
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import time
@@ -62,7 +63,9 @@ ROBOT = SectWorld(latency_s=0.02, sensor_noise=0.02, backlash=0.03, friction=0.7
                   mass_scale=1.15)
 
 
+@functools.lru_cache(maxsize=8)
 def build_model(world: SectWorld) -> mujoco.MjModel:
+    """The compiled model of ``world`` (cached: MjModels are read-only once compiled)."""
     spec = mujoco.MjSpec()
     spec.modelname = "sect"
     spec.compiler.degree = False

@@ -57,10 +57,10 @@ class TrialConfig:
     #                       sim-sect the foot leaves flat ground at about -0.85)
 
     @classmethod
-    def from_evaluator(cls, ev: dict) -> TrialConfig:
+    def from_evaluator(cls, ev: dict, kind: str = "robot") -> TrialConfig:
         unknown = sorted(set(ev) - {"kind", *TRIAL_KEYS})
         if unknown:
-            raise ValueError(f"unknown [evaluator] key(s) {unknown} for kind 'robot'; known: "
+            raise ValueError(f"unknown [evaluator] key(s) {unknown} for kind {kind!r}; known: "
                              f"{sorted(TRIAL_KEYS)}")
         cfg = cls(**{k: ev[k] for k in TRIAL_KEYS if k in ev})
         if not (isinstance(cfg.duration_cycles, int) and 1 <= cfg.duration_cycles <= 100_000):

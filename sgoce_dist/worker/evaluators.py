@@ -15,6 +15,8 @@ Kinds:
   for scaling benchmarks).
 - ``sim``: ``sgoce_dist.sim.runner.evaluate_genome(experiment, genome, seed)``.
 - ``oscillation``: ``sgoce_dist.core.runner.evaluate_genome(experiment, genome, seed)``.
+- ``sect``: ``sgoce_dist.robot.training.evaluate_genome(experiment, genome, seed)`` (the
+  SECT robot's training model, in lockstep).
 
 A non-finite fitness or term from any evaluator becomes ``failed=True`` with reason
 ``"non-finite fitness"`` (fitness ``-inf``), and an exception becomes ``failed=True`` with
@@ -38,7 +40,7 @@ from ..core.eatypes import normalise_result
 Evaluator = Callable[[Any, int], dict]
 
 #: evaluator kinds that do CPU work in Python (threads would serialise on the GIL)
-CPU_KINDS = {"sim", "oscillation", "cpu"}
+CPU_KINDS = {"sim", "oscillation", "cpu", "sect"}
 
 
 def _wire(genome: Any) -> Any:
@@ -118,8 +120,11 @@ def make_evaluator(experiment: dict) -> Evaluator:
         raw = _runner("sgoce_dist.sim.runner", experiment)
     elif kind == "oscillation":
         raw = _runner("sgoce_dist.core.runner", experiment)
+    elif kind == "sect":
+        raw = _runner("sgoce_dist.robot.training", experiment)
     else:
-        raise ValueError(f"unknown evaluator kind {kind!r} (null, sleep, cpu, sim, oscillation)")
+        raise ValueError(f"unknown evaluator kind {kind!r} (null, sleep, cpu, sim, oscillation, "
+                         "sect)")
     return safe(raw)
 
 

@@ -32,8 +32,8 @@ GOAL = GRAM2.generate(RNG)
 
 
 def build(name):
-    if name == "locomotion":
-        return locomotion_setup()
+    if name in ("locomotion", "sect"):
+        return SETUPS[name]()
     if name == "obstacle_avoidance":
         return obstacle_avoidance_setup(LOCO, GOAL)
     return SETUPS[name](LOCO)
@@ -58,6 +58,19 @@ def test_locomotion_layout():
         assert a.pos == (-b.pos[0], b.pos[1]) and a.h == -b.h
         assert a.basis()[0] == b.basis()[0]
         assert a.basis()[1] == (-b.basis()[1][0], b.basis()[1][1])
+
+
+def test_sect_layout():
+    setup, tpl = SETUPS["sect"]()
+    assert [m.name for m in setup.motors] == [f"{m}.{leg}" for leg in LEGS
+                                              for m in ("HP", "VP", "HS", "VS")]
+    assert [s.name for s in setup.sensors] == [f"angle.{leg}" for leg in LEGS] + [
+        "ir.left", "ir.right", "touch.left", "touch.right"]
+    assert tpl.evolved == ((6, GRAM1),)
+    for j, p in enumerate(setup.precursors):  # each leg's cells within a link's reach
+        for c in (*setup.motors, *setup.sensors):
+            if c.name.endswith(LEGS[j]):
+                assert math.dist(c.pos, p.pos) <= 2.0
 
 
 @pytest.mark.parametrize("name", sorted(SETUPS))
@@ -181,6 +194,7 @@ MIRRORS = {
     "switch": {6: 7, 7: 6},
     "goal_seeking": {6: 7, 7: 6},
     "obstacle_avoidance": {6: 7, 7: 6, 8: 9, 9: 8},
+    "sect": {},
 }
 
 
