@@ -4,8 +4,9 @@ The endpoint's control loop owns the driver and the safety layer; the genome is 
 and its CTRNN stepped in a spawned child (:class:`Brain`). A genome whose development
 takes all memory, a crash, or a stopped process (``SIGSTOP``) cannot stop the loop: each
 tick waits for the child's answer only until the tick's deadline, and a child that missed
-it is killed and replaced before the next trial. Messages are msgpack over a pipe; steps
-send raw float64 rows (tagged ``S``; control messages ``C``) (a few microseconds each way).
+it is killed and replaced before the next trial. Messages are msgpack over a pipe, tagged
+``C``; steps are raw float64 rows tagged ``S`` both ways (a few microseconds each way), so
+a step answered too late is recognised and skipped.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import contextlib
 import multiprocessing
 import os
 import signal
+import time
 from multiprocessing.connection import Connection
 from typing import Any
 
@@ -41,7 +43,7 @@ def _serve(conn: Connection) -> None:  # the child's main loop
             if net is None:
                 return  # a step before a network: the parent is confused, start over
             x = np.frombuffer(data, float, offset=1)
-            conn.send_bytes(net.step(x[None, :])[0].tobytes())
+            conn.send_bytes(b"S" + net.step(x[None, :])[0].tobytes())
             continue
         msg = msgpack.unpackb(data[1:], raw=False)
         op = msg.get("op")
@@ -60,7 +62,7 @@ def _serve(conn: Connection) -> None:  # the child's main loop
                          "connections": int(len(netspec.weight))}
             except Exception as e:  # noqa: BLE001 (any failure is this genome's result)
                 reply = {"ok": False, "reason": f"{type(e).__name__}: {e}"[:500]}
-            conn.send_bytes(msgpack.packb(reply, use_bin_type=True))
+            conn.send_bytes(b"C" + msgpack.packb(reply, use_bin_type=True))
 
 
 class Brain:
@@ -88,11 +90,18 @@ class Brain:
                "dt": dt, "noise": noise}
         try:
             self.conn.send_bytes(b"C" + msgpack.packb(msg, use_bin_type=True))
-            if not self.conn.poll(timeout_s):
-                raise BrainError(f"development took more than {timeout_s:g} s")
-            reply = msgpack.unpackb(self.conn.recv_bytes(), raw=False)
+            end = time.monotonic() + timeout_s
+            while True:  # a step answered after its tick may still be on its way: skip it
+                if not self.conn.poll(max(0.0, end - time.monotonic())):
+                    raise BrainError(f"development took more than {timeout_s:g} s")
+                data = self.conn.recv_bytes()
+                if data[:1] == b"C":
+                    break
+            reply = msgpack.unpackb(data[1:], raw=False)
         except (EOFError, OSError, BrokenPipeError) as e:
             raise BrainError(f"network process died: {e}") from None
+        except ValueError as e:  # a garbled reply
+            raise BrainError(f"network process answered nonsense: {e}") from None
         if not reply.get("ok"):
             raise BrainError(reply.get("reason", "development failed"))
         self.loaded = True
@@ -105,7 +114,8 @@ class Brain:
         """The motor row of the last :meth:`send`, or None if it did not come in time."""
         if not self.conn.poll(max(0.0, timeout_s)):
             return None
-        return np.frombuffer(self.conn.recv_bytes(), float)
+        data = self.conn.recv_bytes()
+        return np.frombuffer(data, float, offset=1) if data[:1] == b"S" else None
 
     def kill(self) -> None:
         """Stop the process now (also a stopped one: SIGKILL needs no cooperation)."""

@@ -12,7 +12,7 @@ import pytest
 
 from sgoce_dist.robot.brain import Brain
 from sgoce_dist.robot.safety import EStop, Limiter, Watchdog
-from sgoce_dist.robot.trial import GroundTruth, Guard, InlineNet, TrialConfig, run_trial
+from sgoce_dist.robot.trial import Guard, InlineNet, PositionSource, TrialConfig, run_trial
 
 from .helpers import RecordingDriver, champion_wire, robot_experiment
 
@@ -62,17 +62,8 @@ def _guard(drv, watchdog=True):
     return g
 
 
-class _NoPosition(GroundTruth):
-    def __init__(self):
-        pass
-
-    def start(self):
-        pass
-
-    def sample(self):
-        return None
-
-    def distance(self):
+class _NoPosition(PositionSource):
+    def distance(self) -> float:
         return 0.0
 
 
@@ -99,9 +90,12 @@ def test_a_stopped_network_process_fails_the_trial_in_the_safe_pose():
     g = _guard(drv, watchdog=False)
     brain = Brain()
     try:
-        def stop_it():
+        def stop_it():  # once the trial ticks (after the spawn and the development)
+            t_end = time.monotonic() + 30
+            while len(drv.commands) < 20 and time.monotonic() < t_end:
+                time.sleep(0.005)
             os.kill(brain.pid, signal.SIGSTOP)
-        threading.Timer(1.5, stop_it).start()  # after the spawn and development
+        threading.Thread(target=stop_it, daemon=True).start()
         r = run_trial(drv, brain, robot_experiment(), champion_wire(), 1, TrialConfig(),
                       _NoPosition(), g)
         assert r["failed"] and "controller stalled" in r["reason"], r["reason"]
