@@ -45,7 +45,19 @@ TRIAL_KEYS = ROBOT_EVALUATOR_KEYS
 
 @dataclass(frozen=True)
 class TrialConfig:
-    """The ``[evaluator]`` table of a ``robot`` experiment (all optional)."""
+    """The ``[evaluator]`` table of a ``robot`` or ``sect`` experiment (all optional).
+
+    Attributes:
+        duration_cycles: control periods of a trial.
+        period_s: the control period, s (the paper's network step: 10 ms).
+        neural_dt: CTRNN time units per control period.
+        noise: half-width of the CTRNN bias noise (0 = none).
+        leg_tau: SWAN networks only: time constant of the leg model that turns the PS/RS
+            muscles into a horizontal servo position (network time units).
+        swan_speed: SWAN networks only: servo speed, a fraction of each servo's maximum.
+        leg_up: a vertical servo read back above this (normalised) counts as a raised leg
+            in the trace (on sim-sect's flat ground a foot leaves it at about -0.85).
+    """
 
     duration_cycles: int = 1000
     period_s: float = 0.01
@@ -53,8 +65,7 @@ class TrialConfig:
     noise: float = 0.0
     leg_tau: float = 0.2
     swan_speed: float = 1.0
-    leg_up: float = -0.7  # vertical servo read back above this = the leg is raised (on
-    #                       sim-sect the foot leaves flat ground at about -0.85)
+    leg_up: float = -0.7
 
     @classmethod
     def from_evaluator(cls, ev: dict, kind: str = "robot") -> TrialConfig:

@@ -134,7 +134,8 @@ def generate() -> str:
     out += ["## `[evolution]`", ""] + _table(run_rows + _dataclass_rows(EAConfig))
     out += ["## `[development]`", ""] + _table(_dataclass_rows(DevConfig))
     out += ["## `[evaluator]`", "",
-            "`kind` (required): `sim` (MuJoCo), `oscillation` (no physics), or the test "
+            "`kind` (required): `sim` (MuJoCo), `oscillation` (no physics), `sect` (the "
+            "SECT robot's training model), `robot` (a robot endpoint), or the test "
             "kinds `null`, `sleep` (`seconds`), `cpu` (`iterations`).", "",
             "### kind `oscillation`", ""]
     sig = inspect.signature(tripod_oscillation_fitness).parameters
@@ -171,6 +172,22 @@ def generate() -> str:
             ""] + _table(_dataclass_rows(SimConfig, skip={"body"}))
     out += ["`[evaluator.body]` (a `body_model` sets several of them; explicit keys win):",
             ""] + _table(_dataclass_rows(BodyConfig))
+    from sgoce_dist.robot.trial import TrialConfig
+
+    out += ["### kinds `sect` and `robot`", "",
+            "A trial of the SECT robot (docs/robot.md): `sect` in sim-sect's training model "
+            "in lockstep, `robot` on a robot endpoint.", ""]
+    out += _table(_dataclass_rows(TrialConfig))
+    out += ["## `[robot]` (optional)", "",
+            "Evaluations the coordinator also sends to robot endpoints; their results are "
+            "logged beside the simulated ones (`/robot_result`), never told to the "
+            "population.", ""]
+    out += _table([("send", '`"champions"`', "`champions` (each new best), `every` "
+                    "(each `every`-th evaluation id) or `none`"),
+                   ("every", "`0`", "with `send = \"every\"`: the period, >= 1"),
+                   ("deadline_s", "`600`", "a robot trial (with its operator gate) at most, s"),
+                   ("evaluator", "`{}`", "`[robot.evaluator]`: the robot's trial, keys as "
+                    "for kind `robot`")])
     return "\n".join(out).rstrip() + "\n"
 
 
