@@ -86,7 +86,7 @@ def timing(exp: dict, wire, seeds: list[int]) -> None:
             with Emulator(inputs=lambda: {"VA": 0, "VB": 0, "A": 1, "B": 1}) as emu:
                 # the emulator shares this process (and its GIL) with the control loop,
                 # so it may answer later than a controller would: 8 ms, not 5
-                d = SerialDriver(emu.port, Calibration(), reply_timeout_s=0.008,
+                d = SerialDriver(emu.port, Calibration(), baud=230400, reply_timeout_s=0.008,
                                  write_timeout_s=0.008)
                 d.open()
                 g = guard(d)

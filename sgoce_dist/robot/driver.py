@@ -61,6 +61,9 @@ class Driver(ABC):
     def reset(self) -> None:  # noqa: B027
         """Put the robot in its start pose (only drivers with ``can_reset``)."""
 
+    def check_period(self, period_s: float) -> None:  # noqa: B027
+        """Raise :class:`DriverError` if the robot cannot be driven at this period."""
+
     def ground_truth(self) -> tuple[float, float, float] | None:
         """(x, y, heading) from the simulator, None for real robots."""
         return None
@@ -93,6 +96,17 @@ class SerialDriver(Driver):
         self._n = ssc32.reply_length(self.channels, self.pins)
         self._wlock = threading.Lock()
         self._ser = None
+
+    def check_period(self, period_s: float) -> None:
+        """A tick's bytes must fit the serial link (8N1: baud / 10 bytes per second)."""
+        need = ssc32.tick_bytes(self.channels, self.pins)
+        have = int(self.baud / 10 * period_s)
+        if need > have:
+            raise DriverError(
+                f"a {period_s * 1000:g} ms control period carries {have} bytes at "
+                f"{self.baud} baud, one tick needs up to {need} (servo commands and a query):"
+                f" use a faster link (--baud) or period_s >= "
+                f"{need * 10 / self.baud:.3f} s")
 
     def open(self) -> None:
         import serial  # pyserial: the standard, well-kept serial-port library

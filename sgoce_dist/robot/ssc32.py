@@ -42,7 +42,14 @@ def move_line(channels: Sequence[int], pulses: Sequence[int], speeds: Sequence[i
 def query_line(channels: Sequence[int], pins: Sequence[str]) -> bytes:
     """Positions of ``channels`` then the inputs ``pins`` in one line."""
     parts = [f"QP{int(c)}" for c in channels] + [str(p) for p in pins]
-    return " ".join(parts).encode("ascii") + CR
+    return "".join(parts).encode("ascii") + CR  # no spaces: the link is the bottleneck
+
+
+def tick_bytes(channels: Sequence[int], pins: Sequence[str]) -> int:
+    """Bytes sent per control tick at most: one move group (4-digit pulses, speeds up to
+    5 digits) and one query line."""
+    move = sum(len(f"#{int(c)}P2500S20000") for c in channels) + 1
+    return move + len(query_line(channels, pins))
 
 
 def reply_length(channels: Sequence[int], pins: Sequence[str]) -> int:

@@ -231,6 +231,7 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
     missed, k, reason = 0, 0, ""
     try:
         guard.check()
+        driver.check_period(P)
         obs = driver.read()
         t0 = time.monotonic()
         guard.limiter.reset(cal.to_pulse(obs.positions), t0)

@@ -14,7 +14,12 @@ from sgoce_dist.robot.ssc32 import Move, ProtocolError
 
 def test_encoding_is_the_documented_syntax():
     assert ssc32.move_line([0, 5], [1500, 1234], [750, 100]) == b"#0P1500S750#5P1234S100\r"
-    assert ssc32.query_line([0, 1], ["VA", "A"]) == b"QP0 QP1 VA A\r"
+    assert ssc32.query_line([0, 1], ["VA", "A"]) == b"QP0QP1VAA\r"  # spaces are optional
+    assert ssc32.parse_command(b"QP0QP1VAA").queries == (("QP", 0), ("QP", 1), ("VA", None),
+                                                         ("A", None))
+    # worst case per tick: "#<ch>P2500S20000" per servo + CR, and the query line
+    assert ssc32.tick_bytes([0, 11], ["VA"]) == len("#0P2500S20000#11P2500S20000\r") + len(
+        "QP0QP11VA\r")
     assert ssc32.reply_length([0, 1], ["VA", "A"]) == 4
 
 
