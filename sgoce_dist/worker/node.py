@@ -379,11 +379,13 @@ class Worker:
             peers = list(session.info.peers_zid()) + list(session.info.routers_zid())
         except Exception:  # noqa: BLE001
             return
-        if not peers:
+        if not peers and not self.connect:  # listening only: the others connect to us
+            log.info("worker %s: nobody connected yet to %s; waiting", self.wid,
+                     ", ".join(self.listen or ["(no --listen)"]))
+        elif not peers:
             log.warning("worker %s: nothing reachable at %s after %.0f s (is a coordinator "
                         "or router listening there? a firewall?); retrying every second",
-                        self.wid, ", ".join(self.connect or ["(no --connect)"]),
-                        REACH_CHECK_S)
+                        self.wid, ", ".join(self.connect), REACH_CHECK_S)
         elif not self._seen_coords:
             log.warning("worker %s: connected, but no coordinator of run %s yet (wrong "
                         "--run? the coordinator prints its run name); waiting", self.wid,
