@@ -5,8 +5,8 @@ and its CTRNN stepped in a spawned child (:class:`Brain`). A genome whose develo
 takes all memory, a crash, or a stopped process (``SIGSTOP``) cannot stop the loop: each
 tick waits for the child's answer only until the tick's deadline, and a child that missed
 it is killed and replaced before the next trial. Messages are msgpack over a pipe, tagged
-``C``; steps are raw float64 rows tagged ``S`` both ways (a few microseconds each way), so
-a step answered too late is recognised and skipped.
+``C``; steps are raw float64 rows tagged ``S`` and numbered both ways (a few microseconds
+each way), so a step answered too late is recognised and skipped.
 """
 
 from __future__ import annotations
@@ -39,11 +39,11 @@ def _serve(conn: Connection) -> None:  # the child's main loop
             data = conn.recv_bytes()
         except (EOFError, OSError):
             return
-        if data[:1] == b"S":  # a step: one raw float64 input row
+        if data[:1] == b"S":  # a step: its 8-byte number, then one raw float64 input row
             if net is None:
                 return  # a step before a network: the parent is confused, start over
-            x = np.frombuffer(data, float, offset=1)
-            conn.send_bytes(b"S" + net.step(x[None, :])[0].tobytes())
+            x = np.frombuffer(data, float, offset=9)
+            conn.send_bytes(data[:9] + net.step(x[None, :])[0].tobytes())
             continue
         msg = msgpack.unpackb(data[1:], raw=False)
         op = msg.get("op")
@@ -108,14 +108,20 @@ class Brain:
         return reply
 
     def send(self, inputs: np.ndarray) -> None:
-        self.conn.send_bytes(b"S" + np.ascontiguousarray(inputs, float).tobytes())
+        self._seq = getattr(self, "_seq", 0) + 1
+        self.conn.send_bytes(b"S" + self._seq.to_bytes(8, "little")
+                             + np.ascontiguousarray(inputs, float).tobytes())
 
     def receive(self, timeout_s: float) -> np.ndarray | None:
-        """The motor row of the last :meth:`send`, or None if it did not come in time."""
-        if not self.conn.poll(max(0.0, timeout_s)):
-            return None
-        data = self.conn.recv_bytes()
-        return np.frombuffer(data, float, offset=1) if data[:1] == b"S" else None
+        """The motor row of the last :meth:`send`, or None if it did not come in time
+        (answers to earlier steps, arriving late, are skipped)."""
+        end = time.monotonic() + max(0.0, timeout_s)
+        want = b"S" + self._seq.to_bytes(8, "little")
+        while self.conn.poll(max(0.0, end - time.monotonic())):
+            data = self.conn.recv_bytes()
+            if data[:9] == want:
+                return np.frombuffer(data, float, offset=9)
+        return None
 
     def kill(self) -> None:
         """Stop the process now (also a stopped one: SIGKILL needs no cooperation)."""

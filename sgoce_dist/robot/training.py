@@ -26,7 +26,8 @@ def evaluate_genome(experiment: dict, genome: Genome, seed: int) -> dict[str, An
     r = run_trial(drv, InlineNet(), experiment, genome.to_wire(), seed, cfg, GroundTruth(drv),
                   guard, realtime=False)
     terms = {k: v for k, v in r["terms"].items()
-             if k not in ("jitter_rms_ms", "jitter_max_ms", "missed_deadlines", "loop_ms_max")}
+             if k not in ("jitter_rms_ms", "jitter_max_ms", "missed_deadlines", "loop_ms_max",
+                          "late_network")}
     if not r["failed"]:
         terms["tripod"] = float(r.get("gait") == "tripod")
     return {"fitness": r["fitness"], "terms": terms, "failed": r["failed"],

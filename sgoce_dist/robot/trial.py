@@ -5,12 +5,13 @@ wait for its outputs until the tick's end, map them to servo targets, pass them 
 the :class:`~sgoce_dist.robot.safety.Limiter`, command the driver, kick the watchdog,
 sleep to the next tick. Anything wrong ends the trial in the safe pose with a failed
 result that says why: an e-stop, an abort (the coordinator left, the endpoint stops), a
-driver error, a network that did not answer within its tick (stalled or stopped
-process), non-finite outputs.
+driver error, a network that did not answer within half a tick twice running (stalled
+or stopped process: a single late answer only holds the servos' targets for that tick),
+non-finite outputs.
 
 Timing (``terms``): ``jitter_rms_ms`` / ``jitter_max_ms`` (tick start against its
-schedule), ``missed_deadlines`` (ticks whose command left after the tick's end),
-``loop_ms_max``. Fitness: ``distance``, the forward displacement the position source
+schedule), ``missed_deadlines`` (ticks whose command left after the tick's end), ``late_network``
+(ticks the network's answer came too late for), ``loop_ms_max``. Fitness: ``distance``, the forward displacement the position source
 measured. The trace (a :class:`~sgoce_dist.sim.trace.Trace`: leg-up raster from the
 vertical servos read back, positions where known) gives the gait class.
 """
@@ -228,7 +229,7 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
     stable = np.ones(T, bool)
     late, loop = np.zeros(T), np.zeros(T)
     v_idx = [SERVOS.index(f"V.{g}") for g in LEGS]
-    missed, k, reason = 0, 0, ""
+    missed, late_net, held, k, reason = 0, 0, False, 0, ""
     try:
         guard.check()
         driver.check_period(P)
@@ -250,17 +251,23 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
             obs = driver.read()
             net.send(mapping.inputs(obs))
             out = net.receive(due + P / 2 - time.monotonic() if realtime else 60.0)
-            if out is None:
-                raise TrialAbort(f"controller stalled: the network did not answer within "
-                                 f"{P * 500:.0f} ms (half its tick)")
-            if not np.isfinite(out).all():
-                raise TrialAbort("non-finite motor output")
-            pos, spd = mapping.targets(out)
-            guard.check()
-            # the limiter's clock: the wall clock, or in lockstep the simulated one
-            now = time.monotonic() if realtime else due + P
-            pulses, speeds = guard.limiter.limit(cal.to_pulse(pos), cal.to_speed(spd), now)
-            driver.command(pulses, speeds)
+            if out is None:  # late: this tick holds the servos' targets; twice: stalled
+                late_net += 1
+                if held:
+                    raise TrialAbort(f"controller stalled: the network did not answer "
+                                     f"within {P * 500:.0f} ms (half its tick), twice running")
+                held = True
+            else:
+                held = False
+                if not np.isfinite(out).all():
+                    raise TrialAbort("non-finite motor output")
+                pos, spd = mapping.targets(out)
+                guard.check()
+                # the limiter's clock: the wall clock, or in lockstep the simulated one
+                now = time.monotonic() if realtime else due + P
+                pulses, speeds = guard.limiter.limit(cal.to_pulse(pos), cal.to_speed(spd),
+                                                     now)
+                driver.command(pulses, speeds)
             te = time.monotonic()
             loop[k] = te - ts
             missed += int(realtime and te > due + P)
@@ -285,7 +292,8 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
     n = max(k, 1)
     terms = {"jitter_rms_ms": float(np.sqrt(np.mean(late[:n] ** 2)) * 1000),
              "jitter_max_ms": float(np.max(np.abs(late[:n])) * 1000),
-             "missed_deadlines": float(missed), "loop_ms_max": float(loop[:n].max() * 1000),
+             "missed_deadlines": float(missed), "late_network": float(late_net),
+             "loop_ms_max": float(loop[:n].max() * 1000),
              "ticks": float(k)}
     trace = Trace(dt=P, leg_up=leg_up[:, :k], com=com[:k], stable=stable[:k], speed=0.0,
                   distance=0.0)

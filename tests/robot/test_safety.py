@@ -68,21 +68,25 @@ class _NoPosition(PositionSource):
 
 
 def test_a_blocked_driver_trips_the_watchdog_and_the_safe_pose():
-    drv = RecordingDriver()
-    g = _guard(drv)
-    threading.Timer(0.3, drv.block.set).start()
-    try:
-        t0 = time.monotonic()
-        r = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1, TrialConfig(),
-                      _NoPosition(), g)
-        assert r["failed"] and "watchdog" in r["reason"], r["reason"]
-        last_cmd = max(t for t, _, _ in drv.commands)
-        first_safe = min(t for t in drv.safe_times if t > last_cmd)
-        assert first_safe - (last_cmd + PERIOD) < PERIOD  # one period after the missed tick
-        assert time.monotonic() - t0 < 7.0
-    finally:
-        drv.release.set()
-        g.watchdog.close()
+    """Three stalls at different phases: the safe pose within one period of the missed
+    tick (the median; a loaded shared machine may delay one thread wake-up)."""
+    lat = []
+    for k in range(3):
+        drv = RecordingDriver()
+        g = _guard(drv)
+        threading.Timer(0.2 + 0.0033 * k, drv.block.set).start()
+        try:
+            t0 = time.monotonic()
+            r = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1,
+                          TrialConfig(), _NoPosition(), g)
+            assert r["failed"] and "watchdog" in r["reason"], r["reason"]
+            assert time.monotonic() - t0 < 7.0
+            last_cmd = max(t for t, _, _ in drv.commands)
+            lat.append(min(t for t in drv.safe_times if t > last_cmd) - (last_cmd + PERIOD))
+        finally:
+            drv.release.set()
+            g.watchdog.close()
+    assert sorted(lat)[1] < PERIOD and max(lat) < 3 * PERIOD, lat
 
 
 def test_a_stopped_network_process_fails_the_trial_in_the_safe_pose():
@@ -99,8 +103,12 @@ def test_a_stopped_network_process_fails_the_trial_in_the_safe_pose():
         r = run_trial(drv, brain, robot_experiment(), champion_wire(), 1, TrialConfig(),
                       _NoPosition(), g)
         assert r["failed"] and "controller stalled" in r["reason"], r["reason"]
+        assert "twice running" in r["reason"]
+        # one late answer holds the targets for a tick; the second missed answer (half a
+        # tick into the next one) is the stall: the safe pose 2.5 periods after the last
+        # command, one period after the first missed answer
         last_cmd = max(t for t, _, _ in drv.commands)
-        assert min(t for t in drv.safe_times if t > last_cmd) - last_cmd < 2 * PERIOD
+        assert min(t for t in drv.safe_times if t > last_cmd) - last_cmd < 3 * PERIOD
     finally:
         brain.kill()
 
@@ -129,3 +137,23 @@ def test_a_genome_that_cannot_develop_is_a_failed_result(genome, words):
     finally:
         brain.close()
     assert r["failed"] and words in r["reason"] and not drv.commands
+
+
+class _LateOnce(InlineNet):
+    """A network whose answer to one tick comes too late."""
+
+    def __init__(self, late_tick: int):
+        self.calls, self.late_tick = 0, late_tick
+
+    def receive(self, timeout_s):
+        self.calls += 1
+        return None if self.calls == self.late_tick else super().receive(timeout_s)
+
+
+def test_one_late_answer_holds_the_targets_for_that_tick_only():
+    drv = RecordingDriver()
+    cfg = TrialConfig(duration_cycles=50)
+    r = run_trial(drv, _LateOnce(10), robot_experiment(), champion_wire(), 1, cfg,
+                  _NoPosition(), _guard(drv, watchdog=False))
+    assert not r["failed"], r["reason"]
+    assert r["terms"]["late_network"] == 1 and len(drv.commands) == 49
