@@ -1,7 +1,7 @@
 """One trial on a robot: the real-time control loop, its timing, its fitness.
 
 Each tick ``k`` (scheduled at ``t0 + k * period``): read the driver, feed the network,
-wait for its outputs until the tick's end, map them to servo targets, pass them through
+wait for its outputs for half a tick, map them to servo targets, pass them through
 the :class:`~sgoce_dist.robot.safety.Limiter`, command the driver, kick the watchdog,
 sleep to the next tick. Anything wrong ends the trial in the safe pose with a failed
 result that says why: an e-stop, an abort (the coordinator left, the endpoint stops), a
@@ -10,10 +10,11 @@ or stopped process: a single late answer only holds the servos' targets for that
 non-finite outputs.
 
 Timing (``terms``): ``jitter_rms_ms`` / ``jitter_max_ms`` (tick start against its
-schedule), ``missed_deadlines`` (ticks whose command left after the tick's end), ``late_network``
-(ticks the network's answer came too late for), ``loop_ms_max``. Fitness: ``distance``, the forward displacement the position source
-measured. The trace (a :class:`~sgoce_dist.sim.trace.Trace`: leg-up raster from the
-vertical servos read back, positions where known) gives the gait class.
+schedule), ``missed_deadlines`` (ticks whose command left after the tick's end),
+``late_network`` (ticks the network's answer came too late for), ``loop_ms_max``.
+Fitness: ``distance``, the forward displacement the position source measured. The
+trace (a :class:`~sgoce_dist.sim.trace.Trace`: leg-up raster from the vertical servos
+read back, positions where known) gives the gait class.
 """
 
 from __future__ import annotations
