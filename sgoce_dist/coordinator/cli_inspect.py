@@ -72,6 +72,14 @@ def as_dict(s: LogSummary, n_champions: int = 20) -> dict:
                         "evals_per_s": _num(s.rate())},
         "workers": workers, "islands": islands, "migrations": dict(s.migrations),
         "champions": champs, "n_champions": len(s.champions),
+        "robot": [{"eval_id": r.get("eval_id"), "robot": r.get("robot"),
+                   "sim_fitness": _num((r.get("sim") or {}).get("fitness", math.nan)),
+                   "fitness": _num(r.get("fitness", math.nan)), "gap": r.get("gap"),
+                   "failed": r.get("failed"), "reason": r.get("reason", ""),
+                   "gait": (r.get("info") or {}).get("gait"),
+                   "jitter_rms_ms": (r.get("terms") or {}).get("jitter_rms_ms"),
+                   "missed_deadlines": (r.get("terms") or {}).get("missed_deadlines")}
+                  for r in s.robot],
         "summary": s.summary,
     }
 
@@ -133,6 +141,15 @@ def format_text(d: dict) -> str:
     for c in d["champions"]:
         out.append(f"  {c['t_s']:>8.1f} {c['integrated']:>10} {c['eval_id']:>8} "
                    f"{c['island']:>6} {_f(c['fitness']):>14}")
+    if d.get("robot"):
+        out.append(f"robot trials ({len(d['robot'])}; gap = robot - simulated fitness):")
+        out.append(f"  {'eval id':>8} {'simulated':>10} {'robot':>10} {'gap':>9} "
+                   f"{'gait':>9} {'jitter ms':>9} {'missed':>6}  robot")
+        for r in d["robot"]:
+            out.append(f"  {r['eval_id']:>8} {_f(r['sim_fitness']):>10} {_f(r['fitness']):>10} "
+                       f"{_f(r['gap']):>9} {str(r['gait'] or '-'):>9} "
+                       f"{_f(r['jitter_rms_ms']):>9} {_f(r['missed_deadlines']):>6}  "
+                       f"{r['robot']}" + (f"  FAILED: {r['reason']}" if r["failed"] else ""))
     return "\n".join(out)
 
 

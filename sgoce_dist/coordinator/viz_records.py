@@ -77,6 +77,7 @@ class LogSummary:
     integrated: int = 0
     migrations: Counter = field(default_factory=Counter)
     wanted: EvalRecord | None = None    # the evaluation asked for (id or "champion")
+    robot: list[dict] = field(default_factory=list)  # /robot_result records, without traces
 
     @property
     def truncated(self) -> bool:
@@ -123,7 +124,9 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
         if not s.first_ns:
             s.first_ns = t
         s.last_ns = t
-        if topic == "/request":
+        if topic == "/robot_result":
+            s.robot.append({k: v for k, v in m.items() if k != "trace"})
+        elif topic == "/request":
             if m.get("new", True):
                 s.requested += 1
                 eid = int(m["eval_id"])

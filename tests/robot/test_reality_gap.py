@@ -62,6 +62,13 @@ def test_robot_results_sit_beside_the_simulated_ones(procs, tmp_path):
         assert m["sim"]["fitness"] == sims[eid]["fitness"]
         assert m["gap"] == pytest.approx(m["fitness"] - sims[eid]["fitness"])
         assert m["terms"]["ticks"] == 100 and "gait" in m["info"] and m["trace"]["T"] == 100
+    # sgoce inspect shows them side by side
+    from sgoce_dist.coordinator.cli_inspect import as_dict
+    from sgoce_dist.coordinator.viz_records import scan
+
+    rows = as_dict(scan(tmp_path / "gap" / "run.mcap"))["robot"]
+    assert [(r["eval_id"], r["sim_fitness"]) for r in rows] == [
+        (e, sims[e]["fitness"]) for e in (0, 6, 12)]
     # the population never saw a robot result: the same run without a robot is identical
     plain = evolve(procs, tmp_path, "plain", EXP.replace('"gap"', '"plain"'))
     assert sorted((m["eval_id"], m["fitness"]) for t, m in plain if t == "/result") == \
