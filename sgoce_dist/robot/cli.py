@@ -147,11 +147,15 @@ def main(argv: list[str] | None = None) -> int:
         source = OperatorEntry() if position == "operator" else None
         if position == "ground-truth" and serial_:
             raise ValueError("a real robot has no ground truth: use --position operator")
-        driver.open()
         ep = RobotEndpoint(driver, gate=gate, source=source, run=args.run,
                            connect=args.connect or None, listen=args.listen, wid=args.wid,
                            lease_ms=args.lease_ms, zenoh_config_file=args.zenoh_config,
                            zenoh_extra=extra)
+        try:
+            driver.open()  # after every argument is checked
+        except DriverError:
+            ep.close()
+            raise
     except (ValueError, CalibrationError, DriverError) as exc:
         print(f"sgoce robot: {exc}", file=sys.stderr)
         return 2

@@ -172,3 +172,18 @@ def test_the_robot_acl_admits_only_coordinators_and_operators(procs, tmp_path):
     finally:
         for x in (op, evil, c):
             x.close()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--driver", "serial"], "--driver serial needs --port"),
+    (["--driver", "serial", "--port", "/dev/nonexistent-tty"], "cannot open serial port"),
+    (["--calibration", "missing.toml"], "calibration missing.toml"),
+    (["--connect", "127.0.0.1:7447"], "has no protocol"),
+    (["--gate", "auto", "--driver", "serial", "--port", "/dev/null"], "cannot put the robot"),
+])
+def test_bad_robot_arguments_fail_in_one_line(args, words):
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "robot", *args], env=env(), cwd=REPO,
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert words in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
