@@ -134,9 +134,10 @@ def watchdog_latency(exp: dict, wire, n: int = 20) -> None:
         brain.kill()
         assert r["failed"] and "stalled" in r["reason"], r["reason"]
         last = max(t for t, _, _ in drv.commands)
-        stop.append((min(t for t in drv.safe_times if t > last) - (last + 0.01)) * 1000)
+        stop.append((min(t for t in drv.safe_times if t > last) - last) * 1000)
     print(f"   network process SIGSTOPped (5 times): safe pose {np.mean(stop):.2f} ms mean, "
-          f"{np.max(stop):.2f} ms max after the missed tick")
+          f"{np.max(stop):.2f} ms max after the last command (its first late answer holds "
+          f"the targets one tick, the second is the stall: 25 ms by design)")
 
 
 class _NoPos(PositionSource):
@@ -174,7 +175,16 @@ def main() -> None:
     p.add_argument("--experiment", default="experiments/locomotion_stable.toml")
     p.add_argument("--seeds", type=int, nargs="+", default=[1001, 1002, 1003])
     p.add_argument("--skip", nargs="*", default=[], choices=["timing", "watchdog", "gap"])
+    p.add_argument("--realtime-priority", type=int, default=0,
+                   help="run under SCHED_FIFO at this priority (as sgoce robot can)")
     a = p.parse_args()
+    from sgoce_dist.robot.endpoint import SWITCH_INTERVAL_S
+
+    sys.setswitchinterval(SWITCH_INTERVAL_S)  # as the endpoint does
+    if a.realtime_priority:
+        from sgoce_dist.robot.endpoint import realtime_priority
+
+        print(realtime_priority(a.realtime_priority))
     wire = parse_genome((ROOT / a.genome).read_text()).to_wire()
     exp = robot_exp(a.experiment, 1000)
     print(f"genome {a.genome}, experiment {a.experiment}")

@@ -55,6 +55,9 @@ def serve_parser() -> argparse.ArgumentParser:
     p.add_argument("--id", dest="wid", default=None,
                    help="robot label (default robot-<host>; the address adds its session id)")
     p.add_argument("--lease-ms", type=int, default=None, help="Zenoh transport lease")
+    p.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                   help="run the endpoint under SCHED_FIFO at priority N (1-99; needs "
+                        "CAP_SYS_NICE) so a busy host does not delay its ticks (default: off)")
     _bus_args(p)
     return p
 
@@ -151,6 +154,10 @@ def main(argv: list[str] | None = None) -> int:
                            connect=args.connect or None, listen=args.listen, wid=args.wid,
                            lease_ms=args.lease_ms, zenoh_config_file=args.zenoh_config,
                            zenoh_extra=extra)
+        if args.realtime_priority:
+            from .endpoint import realtime_priority
+
+            logging.getLogger("sgoce.robot").info(realtime_priority(args.realtime_priority))
         try:
             driver.open()  # after every argument is checked
         except DriverError:

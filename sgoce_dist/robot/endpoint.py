@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 import select
 import socket
 import sys
@@ -44,6 +45,7 @@ from .trial import GroundTruth, Guard, InlineNet, PositionSource, TrialConfig, r
 
 log = logging.getLogger("sgoce.robot")
 GATES = ("auto", "console", "bus")
+SWITCH_INTERVAL_S = 0.0005
 
 
 class RobotEndpoint(Worker):
@@ -63,6 +65,9 @@ class RobotEndpoint(Worker):
                            for c in socket.gethostname())[:40]
             worker_kw["wid"] = f"robot-{host}"
         super().__init__(kind="robot", slots=1, pool="thread", **worker_kw)
+        # the control loop shares the interpreter with the driver's and Zenoh's threads:
+        # hand the GIL over every 0.5 ms (default 5 ms, half a tick)
+        sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
         self.driver, self.gate, self.realtime = driver, gate, realtime
         self.source = source or GroundTruth(driver)
         self.inline_network = inline_network
@@ -238,6 +243,21 @@ class RobotEndpoint(Worker):
         self.net = None
         with contextlib.suppress(Exception):
             self.driver.close()
+
+
+def realtime_priority(priority: int) -> str:
+    """Put this process (and the threads and processes it starts afterwards) under the
+    real-time FIFO scheduler at ``priority`` (1-99), so that a busy host does not delay
+    its ticks; the control loop sleeps between ticks, so it cannot starve the host. Needs
+    CAP_SYS_NICE (root, or ``setcap cap_sys_nice+ep`` on the interpreter); returns what
+    happened, for the log."""
+    if not hasattr(os, "sched_setscheduler"):
+        return "real-time priority: not available on this system"
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, ValueError) as e:
+        return f"real-time priority {priority} refused ({e}): running at normal priority"
+    return f"real-time priority: SCHED_FIFO {priority}"
 
 
 def _fail(reason: str) -> dict:

@@ -205,14 +205,15 @@ class SimSectDriver(Driver):
         mujoco.mj_step(self.model, d)
 
     def _follow_wall_clock(self) -> None:
+        """One physics step at a time, the lock released between steps (a reading waits
+        for one step at most), sleeping while the simulation is ahead of the clock."""
         while not self._stop.is_set():
             with self._lock:
-                due = self._t0_sim + (time.monotonic() - self._t0_wall)
-                n = 0
-                while self.data.time < due and n < 50:
+                ahead = self.data.time - (self._t0_sim + (time.monotonic() - self._t0_wall))
+                if ahead < 0:
                     self._physics_step()
-                    n += 1
-            time.sleep(TIMESTEP / 2)
+            if ahead >= 0:
+                time.sleep(min(TIMESTEP, ahead + TIMESTEP / 2))
 
     def open(self) -> None:
         if self.realtime and self._thread is None:

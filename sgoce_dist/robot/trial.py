@@ -19,6 +19,7 @@ read back, positions where known) gives the gait class.
 
 from __future__ import annotations
 
+import gc
 import math
 import threading
 import time
@@ -231,6 +232,10 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
     late, loop = np.zeros(T), np.zeros(T)
     v_idx = [SERVOS.index(f"V.{g}") for g in LEGS]
     missed, late_net, held, k, reason = 0, 0, False, 0, ""
+    gc_was = gc.isenabled()
+    if realtime:  # a full collection can take tens of ms: collect now, not during ticks
+        gc.collect()
+        gc.disable()
     try:
         guard.check()
         driver.check_period(P)
@@ -284,6 +289,8 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
     except (TrialAbort, DriverError) as e:
         reason = str(e)
     finally:
+        if gc_was:
+            gc.enable()
         if guard.watchdog:
             guard.watchdog.disarm()
         try:
