@@ -46,6 +46,9 @@ def serve_parser() -> argparse.ArgumentParser:
                    help="calibration TOML (servo channels, centres, limits; docs/robot.md)")
     p.add_argument("--world", choices=["robot", "training"], default="robot",
                    help="sim-sect only: the perturbed robot world or the clean training one")
+    p.add_argument("--lockstep", action="store_true",
+                   help="sim-sect only: no wall clock (one control period of physics per "
+                        "command, as fast as the CPU goes, deterministic): quick checks")
     p.add_argument("--gate", choices=["auto", "console", "bus"], default=None,
                    help="how each trial's start pose is confirmed (default: auto for sim-sect, "
                         "console for serial)")
@@ -124,7 +127,8 @@ def _driver(args: argparse.Namespace):
         return SerialDriver(args.port, cal, baud=args.baud)
     from .simsect import ROBOT, TRAINING, SimSectDriver
 
-    return SimSectDriver(cal, world=ROBOT if args.world == "robot" else TRAINING)
+    return SimSectDriver(cal, world=ROBOT if args.world == "robot" else TRAINING,
+                         realtime=not args.lockstep)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -150,7 +154,10 @@ def main(argv: list[str] | None = None) -> int:
         source = OperatorEntry() if position == "operator" else None
         if position == "ground-truth" and serial_:
             raise ValueError("a real robot has no ground truth: use --position operator")
-        ep = RobotEndpoint(driver, gate=gate, source=source, run=args.run,
+        if args.lockstep and serial_:
+            raise ValueError("--lockstep is for sim-sect only: a real robot keeps the clock")
+        ep = RobotEndpoint(driver, gate=gate, source=source, realtime=not args.lockstep,
+                           run=args.run,
                            connect=args.connect or None, listen=args.listen, wid=args.wid,
                            lease_ms=args.lease_ms, zenoh_config_file=args.zenoh_config,
                            zenoh_extra=extra)

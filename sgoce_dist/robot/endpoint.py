@@ -76,8 +76,9 @@ class RobotEndpoint(Worker):
         self.estop = EStop()
         self.estop.listeners.append(self._on_estop)
         self.watchdog = Watchdog(period_s, self._on_watchdog)
-        self.guard = Guard(Limiter(driver.calibration, period_s), self.estop, self.watchdog,
-                           threading.Event())
+        # lockstep (sim-sect without a wall clock) has no ticks to watch
+        self.guard = Guard(Limiter(driver.calibration, period_s), self.estop,
+                           self.watchdog if realtime else None, threading.Event())
         self.gate_event = threading.Event()
         self.owner: str | None = None
         self.net: Brain | InlineNet | None = None

@@ -50,8 +50,9 @@ def evolve(procs, tmp_path, name, text, port=None):
 
 def test_robot_results_sit_beside_the_simulated_ones(procs, tmp_path):
     port = free_port()
-    procs.start(["robot", "--listen", f"tcp/127.0.0.1:{port}", "--run", "gap", "--id", "sect"],
-                tmp_path / "robot.log")
+    # lockstep: the bookkeeping is tested here, the real-time loop in test_endpoint.py
+    procs.start(["robot", "--listen", f"tcp/127.0.0.1:{port}", "--run", "gap", "--id", "sect",
+                 "--lockstep"], tmp_path / "robot.log")
     wait_for(lambda: "ready" in (tmp_path / "robot.log").read_text(), 30, "the robot")
     recs = evolve(procs, tmp_path, "gap", EXP + ROBOT, port)
     sims = {m["eval_id"]: m for t, m in recs if t == "/result"}
