@@ -67,6 +67,18 @@ def guard(drv, watchdog: bool = True) -> Guard:
     return g
 
 
+def robot_world_trial(exp: dict, wire, seed: int, cfg: TrialConfig, brain: Brain) -> dict:
+    """One real-time trial in sim-sect's robot world, watchdog armed."""
+    d = SimSectDriver(world=ROBOT, realtime=True, seed=seed)
+    d.open()
+    g = guard(d)
+    try:
+        return run_trial(d, brain, exp, wire, seed, cfg, GroundTruth(d), g)
+    finally:
+        g.watchdog.close()
+        d.close()
+
+
 def timing(exp: dict, wire, seeds: list[int]) -> None:
     cfg = TrialConfig.from_evaluator(exp["evaluator"])
     print("1. control loop, 10 ms period, network in its own process")
@@ -75,13 +87,7 @@ def timing(exp: dict, wire, seeds: list[int]) -> None:
     brain = Brain()
     try:
         for seed in seeds:
-            d = SimSectDriver(world=ROBOT, realtime=True, seed=seed)
-            d.open()
-            g = guard(d)
-            r = run_trial(d, brain, exp, wire, seed, cfg, GroundTruth(d), g)
-            g.watchdog.close()
-            d.close()
-            _row("sim-sect (robot world)", seed, r)
+            _row("sim-sect (robot world)", seed, robot_world_trial(exp, wire, seed, cfg, brain))
         for seed in seeds:
             with Emulator(inputs=lambda: {"VA": 0, "VB": 0, "A": 1, "B": 1}) as emu:
                 # the emulator shares this process (and its GIL) with the control loop,
@@ -155,12 +161,7 @@ def reality_gap(exp: dict, wire, seeds: list[int]) -> None:
             d = SimSectDriver(world=TRAINING, realtime=False, seed=seed)
             a = run_trial(d, InlineNet(), exp, wire, seed, cfg, GroundTruth(d), guard(d, False),
                           realtime=False)
-            d = SimSectDriver(world=ROBOT, realtime=True, seed=seed)
-            d.open()
-            g = guard(d)
-            b = run_trial(d, brain, exp, wire, seed, cfg, GroundTruth(d), g)
-            g.watchdog.close()
-            d.close()
+            b = robot_world_trial(exp, wire, seed, cfg, brain)
             print(f"   {seed:>5} {a['fitness']:>8.3f} {a.get('gait', '-'):>9} "
                   f"{b['fitness']:>8.3f} {b.get('gait', '-'):>9} "
                   f"{b['fitness'] - a['fitness']:>+7.3f}  {a['reason']}{b['reason']}")

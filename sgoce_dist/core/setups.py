@@ -103,18 +103,20 @@ def _waits_then(waits: int, k: int) -> Tree:
     return parse_tree(text)
 
 
-def _locomotion_cells():
-    """Module 0's sensors, motoneurons and leg precursors (Figure 1); precursor ``j``
-    starts with subprogram ``j``."""
+def _locomotion_cells(muscles: Sequence[str] = MUSCLES,
+                      local: Mapping[str, tuple[float, float]] = MOTOR_LOCAL,
+                      bias: Mapping[str, float] = MOTOR_BIAS):
+    """Module 0's sensors, motoneurons and leg precursors (Figure 1; other motoneurons
+    per leg with ``muscles``, their local positions and biases); precursor ``j`` starts
+    with subprogram ``j``."""
     sensors, motors, precs = [], [], []
     for j, leg in enumerate(LEGS):
         s = _side(leg)
         p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s, j)
         precs.append(p)
         sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
-        for m in MUSCLES:
-            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*MOTOR_LOCAL[m]),
-                                     bias=MOTOR_BIAS[m]))
+        for m in muscles:
+            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*local[m]), bias=bias[m]))
     return sensors, motors, precs
 
 
@@ -259,15 +261,7 @@ def sect_setup(grammar: Grammar = GRAM1) -> tuple[Setup, GenomeTemplate]:
     """Figure 1's substrate for the SECT robot: the six leg precursors, per leg the
     motoneurons ``HP HS VP VS`` and the angle sensor (the horizontal servo read back), and
     the robot's IR and tactile sensors; subprograms 0-5 ``JP(k=6)``, 6 evolves (GRAM1)."""
-    sensors, motors, precs = [], [], []
-    for j, leg in enumerate(LEGS):
-        s = _side(leg)
-        p = Precursor(f"precursor.{leg}", 0, (-s * LEG_X, LEG_Y[leg[1]]), PHI, s, j)
-        precs.append(p)
-        sensors.append(SensorCell(f"angle.{leg}", 0, p.to_global(*SENSOR_LOCAL)))
-        for m in SECT_MOTORS:
-            motors.append(Motoneuron(f"{m}.{leg}", 0, p.to_global(*SECT_MOTOR_LOCAL[m]),
-                                     bias=SECT_MOTOR_BIAS[m]))
+    sensors, motors, precs = _locomotion_cells(SECT_MOTORS, SECT_MOTOR_LOCAL, SECT_MOTOR_BIAS)
     sensors += [SensorCell(n, 0, pos) for n, pos in SECT_SENSORS.items()]
     setup = Setup("sect", (_module(0, "locomotion"),), tuple(sensors), tuple(motors),
                   tuple(precs), description="SECT robot: locomotion with its servos and "

@@ -1,12 +1,1 @@
-import pytest
-
-from tests.coordinator.helpers import Procs
-
-
-@pytest.fixture
-def procs():
-    p = Procs()
-    try:
-        yield p
-    finally:
-        p.cleanup()
+from tests.coordinator.conftest import procs  # noqa: F401 (the same process fixture)
