@@ -15,12 +15,12 @@ class FakeCoordinator:
     """Serves one experiment config, sends eval requests, collects results and nacks."""
 
     def __init__(self, port: int, run: str, experiment: dict, cid: str = "c-test",
-                 connect: bool = False, extra: dict | None = None):
+                 connect: bool = False, extra: dict | None = None, mode: str = "peer"):
         self.run, self.cid, self.experiment = run, cid, experiment
         self.hash = P.config_hash(experiment)
         ep = [f"tcp/127.0.0.1:{port}"]
         cfg = P.zenoh_config(listen=None if connect else ep, connect=ep if connect else None,
-                             mode="peer", extra=extra)
+                             mode=mode, extra=extra)
         self.session = zenoh.open(cfg)
         self.inbox: queue.Queue = queue.Queue()
         self.token = self.session.liveliness().declare_token(

@@ -187,3 +187,47 @@ def test_bad_robot_arguments_fail_in_one_line(args, words):
     assert r.returncode == 2, r.stderr
     assert words in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_through_the_router_acl_workers_cannot_command_robots(procs, tmp_path):
+    """deploy/zenoh/router-acl.json5: a worker's credentials can neither send the robot a
+    request nor clear its e-stop; a coordinator can trip but not clear it; an operator can."""
+    from tests.coordinator.helpers import router_acl_configs
+
+    cfg = router_acl_configs(tmp_path, "robot:bpw\noperator:opw\n")
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    procs.start(["router", "--listen", ep, "--zenoh-config", cfg["router-acl.json5"],
+                 "--log-level", "INFO"], tmp_path / "router.log")
+    wait_for(lambda: "listening" in (tmp_path / "router.log").read_text(), 20, "the router")
+    procs.start(["robot", "--connect", ep, "--run", "r6", "--id", "sect",
+                 "--zenoh-set", 'transport/auth/usrpwd/user="robot"',
+                 "--zenoh-set", 'transport/auth/usrpwd/password="bpw"'], tmp_path / "robot.log")
+
+    def creds(user, pw):
+        return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": pw}
+
+    kw = {"connect": True, "mode": "client"}
+    c = FakeCoordinator(port, "r6", robot_experiment(duration_cycles=50),
+                        extra=creds("coordinator", "cpw"), **kw)
+    evil = FakeCoordinator(port, "r6", robot_experiment(duration_cycles=50), cid="c-test",
+                           extra=creds("worker", "wpw"), **kw)
+    op = FakeCoordinator(port, "r6", {}, cid="op", extra=creds("operator", "opw"), **kw)
+    try:
+        rid = c.robots()[0]
+        c.send(rid, champion_wire(), eval_id=0)
+        assert c.receive()["t"] == "eval_res"
+        evil.send(rid, champion_wire(), eval_id=1)
+        time.sleep(1.0)
+        assert c.inbox.empty() and "trial 2" not in log_of(tmp_path)
+        c.put(P.key_robot_estop("r6", rid), P.make_estop("r6", rid, "coordinator", "why"))
+        wait_for(lambda: "EMERGENCY STOP" in log_of(tmp_path), 5, "the trip")
+        c.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "coordinator"))
+        evil.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "evil"))
+        time.sleep(0.5)
+        assert "cleared" not in log_of(tmp_path)
+        op.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "operator"))
+        wait_for(lambda: "e-stop cleared by operator" in log_of(tmp_path), 5, "the clear")
+    finally:
+        for x in (op, evil, c):
+            x.close()
