@@ -151,6 +151,38 @@ class _NoPos(PositionSource):
         return 0.0
 
 
+def supervisor_latency(n: int = 5) -> None:
+    """The whole endpoint process SIGSTOPped mid-trial (serial driver, emulator here):
+    when the supervisor process's safe pose reached the controller."""
+    import subprocess
+
+    safe = list(Calibration().safe_pulses())
+    lat = []
+    for _ in range(n):
+        with Emulator(inputs=lambda: {"VA": 0, "VB": 0, "A": 1, "B": 1}) as emu:
+            p = subprocess.Popen([sys.executable, "-m", "tests.robot.trial_proc", emu.port],
+                                 cwd=ROOT, stdout=subprocess.PIPE, text=True)
+            p.stdout.readline()
+            while len(emu.received) < 12 * 100:
+                time.sleep(0.01)
+            time.sleep(0.0037 * len(lat))
+            os.kill(p.pid, signal.SIGSTOP)
+            nrec = len(emu.received)
+            t_end = time.monotonic() + 5
+            while not emu.cancels and time.monotonic() < t_end:
+                time.sleep(0.002)
+            time.sleep(0.05)
+            last = max(emu.received_at[:nrec])
+            got = [emu.received_at[i] for i in range(nrec, len(emu.received) - 11, 12)
+                   if [m.pulse for m in emu.received[i:i + 12]] == safe]
+            lat.append((got[0] - (last + 0.01)) * 1000 if got else float("nan"))
+            os.kill(p.pid, signal.SIGKILL)
+            p.wait(5)
+    print(f"   the whole endpoint SIGSTOPped ({n} times, serial + emulator): the supervisor "
+          f"process's safe pose {np.nanmean(lat):.2f} ms mean, {np.nanmax(lat):.2f} ms max "
+          f"after the missed tick")
+
+
 def reality_gap(exp: dict, wire, seeds: list[int]) -> None:
     cfg = TrialConfig.from_evaluator(exp["evaluator"])
     print("3. reality gap: training model (lockstep) vs robot world (real time)")
@@ -193,6 +225,7 @@ def main() -> None:
         timing(exp, wire, a.seeds)
     if "watchdog" not in a.skip:
         watchdog_latency(exp, wire)
+        supervisor_latency()
     if "gap" not in a.skip:
         reality_gap(exp, wire, a.seeds)
 

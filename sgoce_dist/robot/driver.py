@@ -170,10 +170,14 @@ class SerialDriver(Driver):
     def command(self, pulses: np.ndarray, speeds: np.ndarray) -> None:
         self._write(ssc32.move_line(self.channels, pulses, speeds))
 
-    def safe_pose(self) -> None:
+    def safe_line(self) -> bytes:
+        """The command line of the safe pose (also what the supervisor process sends)."""
         cal = self.calibration
-        self._write(ssc32.move_line(self.channels, cal.safe_pulses(),
-                                    cal.arrays()["max_speed"].astype(int)))
+        return ssc32.move_line(self.channels, cal.safe_pulses(),
+                               cal.arrays()["max_speed"].astype(int))
+
+    def safe_pose(self) -> None:
+        self._write(self.safe_line())
 
     def close(self) -> None:
         if self._ser is not None:

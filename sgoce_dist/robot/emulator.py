@@ -59,6 +59,8 @@ class Emulator:
         self.target = self.pulse.copy()
         self.speed = np.full(channels, np.inf)
         self.received: list[Move] = []
+        self.received_at: list[float] = []  # monotonic time each move's line was read
+        self.cancels = 0                    # lines cancelled by ESC
         self.errors: list[str] = []
         self.lines = 0
         self._lock = threading.Lock()
@@ -86,8 +88,10 @@ class Emulator:
         out = bytearray()
         with self._lock:
             self._advance()
+            now = time.monotonic()
             for mv in cmd.moves:
                 self.received.append(mv)
+                self.received_at.append(now)
                 if not 500 <= mv.pulse <= 2500:
                     self.errors.append(f"pulse {mv.pulse} out of range on #{mv.channel}")
                     continue
@@ -134,6 +138,7 @@ class Emulator:
             for b in data:
                 if b == ESC:
                     buf.clear()
+                    self.cancels += 1
                 elif bytes([b]) == CR:
                     line, buf = bytes(buf), bytearray()
                     self.lines += 1

@@ -75,7 +75,14 @@ class RobotEndpoint(Worker):
         self.make_evaluator = self._make_robot_evaluator
         self.estop = EStop()
         self.estop.listeners.append(self._on_estop)
-        self.watchdog = Watchdog(period_s, self._on_watchdog)
+        if hasattr(driver, "safe_line"):  # reachable from another process: supervise too
+            from .supervisor import ProcessWatchdog
+
+            self.watchdog: Watchdog = ProcessWatchdog(period_s, self._on_watchdog,
+                                                      driver.port, driver.baud,
+                                                      driver.safe_line())
+        else:
+            self.watchdog = Watchdog(period_s, self._on_watchdog)
         # lockstep (sim-sect without a wall clock) has no ticks to watch
         self.guard = Guard(Limiter(driver.calibration, period_s), self.estop,
                            self.watchdog if realtime else None, threading.Event())
