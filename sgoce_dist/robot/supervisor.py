@@ -25,7 +25,10 @@ def _supervise(port: str, baud: int, payload: bytes, period_s: float, timeout_s:
                heartbeat, armed, fired_at, parent: int) -> None:  # the child's main loop
     import serial
 
-    ser = serial.Serial(port, baud, timeout=0, write_timeout=period_s)
+    try:
+        ser = serial.Serial(port, baud, timeout=0, write_timeout=period_s)
+    except (serial.SerialException, OSError, ValueError):
+        return  # the endpoint's own driver says why it cannot open the port
     try:
         while True:
             time.sleep(period_s / 10)
