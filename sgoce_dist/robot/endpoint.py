@@ -219,6 +219,10 @@ class RobotEndpoint(Worker):
     def _one(self, experiment: dict, cfg: TrialConfig, genome: Any, seed: int) -> dict:
         if self.estop.tripped:
             return _fail(f"emergency stop latched: {self.estop.reason}")
+        proc = getattr(self.watchdog, "proc", None)
+        if proc is not None and not proc.is_alive():
+            return _fail("the supervisor process is not running (could it open the port?): "
+                         "no trial without it")
         self.guard.abort.clear()
         self.guard.abort_reason = ""
         why = self._wait_gate()
