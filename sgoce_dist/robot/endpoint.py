@@ -185,10 +185,10 @@ class RobotEndpoint(Worker):
             self.driver.reset()
             return ""
         self.gate_event.clear()
-        prompt = (f"robot {self.wid}: put the robot in its start pose, then press Enter "
-                  "(or send a gate message)")
-        if self.gate == "console":
-            print(prompt, file=sys.stderr, flush=True)
+        prompt = (f"robot {self.wid}: put the robot in its start pose, then "
+                  + ("press Enter" if self.gate == "console" else
+                     f"confirm with `sgoce robot ready {self.wid} --run {self.run} ...`"))
+        log.info(prompt)  # the operator's console, or the endpoint's log for a bus gate
         while not self.guard.abort.is_set() and not self.stop_event.is_set():
             if self.estop.tripped:
                 return f"emergency stop: {self.estop.reason}"

@@ -231,3 +231,39 @@ def test_through_the_router_acl_workers_cannot_command_robots(procs, tmp_path):
     finally:
         for x in (op, evil, c):
             x.close()
+
+
+def test_a_serial_robot_with_bus_gate_and_operator_distance(procs, tmp_path):
+    """The real-robot path without hardware: the serial driver on the emulator's pty, the
+    supervisor process, the operator's gate over the bus and the distance typed in."""
+    from sgoce_dist.robot.emulator import Emulator
+
+    port = free_port()
+    c = FakeCoordinator(port, "r7", robot_experiment(duration_cycles=100))
+    with Emulator(inputs=lambda: {"VA": 10, "VB": 20, "A": 1, "B": 1}) as emu:
+        log = open(tmp_path / "robot.log", "wb")  # noqa: SIM115 (closed by the OS at exit)
+        p = subprocess.Popen([PY, "-m", "sgoce_dist.cli", "robot", "--driver", "serial",
+                              "--port", emu.port, "--baud", "230400", "--gate", "bus",
+                              "--position", "operator", "--connect", f"tcp/127.0.0.1:{port}",
+                              "--run", "r7", "--id", "sect"], env=env(), cwd=REPO,
+                             stdin=subprocess.PIPE, stdout=log, stderr=subprocess.STDOUT,
+                             start_new_session=True)
+        procs.procs.append(p)
+        try:
+            rid = c.robots()[0]
+            c.send(rid, champion_wire())
+            wait_for(lambda: "start pose" in log_of(tmp_path), 20, "the gate prompt")
+            assert not emu.received  # nothing moves before the operator says so
+            c.put(P.key_robot_gate("r7", rid), P.make_gate("r7", rid, "tester"))
+            wait_for(lambda: "distance walked" in log_of(tmp_path), 20, "the distance prompt")
+            p.stdin.write(b"0.3\n")
+            p.stdin.flush()
+            m = c.receive(timeout=20)
+            it = m["items"][0]
+            assert m["t"] == "eval_res" and not it["failed"], it["reason"]
+            assert it["fitness"] == 0.3 and it["terms"]["ticks"] == 100
+            assert it["info"]["driver"] == "SerialDriver" and not emu.errors
+        finally:
+            c.close()
+            p.terminate()
+            p.wait(10)
