@@ -35,17 +35,14 @@ from sgoce_dist.robot.brain import Brain  # noqa: E402
 from sgoce_dist.robot.calibration import Calibration  # noqa: E402
 from sgoce_dist.robot.driver import SerialDriver  # noqa: E402
 from sgoce_dist.robot.emulator import Emulator  # noqa: E402
-from sgoce_dist.robot.safety import EStop, Limiter, Watchdog  # noqa: E402
-from sgoce_dist.robot.simsect import ROBOT, TRAINING, SimSectDriver  # noqa: E402
-from sgoce_dist.robot.trial import (  # noqa: E402
+from sgoce_dist.robot.position import (  # noqa: E402
     GroundTruth,
-    Guard,
-    InlineNet,
     OperatorEntry,
     PositionSource,
-    TrialConfig,
-    run_trial,
 )
+from sgoce_dist.robot.safety import EStop, Limiter, Watchdog  # noqa: E402
+from sgoce_dist.robot.simsect import ROBOT, TRAINING, SimSectDriver  # noqa: E402
+from sgoce_dist.robot.trial import Guard, InlineNet, TrialConfig, run_trial  # noqa: E402
 from tests.robot.helpers import RecordingDriver  # noqa: E402
 
 

@@ -146,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
         extra = _zenoh(args)
         driver = _driver(args)
         from .endpoint import RobotEndpoint
-        from .trial import OperatorEntry
+        from .position import OperatorEntry
 
         serial_ = args.driver == "serial"
         gate = args.gate or ("console" if serial_ else "auto")

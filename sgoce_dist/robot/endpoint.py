@@ -40,8 +40,9 @@ from ..core.eatypes import normalise_result
 from ..worker.node import Worker
 from .brain import Brain
 from .driver import Driver
+from .position import GroundTruth, PositionSource
 from .safety import EStop, Limiter, Watchdog
-from .trial import GroundTruth, Guard, InlineNet, PositionSource, TrialConfig, run_trial
+from .trial import Guard, InlineNet, TrialConfig, run_trial
 
 log = logging.getLogger("sgoce.robot")
 GATES = ("auto", "console", "bus")

@@ -13,9 +13,10 @@ from __future__ import annotations
 from typing import Any
 
 from ..core.tree import Genome
+from .position import GroundTruth
 from .safety import EStop, Limiter
 from .simsect import TRAINING, lockstep
-from .trial import GroundTruth, Guard, InlineNet, TrialConfig, run_trial
+from .trial import Guard, InlineNet, TrialConfig, run_trial
 
 
 def evaluate_genome(experiment: dict, genome: Genome, seed: int) -> dict[str, Any]:

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from sgoce_dist.robot.driver import DriverError
-from sgoce_dist.robot.trial import OperatorEntry, Tracker
+from sgoce_dist.robot.position import OperatorEntry, Tracker
 
 
 def test_operator_entry_asks_until_it_gets_a_distance(capsys):

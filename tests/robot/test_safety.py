@@ -11,8 +11,9 @@ import time
 import pytest
 
 from sgoce_dist.robot.brain import Brain
+from sgoce_dist.robot.position import PositionSource
 from sgoce_dist.robot.safety import EStop, Limiter, Watchdog
-from sgoce_dist.robot.trial import Guard, InlineNet, PositionSource, TrialConfig, run_trial
+from sgoce_dist.robot.trial import Guard, InlineNet, TrialConfig, run_trial
 
 from .helpers import RecordingDriver, champion_wire, robot_experiment
 

@@ -12,8 +12,9 @@ import pytest
 from sgoce_dist.robot.calibration import SERVOS, Calibration
 from sgoce_dist.robot.driver import DriverError, SerialDriver
 from sgoce_dist.robot.emulator import Emulator
+from sgoce_dist.robot.position import OperatorEntry
 from sgoce_dist.robot.safety import EStop, Limiter
-from sgoce_dist.robot.trial import Guard, InlineNet, OperatorEntry, TrialConfig, run_trial
+from sgoce_dist.robot.trial import Guard, InlineNet, TrialConfig, run_trial
 from tests.coordinator.helpers import wait_for
 
 from .helpers import champion_wire, robot_experiment

@@ -7,9 +7,10 @@ import numpy as np
 
 from sgoce_dist.robot.calibration import LEGS
 from sgoce_dist.robot.mapping import MotorMap, swan_foot
+from sgoce_dist.robot.position import GroundTruth
 from sgoce_dist.robot.safety import EStop, Limiter
 from sgoce_dist.robot.simsect import ROBOT, TRAINING, SectWorld, lockstep
-from sgoce_dist.robot.trial import GroundTruth, Guard, InlineNet, TrialConfig, run_trial
+from sgoce_dist.robot.trial import Guard, InlineNet, TrialConfig, run_trial
 
 from .helpers import champion_wire, robot_experiment
 

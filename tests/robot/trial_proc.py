@@ -8,9 +8,10 @@ import threading
 
 from sgoce_dist.robot.calibration import Calibration
 from sgoce_dist.robot.driver import SerialDriver
+from sgoce_dist.robot.position import OperatorEntry
 from sgoce_dist.robot.safety import EStop, Limiter
 from sgoce_dist.robot.supervisor import ProcessWatchdog
-from sgoce_dist.robot.trial import Guard, InlineNet, OperatorEntry, TrialConfig, run_trial
+from sgoce_dist.robot.trial import Guard, InlineNet, TrialConfig, run_trial
 from tests.robot.helpers import champion_wire, robot_experiment
 
 if __name__ == "__main__":
