@@ -267,3 +267,22 @@ def test_a_serial_robot_with_bus_gate_and_operator_distance(procs, tmp_path):
             c.close()
             p.terminate()
             p.wait(10)
+
+
+def test_sigusr1_trips_the_estop_locally(procs, tmp_path):
+    import os
+    import signal
+
+    port = free_port()
+    c = FakeCoordinator(port, "r8", robot_experiment(duration_cycles=50))
+    try:
+        p = robot(procs, tmp_path, port, "r8")
+        rid = c.robots()[0]
+        os.kill(p.pid, signal.SIGUSR1)
+        wait_for(lambda: "EMERGENCY STOP: SIGUSR1 (local)" in log_of(tmp_path), 10, "the trip")
+        c.send(rid, champion_wire())
+        m = c.receive(timeout=10)
+        assert m["t"] == "eval_nack" and "e-stop latched (SIGUSR1 (local))" in \
+            m["items"][0]["reason"]
+    finally:
+        c.close()
