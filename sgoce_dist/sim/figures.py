@@ -21,6 +21,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from sgoce_dist.sim.environment import Circle, Environment  # noqa: E402
 from sgoce_dist.sim.trace import Trace  # noqa: E402
@@ -42,11 +45,16 @@ def gait_raster(trace: Trace, path: str | Path, title: str = "") -> Path:
         t = np.flatnonzero(trace.leg_up[row])
         ax.plot(t, np.full(t.size, row), "|", color="k", markersize=6, markeredgewidth=0.8)
     unstable = ~trace.stable.astype(bool)
+    key = [Line2D([], [], color="k", marker="|", linestyle="", markersize=6,
+                  label="foot raised in that cycle")]
     if unstable.any():
         ax.fill_between(np.arange(T), -0.5, len(trace.legs) - 0.5, where=unstable,
-                        color="tab:red", alpha=0.15, step="mid", label="unstable")
-        ax.legend(loc="upper right", fontsize=7)
+                        color="tab:red", alpha=0.15, step="mid")
+        key.append(Patch(color="tab:red", alpha=0.15, label="unstable (torso unsupported)"))
+    ax.legend(handles=key, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
+              frameon=False)
     ax.set_yticks(range(len(trace.legs)), trace.legs)
+    ax.set_ylabel("leg")
     ax.set_ylim(len(trace.legs) - 0.5, -0.5)
     ax.set_xlim(0, max(T, 1))
     ax.set_xlabel(f"cycle ({trace.dt * 1000:.0f} ms)")
@@ -66,28 +74,43 @@ def distance_plot(trace: Trace, path: str | Path, title: str = "") -> Path:
     return _save(fig, path)
 
 
-def _arena(ax, trace: Trace | None, env: Environment | None) -> None:
+def _arena(ax, trace: Trace | None, env: Environment | None) -> list:
+    """Draw the arena and the path; returns the legend's handles for what was drawn."""
+    key = []
     if env is not None:
         for ob in env.obstacles:
             if isinstance(ob, Circle):
                 ax.add_patch(plt.Circle((ob.x, ob.y), ob.radius, color="0.6"))
             else:
                 ax.add_patch(plt.Polygon(np.asarray(ob.vertices), color="0.6"))
+        if env.obstacles:
+            key.append(Patch(color="0.6", label="obstacle"))
         for s in env.sources:
             ax.plot(s.x, s.y, "*", color="tab:orange", markersize=12)
+        if env.sources:
+            key.append(Line2D([], [], marker="*", color="tab:orange", linestyle="",
+                              markersize=10, label="odour source (goal)"))
     if trace is not None and trace.cycles:
         ax.plot(trace.com[:, 0], trace.com[:, 1], color="tab:blue")
         ax.plot(*trace.com[0, :2], "o", color="tab:green")
         ax.plot(*trace.com[-1, :2], "s", color="tab:red")
+        key += [Line2D([], [], color="tab:blue", label="centre of mass"),
+                Line2D([], [], marker="o", color="tab:green", linestyle="", label="start"),
+                Line2D([], [], marker="s", color="tab:red", linestyle="", label="end")]
     ax.set_aspect("equal", adjustable="datalim")
+    ax.xaxis.set_major_locator(MaxNLocator(5))  # metres: a few ticks that never overlap
+    ax.yaxis.set_major_locator(MaxNLocator(5))
     ax.grid(alpha=0.3)
+    return key
 
 
 def trajectory_plot(trace: Trace, path: str | Path, env: Environment | None = None,
                     title: str = "") -> Path:
     """Write the centre-of-mass path seen from above (with ``env``'s objects)."""
     fig, ax = plt.subplots(figsize=(4.5, 4.5))
-    _arena(ax, trace, env)
+    key = _arena(ax, trace, env)
+    ax.legend(handles=key, loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=7,
+              frameon=False)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title or "trajectory (from above)", fontsize=9)
@@ -101,8 +124,10 @@ def trajectories_page(panels: list, path: str | Path, title: str = "") -> Path:
     cols = min(3, n)
     rows = (n + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False)
+    key: list = []
     for ax, (name, trace, env, row) in zip(axes.ravel(), panels, strict=False):
-        _arena(ax, trace, env)
+        drawn = _arena(ax, trace, env)
+        key = drawn if len(drawn) > len(key) else key
         what = "COLLIDED" if row.get("collided") else (
             "reached" if row.get("reached") else "missed") if row.get("goal", True) else (
             f"{row.get('distance', 0):.2f} m, stable {row.get('stable_fraction', 0):.0%}")
@@ -110,5 +135,7 @@ def trajectories_page(panels: list, path: str | Path, title: str = "") -> Path:
         ax.tick_params(labelsize=7)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
+    fig.legend(handles=key, loc="lower center", ncol=len(key), fontsize=7, frameon=False,
+               bbox_to_anchor=(0.5, -0.02))
     fig.suptitle(title, fontsize=9)
     return _save(fig, path)

@@ -115,12 +115,14 @@ def main(argv: list[str] | None = None) -> int:
             rc = 0 if identical else 3
             meta.update(resim_fitness=_json_num(res["fitness"]), identical=identical,
                         resim_terms=res.get("terms"), versions=res.get("versions"))
-            title = f"eval {rec.eval_id} (fitness {res['fitness']:.4g})"
+            run_id = (s.header or {}).get("run", "")
+            title = f"{run_id} eval {rec.eval_id} (fitness {res['fitness']:.4g})"
             if res.get("envs"):
                 meta["gait"] = gait_summary(res["envs"][0])
                 g = meta["gait"]
-                title = (f"eval {rec.eval_id}: fitness {res['fitness']:.4g}, {g['class']}, "
-                         f"{g['distance']:.2f} m, stable {g['stable_fraction']:.0%}")
+                title = (f"{run_id} eval {rec.eval_id}: fitness {res['fitness']:.4g}, "
+                         f"{g['class']}, {g['distance']:.2f} m, stable "
+                         f"{g['stable_fraction']:.0%}")
             try:
                 pngs = write_pngs(res, exp, out, "", title)
                 written += pngs

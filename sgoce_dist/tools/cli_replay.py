@@ -195,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
         identical, msg = check(rec, res)
         print(msg, file=sys.stdout if identical else sys.stderr)
         if args.png:
-            title = f"eval {rec.eval_id} (fitness {res['fitness']:.4g})"
+            title = (f"{(s.header or {}).get('run', '')} eval {rec.eval_id} "
+                     f"(fitness {res['fitness']:.4g})")
             for p in write_pngs(res, s.header["experiment"], Path(args.png),
                                 f"eval{rec.eval_id}_", title):
                 print(f"wrote {p}")
