@@ -10,7 +10,6 @@ with ``history.csv`` / ``history.png``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
@@ -19,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import protocol as P
+from .clihelp import parser
 from .config import add_initial_genomes, load_experiment
 from .coordinator.log import RunLog
 from .core.evolve import EvalTask, evolve
@@ -58,7 +58,7 @@ def plot_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``sgoce demo``."""
-    p = argparse.ArgumentParser(prog="sgoce demo", description=__doc__.splitlines()[0])
+    p = parser("sgoce demo", __doc__, first_line=True)
     p.add_argument("experiment", nargs="?", default=str(DEFAULT))
     p.add_argument("--budget", type=int, help="offspring events (default: the file's)")
     p.add_argument("--seed", type=int, help="run seed (default: the file's)")

@@ -17,12 +17,13 @@ import signal
 import sys
 import threading
 
+from .clihelp import parser
+
 log = logging.getLogger("sgoce.router")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce router", description=__doc__.splitlines()[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = parser("sgoce router", __doc__, first_line=True)
     p.add_argument("--listen", action="append", default=None,
                    help="endpoint to listen on (repeatable; default tcp/0.0.0.0:7447)")
     p.add_argument("--connect", action="append", default=None,

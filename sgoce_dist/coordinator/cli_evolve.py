@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import protocol as P
+from ..clihelp import parser
 
 log = logging.getLogger("sgoce.evolve")
 
@@ -120,8 +121,7 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce evolve", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce evolve", __doc__)
     p.add_argument("experiment", help="experiment TOML file")
     p.add_argument("--budget", type=int, default=None, help="offspring events (overrides file)")
     p.add_argument("--set", dest="sets", action="append", default=None,

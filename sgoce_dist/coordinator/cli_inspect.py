@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from ..clihelp import parser
 from .viz_records import LogSummary, ScanProgress, scan
 
 
@@ -154,8 +155,7 @@ def format_text(d: dict) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce inspect", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce inspect", __doc__)
     p.add_argument("log", help="MCAP run log (run.mcap)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.add_argument("--champions", type=int, default=20,

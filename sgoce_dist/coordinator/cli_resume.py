@@ -17,6 +17,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..clihelp import parser
 from .cli_evolve import add_runtime_args, launch
 from .log import LogProblem, read_log
 
@@ -24,8 +25,7 @@ REPLAYED = ("/request", "/result", "/failure", "/migration")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce resume", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce resume", __doc__)
     p.add_argument("log", help="MCAP log of the interrupted run, or a pipeline folder")
     p.add_argument("--out", default=None, help="output directory (default: the log's)")
     p.add_argument("--log-name", default=None, help="name of the continued log")

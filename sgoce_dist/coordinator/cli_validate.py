@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ..clihelp import parser
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce validate", description=__doc__.splitlines()[0],
-                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p = parser("sgoce validate", __doc__, first_line=True)
     p.add_argument("experiment", help="experiment or pipeline TOML file")
     p.add_argument("--set", dest="sets", action="append", default=[],
                    metavar="SECTION.KEY=VALUE", help="override one experiment key")

@@ -18,6 +18,8 @@ import os
 import signal
 import sys
 
+from ..clihelp import parser
+
 ACTIONS = ("estop", "clear", "ready")
 
 
@@ -35,8 +37,7 @@ def _bus_args(p: argparse.ArgumentParser) -> None:
 
 
 def serve_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce robot", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce robot", __doc__)
     p.add_argument("--driver", choices=["sim-sect", "serial"], default="sim-sect",
                    help="sim-sect: the MuJoCo SECT-like model with the robot's perturbations; "
                         "serial: an SSC-32 style servo controller (default: %(default)s)")
@@ -66,8 +67,7 @@ def serve_parser() -> argparse.ArgumentParser:
 
 
 def action_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce robot ACTION",
-                                description="operator commands: estop, clear, ready")
+    p = parser("sgoce robot ACTION", "operator commands: estop, clear, ready")
     p.add_argument("action", choices=ACTIONS)
     p.add_argument("robot", help="the robot's address (its log's 'ready' line)")
     p.add_argument("--by", default=os.environ.get("USER", "operator"),

@@ -26,6 +26,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..clihelp import parser
 from ..coordinator.viz_data import dot_text
 from .cli_replay import (
     ReplayError,
@@ -59,8 +60,7 @@ def gait_summary(env_result: dict) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce export", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce export", __doc__)
     add_eval_args(p)
     p.add_argument("--out", default=None, help="output directory")
     p.add_argument("--no-figures", action="store_true", help="genome and network only")

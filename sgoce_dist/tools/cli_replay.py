@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ..clihelp import parser
 from ..coordinator.monitor import same_bits
 from ..coordinator.viz_records import EvalRecord, LogSummary, ScanProgress, scan
 
@@ -174,8 +175,7 @@ def load_eval_arg(args: argparse.Namespace, prog: str) -> tuple[LogSummary, Eval
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce replay", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce replay", __doc__)
     add_eval_args(p)
     p.add_argument("--rerun", default=None, metavar="SPEC",
                    help="save:PATH.rrd | grpc[:URL] | serve[:ADDR] (serve binds 127.0.0.1 "

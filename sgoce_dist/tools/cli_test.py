@@ -25,6 +25,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+from ..clihelp import parser
 from .cli_replay import load_eval_arg
 
 
@@ -44,8 +45,7 @@ def read_arenas(path: Path) -> tuple[list[dict], int | None]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce test", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = parser("sgoce test", __doc__)
     p.add_argument("log", help="run log (run.mcap) or its folder")
     p.add_argument("--envs", required=True, type=Path, help="arena file ([[environment]])")
     p.add_argument("--eval", dest="eval_id", default="champion",

@@ -9,9 +9,11 @@ import os
 import signal
 import sys
 
+from ..clihelp import parser
+
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="sgoce worker", description=__doc__)
+    p = parser("sgoce worker", __doc__)
     p.add_argument("--connect", action="append", default=[],
                    help="Zenoh endpoint of a coordinator or router (repeatable), "
                         "e.g. tcp/127.0.0.1:7447 or tls/host:7447")
