@@ -30,6 +30,42 @@ def log_of(tmp_path) -> str:
     return (tmp_path / "robot.log").read_text()
 
 
+def creds(user: str, pw: str) -> dict:
+    return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": pw}
+
+
+def check_acl(tmp_path, port: int, run: str, **kw) -> None:
+    """Through an ACL (the robot's or a router's): a coordinator's requests are served; a
+    worker's credentials can neither send requests nor trip or clear the e-stop; the
+    coordinator may trip it but not clear it; an operator clears it."""
+    c = FakeCoordinator(port, run, robot_experiment(duration_cycles=50),
+                        extra=creds("coordinator", "cpw"), connect=True, **kw)
+    evil = FakeCoordinator(port, run, robot_experiment(duration_cycles=50), cid="c-test",
+                           extra=creds("worker", "wpw"), connect=True, **kw)
+    op = FakeCoordinator(port, run, {}, cid="op", extra=creds("operator", "opw"),
+                         connect=True, **kw)
+    try:
+        rid = c.robots()[0]
+        c.send(rid, champion_wire(), eval_id=0)
+        assert c.receive()["t"] == "eval_res"
+        evil.send(rid, champion_wire(), eval_id=1)
+        evil.put(P.key_robot_estop(run, rid), P.make_estop(run, rid, "evil", "x"))
+        time.sleep(1.0)
+        assert c.inbox.empty() and "evil" not in log_of(tmp_path)
+        assert "trial 2" not in log_of(tmp_path)
+        c.put(P.key_robot_estop(run, rid), P.make_estop(run, rid, "coordinator", "why"))
+        wait_for(lambda: "EMERGENCY STOP" in log_of(tmp_path), 5, "the trip")
+        c.put(P.key_robot_estop_clear(run, rid), P.make_estop(run, rid, "coordinator"))
+        evil.put(P.key_robot_estop_clear(run, rid), P.make_estop(run, rid, "evil"))
+        time.sleep(0.5)
+        assert "cleared" not in log_of(tmp_path)
+        op.put(P.key_robot_estop_clear(run, rid), P.make_estop(run, rid, "operator"))
+        wait_for(lambda: "e-stop cleared by operator" in log_of(tmp_path), 5, "the clear")
+    finally:
+        for x in (op, evil, c):
+            x.close()
+
+
 def test_an_evaluation_over_the_bus(procs, tmp_path):
     port = free_port()
     c = FakeCoordinator(port, "r1", robot_experiment(duration_cycles=200))
@@ -143,35 +179,7 @@ def test_the_robot_acl_admits_only_coordinators_and_operators(procs, tmp_path):
     port = free_port()
     robot(procs, tmp_path, port, "r5", "--zenoh-config", cfg, listen=True)
 
-    def creds(user, pw):
-        return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": pw}
-
-    c = FakeCoordinator(port, "r5", robot_experiment(duration_cycles=50), connect=True,
-                        extra=creds("coordinator", "cpw"))
-    evil = FakeCoordinator(port, "r5", robot_experiment(duration_cycles=50), cid="c-test",
-                           connect=True, extra=creds("worker", "wpw"))
-    op = FakeCoordinator(port, "r5", {}, cid="op", connect=True, extra=creds("operator", "opw"))
-    try:
-        rid = c.robots()[0]
-        c.send(rid, champion_wire(), eval_id=0)
-        assert c.receive()["t"] == "eval_res"
-        # worker credentials: its requests, e-stop trips and clears never reach the robot
-        evil.send(rid, champion_wire(), eval_id=1)
-        evil.put(P.key_robot_estop("r5", rid), P.make_estop("r5", rid, "evil", "x"))
-        time.sleep(1.0)
-        assert c.inbox.empty() and "evil" not in log_of(tmp_path)
-        # the coordinator may trip the e-stop, not clear it
-        c.put(P.key_robot_estop("r5", rid), P.make_estop("r5", rid, "coordinator", "why"))
-        wait_for(lambda: "EMERGENCY STOP" in log_of(tmp_path), 5, "the trip")
-        c.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "coordinator"))
-        evil.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "evil"))
-        time.sleep(0.5)
-        assert "cleared" not in log_of(tmp_path)
-        op.put(P.key_robot_estop_clear("r5", rid), P.make_estop("r5", rid, "operator"))
-        wait_for(lambda: "e-stop cleared by operator" in log_of(tmp_path), 5, "the clear")
-    finally:
-        for x in (op, evil, c):
-            x.close()
+    check_acl(tmp_path, port, "r5")
 
 
 @pytest.mark.parametrize("args, words", [
@@ -204,33 +212,7 @@ def test_through_the_router_acl_workers_cannot_command_robots(procs, tmp_path):
                  "--zenoh-set", 'transport/auth/usrpwd/user="robot"',
                  "--zenoh-set", 'transport/auth/usrpwd/password="bpw"'], tmp_path / "robot.log")
 
-    def creds(user, pw):
-        return {"transport/auth/usrpwd/user": user, "transport/auth/usrpwd/password": pw}
-
-    kw = {"connect": True, "mode": "client"}
-    c = FakeCoordinator(port, "r6", robot_experiment(duration_cycles=50),
-                        extra=creds("coordinator", "cpw"), **kw)
-    evil = FakeCoordinator(port, "r6", robot_experiment(duration_cycles=50), cid="c-test",
-                           extra=creds("worker", "wpw"), **kw)
-    op = FakeCoordinator(port, "r6", {}, cid="op", extra=creds("operator", "opw"), **kw)
-    try:
-        rid = c.robots()[0]
-        c.send(rid, champion_wire(), eval_id=0)
-        assert c.receive()["t"] == "eval_res"
-        evil.send(rid, champion_wire(), eval_id=1)
-        time.sleep(1.0)
-        assert c.inbox.empty() and "trial 2" not in log_of(tmp_path)
-        c.put(P.key_robot_estop("r6", rid), P.make_estop("r6", rid, "coordinator", "why"))
-        wait_for(lambda: "EMERGENCY STOP" in log_of(tmp_path), 5, "the trip")
-        c.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "coordinator"))
-        evil.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "evil"))
-        time.sleep(0.5)
-        assert "cleared" not in log_of(tmp_path)
-        op.put(P.key_robot_estop_clear("r6", rid), P.make_estop("r6", rid, "operator"))
-        wait_for(lambda: "e-stop cleared by operator" in log_of(tmp_path), 5, "the clear")
-    finally:
-        for x in (op, evil, c):
-            x.close()
+    check_acl(tmp_path, port, "r6", mode="client")
 
 
 def test_a_serial_robot_with_bus_gate_and_operator_distance(procs, tmp_path):
