@@ -115,7 +115,9 @@ def main(argv: list[str] | None = None) -> int:
             rc = 0 if identical else 3
             meta.update(resim_fitness=_json_num(res["fitness"]), identical=identical,
                         resim_terms=res.get("terms"), versions=res.get("versions"))
-            run_id = (s.header or {}).get("run", "")
+            h = s.header or {}
+            name = ((h.get("experiment") or {}).get("experiment") or {}).get("name", "?")
+            run_id = f"{h.get('run', '')} ({name})"
             title = f"{run_id} eval {rec.eval_id} (fitness {res['fitness']:.4g})"
             if res.get("envs"):
                 meta["gait"] = gait_summary(res["envs"][0])

@@ -195,8 +195,9 @@ def main(argv: list[str] | None = None) -> int:
         identical, msg = check(rec, res)
         print(msg, file=sys.stdout if identical else sys.stderr)
         if args.png:
-            title = (f"{(s.header or {}).get('run', '')} eval {rec.eval_id} "
-                     f"(fitness {res['fitness']:.4g})")
+            h = s.header or {}
+            name = ((h.get("experiment") or {}).get("experiment") or {}).get("name", "?")
+            title = f"{h.get('run', '')} ({name}) eval {rec.eval_id} (fitness {res['fitness']:.4g})"
             for p in write_pngs(res, s.header["experiment"], Path(args.png),
                                 f"eval{rec.eval_id}_", title):
                 print(f"wrote {p}")
