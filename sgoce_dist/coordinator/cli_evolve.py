@@ -308,6 +308,10 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         lines = [f"done: {summary.get('integrated')} evaluations, best "
                  f"{summary.get('best')}, log {log_path}"]
     print("\n".join(lines), file=sys.stderr)
+    if summary.get("all_failed"):
+        print(f"sgoce evolve: stopped: {summary['all_failed']} (log: {log_path})",
+              file=sys.stderr)
+        return 1
     return 0 if summary.get("done") else 1
 
 

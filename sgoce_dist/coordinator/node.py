@@ -135,6 +135,13 @@ class Coordinator:
         self._session = None
         self._t0 = time.monotonic()
         self._integrated_at_start = 0
+        # a run whose first evaluations (its whole initial population) all fail stops: the
+        # experiment cannot work, and the person should hear why at once
+        cfg = getattr(evolver, "config", None)
+        self.fail_fast = int(getattr(cfg, "pop_size", 0)) * int(getattr(cfg, "n_islands", 1))
+        self._n_res = self._n_failed = 0
+        self._first_failure = ""
+        self.all_failed: str | None = None
         plan = RobotPlan.of(experiment)
         self.robots = RobotDesk(plan, self.run, self.cid, runlog.write if runlog else None) \
             if plan else None
@@ -455,10 +462,24 @@ class Coordinator:
                    "latency": now - ev.first_sent, "island": int(getattr(ev.task, "island", 0))}
             if self.log:
                 self.log.write("/result", rec)
+            self._count_failure(rec)
             if self.robots is not None:
                 self.robots.offer(eid, ev.task.genome.to_wire(), ev.task.seed, rec)
             self._tell(eid, _result_obj(self.result_cls, rec["fitness"], dict(it["terms"]),
                                         it["failed"], it["reason"]))
+
+    def _count_failure(self, rec: dict) -> None:
+        """Stop the run when its first ``fail_fast`` results all failed (a fresh run)."""
+        self._n_res += 1
+        if rec["failed"]:
+            self._n_failed += 1
+            self._first_failure = self._first_failure or rec["reason"]
+        if (self.fail_fast and self._n_res == self.fail_fast
+                and self._n_failed == self._n_res and not self._integrated_at_start):
+            self.all_failed = (f"all of the first {self._n_res} evaluations failed; the first "
+                               f"said: {self._first_failure}")
+            log.error("coordinator %s: %s: stopping", self.cid, self.all_failed)
+            self.stop_event.set()
 
     def _handle_migrants(self, data: bytes) -> None:
         msg = P.decode(data, "migrants", run=self.run)
@@ -712,7 +733,8 @@ class Coordinator:
                    "late_accepted": self.stats.late_accepted, "expired": self.stats.expired,
                    "nacks": self.stats.nacks, "requests": self.stats.requests,
                    "messages_out": self.stats.messages_out,
-                   "done": bool(self.evolver.done), "interrupted": interrupted}
+                   "done": bool(self.evolver.done), "interrupted": interrupted,
+                   "all_failed": self.all_failed}
         with contextlib.suppress(Exception):
             summary["digest"] = self.evolver.state_digest()
         self.snapshot()

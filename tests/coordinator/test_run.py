@@ -293,6 +293,22 @@ def test_reusing_an_out_folder_is_refused_without_touching_its_log(tmp_path):
 
 
 
+def test_a_run_whose_first_evaluations_all_fail_stops_with_the_reason(tmp_path):
+    exp = write_experiment(tmp_path / "e.toml", kind="null", extra_eval="fail_fraction = 1.0")
+    cmd = [PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "500", "--workers",
+           "1", "--out", str(tmp_path / "out"), "--quiet", "--no-figures"]
+    r = subprocess.run(cmd, env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1, r.stderr
+    assert ("stopped: all of the first 8 evaluations failed; the first said: RuntimeError: "
+            "null evaluator: injected failure") in r.stderr
+    assert "(8 initial + 0 of 500 offspring events)" in r.stderr  # stopped early
+    # half of them failing is a run like any other
+    exp = write_experiment(tmp_path / "h.toml", kind="null", extra_eval="fail_fraction = 0.5")
+    cmd[4], cmd[10] = str(exp), str(tmp_path / "half")
+    r = subprocess.run(cmd, env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+
+
 def test_an_evaluator_the_simulator_refuses_is_one_line_before_the_run(tmp_path):
     pytest.importorskip("mujoco")
     exp = write_experiment(tmp_path / "e.toml", kind="sim", extra_eval="duration_cycle = 10")
