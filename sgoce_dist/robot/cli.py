@@ -1,8 +1,8 @@
 """``sgoce robot``: the SECT robot endpoint, and the operator's commands for it.
 
     sgoce robot --driver sim-sect --connect tcp/HOST:7447 --run RUN
-    sgoce robot --driver serial --port /dev/ttyUSB0 --calibration robot.toml --gate console \\
-        --position operator --connect tcp/HOST:7447 --run RUN
+    sgoce robot --driver serial --port /dev/ttyUSB0 --baud 230400 --calibration robot.toml \\
+        --realtime-priority 50 --connect tcp/HOST:7447 --run RUN
     sgoce robot estop ROBOT_ID --connect tcp/HOST:7447 --run RUN --reason "leg caught"
     sgoce robot clear ROBOT_ID ...      # an operator clears a latched e-stop
     sgoce robot ready ROBOT_ID ...      # an operator confirms the start pose (--gate bus)
@@ -42,7 +42,8 @@ def serve_parser() -> argparse.ArgumentParser:
                    help="sim-sect: the MuJoCo SECT-like model with the robot's perturbations; "
                         "serial: an SSC-32 style servo controller (default: %(default)s)")
     p.add_argument("--port", default=None, help="serial port of the servo controller")
-    p.add_argument("--baud", type=int, default=115200, help="serial speed (default: %(default)s)")
+    p.add_argument("--baud", type=int, default=115200,
+                   help="serial speed (default: %(default)s; a 10 ms period needs 230400)")
     p.add_argument("--calibration", default=None,
                    help="calibration TOML (servo channels, centres, limits; docs/robot.md)")
     p.add_argument("--world", choices=["robot", "training"], default="robot",
