@@ -54,8 +54,7 @@ class RobotEndpoint(Worker):
 
     def __init__(self, driver: Driver, *, gate: str = "auto",
                  source: PositionSource | None = None, realtime: bool = True,
-                 period_s: float = 0.01, inline_network: bool = False,
-                 ask: Callable[[str], str] | None = None, **worker_kw: Any):
+                 period_s: float = 0.01, inline_network: bool = False, **worker_kw: Any):
         if gate not in GATES:
             raise ValueError(f"unknown gate {gate!r}; one of {', '.join(GATES)}")
         if gate == "auto" and not driver.can_reset:
@@ -72,7 +71,6 @@ class RobotEndpoint(Worker):
         self.driver, self.gate, self.realtime = driver, gate, realtime
         self.source = source or GroundTruth(driver)
         self.inline_network = inline_network
-        self.ask = ask
         self.make_evaluator = self._make_robot_evaluator
         self.estop = EStop()
         self.estop.listeners.append(self._on_estop)
@@ -230,6 +228,9 @@ class RobotEndpoint(Worker):
         if why:
             return _fail(why)
         self.trials += 1
+        # this trial's period: the watchdog's timeout and the limiter's steps follow it
+        self.watchdog.set_period(cfg.period_s)
+        self.guard.limiter = Limiter(self.driver.calibration, cfg.period_s)
         wire = genome.to_wire() if hasattr(genome, "to_wire") else genome
         r = run_trial(self.driver, self._network(), experiment, wire, seed, cfg, self.source,
                       self.guard, realtime=self.realtime)

@@ -111,6 +111,12 @@ class Watchdog:
         self._thread = threading.Thread(target=self._run, name="robot-watchdog", daemon=True)
         self._thread.start()
 
+    def set_period(self, period_s: float) -> None:
+        """Watch ticks of another period (a trial's ``period_s``): timeout 1.5 periods."""
+        with self._lock:
+            self.period_s = float(period_s)
+            self.timeout_s = 1.5 * self.period_s
+
     def arm(self) -> None:
         with self._lock:
             self._last = time.monotonic()

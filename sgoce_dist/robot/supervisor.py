@@ -21,7 +21,7 @@ from collections.abc import Callable
 from .safety import Watchdog
 
 
-def _supervise(port: str, baud: int, payload: bytes, period_s: float, timeout_s: float,
+def _supervise(port: str, baud: int, payload: bytes, period_s: float, timeout,
                heartbeat, armed, fired_at, parent: int) -> None:  # the child's main loop
     import serial
 
@@ -33,7 +33,7 @@ def _supervise(port: str, baud: int, payload: bytes, period_s: float, timeout_s:
         while True:
             time.sleep(period_s / 10)
             parent_gone = os.getppid() != parent
-            overdue = armed.value and time.monotonic() - heartbeat.value > timeout_s
+            overdue = armed.value and time.monotonic() - heartbeat.value > timeout.value
             if overdue or parent_gone:
                 ser.write(payload)
                 ser.flush()
@@ -54,13 +54,18 @@ class ProcessWatchdog(Watchdog):
         super().__init__(period_s, on_fire, timeout_s)
         ctx = multiprocessing.get_context("spawn")
         self.heartbeat = ctx.Value("d", time.monotonic(), lock=False)
+        self.timeout_v = ctx.Value("d", self.timeout_s, lock=False)
         self.armed_flag = ctx.Value("b", 0, lock=False)  # no semaphore to leak on a kill
         self.fired_at = ctx.Value("d", 0.0, lock=False)
         self.proc = ctx.Process(target=_supervise, name="sgoce-robot-supervisor", daemon=True,
-                                args=(port, baud, b"\x1b" + payload, period_s, self.timeout_s,
+                                args=(port, baud, b"\x1b" + payload, period_s, self.timeout_v,
                                       self.heartbeat, self.armed_flag, self.fired_at,
                                       os.getpid()))
         self.proc.start()
+
+    def set_period(self, period_s: float) -> None:
+        super().set_period(period_s)
+        self.timeout_v.value = self.timeout_s
 
     def arm(self) -> None:
         self.heartbeat.value = time.monotonic()

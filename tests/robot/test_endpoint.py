@@ -85,6 +85,12 @@ def test_an_evaluation_over_the_bus(procs, tmp_path):
         assert it["fitness"] == pytest.approx(it["terms"]["distance"])
         assert it["terms"]["ticks"] == 200 and it["terms"]["missed_deadlines"] <= 5
         assert it["terms"]["jitter_rms_ms"] < 5.0
+        # a 20 ms trial: the watchdog and the limiter follow the trial's period
+        c.serve(robot_experiment(duration_cycles=50, period_s=0.02))
+        c.send(rid, champion_wire(), eval_id=2)
+        it = c.receive(timeout=20)["items"][0]
+        assert not it["failed"], it["reason"]
+        assert it["terms"]["ticks"] == 50 and it["trace"]["dt"] == 0.02
         # a simulation experiment is refused: the robot runs only kind = "robot"
         c.serve({**robot_experiment(), "evaluator": {"kind": "sim"}})
         c.send(rid, champion_wire(), eval_id=1)

@@ -158,3 +158,17 @@ def test_one_late_answer_holds_the_targets_for_that_tick_only():
                   _NoPosition(), _guard(drv, watchdog=False))
     assert not r["failed"], r["reason"]
     assert r["terms"]["late_network"] == 1 and len(drv.commands) == 49
+
+
+def test_the_watchdog_follows_the_trial_period():
+    fired = []
+    wd = Watchdog(PERIOD, fired.append)
+    try:
+        wd.set_period(0.02)  # a 20 ms trial: ticks 15 ms apart are on time
+        wd.arm()
+        for _ in range(20):
+            time.sleep(0.015)
+            wd.kick()
+        assert not fired and wd.timeout_s == pytest.approx(0.03)
+    finally:
+        wd.close()
