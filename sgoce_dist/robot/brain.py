@@ -109,18 +109,24 @@ class Brain:
 
     def send(self, inputs: np.ndarray) -> None:
         self._seq = getattr(self, "_seq", 0) + 1
-        self.conn.send_bytes(b"S" + self._seq.to_bytes(8, "little")
-                             + np.ascontiguousarray(inputs, float).tobytes())
+        try:
+            self.conn.send_bytes(b"S" + self._seq.to_bytes(8, "little")
+                                 + np.ascontiguousarray(inputs, float).tobytes())
+        except (OSError, EOFError) as e:
+            raise BrainError(f"network process died: {e}") from None
 
     def receive(self, timeout_s: float) -> np.ndarray | None:
         """The motor row of the last :meth:`send`, or None if it did not come in time
         (answers to earlier steps, arriving late, are skipped)."""
         end = time.monotonic() + max(0.0, timeout_s)
         want = b"S" + self._seq.to_bytes(8, "little")
-        while self.conn.poll(max(0.0, end - time.monotonic())):
-            data = self.conn.recv_bytes()
-            if data[:9] == want:
-                return np.frombuffer(data, float, offset=9)
+        try:
+            while self.conn.poll(max(0.0, end - time.monotonic())):
+                data = self.conn.recv_bytes()
+                if data[:9] == want:
+                    return np.frombuffer(data, float, offset=9)
+        except (OSError, EOFError) as e:
+            raise BrainError(f"network process died: {e}") from None
         return None
 
     def kill(self) -> None:

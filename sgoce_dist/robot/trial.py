@@ -207,7 +207,7 @@ def run_trial(driver: Driver, net: Brain | InlineNet, experiment: dict, genome_w
             ok = driver.stable()
             stable[k] = True if ok is None else ok
         k = T
-    except (TrialAbort, DriverError) as e:
+    except (TrialAbort, DriverError, BrainError) as e:
         reason = str(e)
     finally:
         if gc_was:
