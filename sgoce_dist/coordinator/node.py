@@ -687,6 +687,11 @@ class Coordinator:
                     self._dispatch(now)
                     if self.robots is not None:
                         self._robot_pump()
+                        if self.evolver.done and not self.robots.waiting_said:
+                            self.robots.waiting_said = True
+                            log.info("coordinator %s: evolution done; waiting for the robot "
+                                     "trials in flight (at most %g s each)", self.cid,
+                                     self.robots.plan.deadline_s)
                     try:
                         item = self.inbox.get(timeout=0.01)
                     except queue.Empty:

@@ -102,6 +102,7 @@ class RobotDesk:
     best: float = -math.inf
     sent: int = 0
     answered: int = 0
+    waiting_said: bool = False  # the coordinator said it waits for the last trials
 
     def joined(self, tok: P.WorkerToken, key: str) -> None:
         if tok.wid not in self.robots:
