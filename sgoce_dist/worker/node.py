@@ -480,11 +480,16 @@ class Worker:
                     self._drain()
             finally:
                 for ex in self.executors.values():
-                    ex.shutdown(wait=False, cancel_futures=True)
                     # pool processes still evaluating after the drain are stopped: the
-                    # process exits without waiting for them (no orphans)
-                    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+                    # process exits without waiting for them (no orphans). Take the list
+                    # first: shutdown() forgets it, and a pool left to its manager thread
+                    # outlives a worker that exits at once (os._exit)
+                    pool = list((getattr(ex, "_processes", None) or {}).values())
+                    ex.shutdown(wait=False, cancel_futures=True)
+                    for proc in pool:
                         proc.terminate()
+                    for proc in pool:
+                        proc.join(timeout=2.0)
                 self._flush()
                 for d in extra_decl:
                     d.undeclare()

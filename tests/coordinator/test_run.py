@@ -238,14 +238,33 @@ noise = 0.1
     assert all(not m["failed"] and {"x", "motion"} <= set(m["terms"]) for m in res), res[:2]
 
 
+def _session_members(sid: int) -> list[int]:
+    """Live processes of session ``sid`` (Linux /proc; zombies excluded)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            f = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(f[3]) == sid and f[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
 def test_worker_slots_in_a_spawned_process_pool(tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="cpu", extra_eval="iterations = 2000")
     out = tmp_path / "out"
-    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "40",
-                        "--workers", "1", "--slots", "2", "--out", str(out), "--quiet",
-                        "--log-level", "INFO"], env=env(), capture_output=True, timeout=60)
-    assert r.returncode == 0, r.stderr.decode()
-    assert "2 slots" in r.stderr.decode()
+    p = subprocess.Popen([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "40",
+                          "--workers", "1", "--slots", "2", "--out", str(out), "--quiet",
+                          "--log-level", "INFO"], env=env(), stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, start_new_session=True)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 0, err.decode()
+    assert "2 slots" in err.decode()
+    # the worker's pool processes (and their resource tracker) left with it: before, a
+    # pool forgotten by shutdown() could outlive the worker and hold its pipes open
+    if Path("/proc/self/stat").exists():
+        wait_for(lambda: not _session_members(p.pid), 5, "the pool processes to exit")
     f = check_complete(out / "run.mcap", 48)
     res = [m for t, m in f["records"] if t == "/result"]
     assert not any(m["failed"] for m in res)
