@@ -76,6 +76,7 @@ class Brain:
         self.proc.start()
         child.close()
         self.loaded = False
+        self._seq = 0  # the number of the last step sent
 
     @property
     def pid(self) -> int | None:
@@ -108,7 +109,7 @@ class Brain:
         return reply
 
     def send(self, inputs: np.ndarray) -> None:
-        self._seq = getattr(self, "_seq", 0) + 1
+        self._seq += 1
         try:
             self.conn.send_bytes(b"S" + self._seq.to_bytes(8, "little")
                                  + np.ascontiguousarray(inputs, float).tobytes())

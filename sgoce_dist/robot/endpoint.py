@@ -42,7 +42,7 @@ from .brain import Brain
 from .driver import Driver
 from .position import GroundTruth, PositionSource
 from .safety import EStop, Limiter, Watchdog
-from .trial import Guard, InlineNet, TrialConfig, run_trial
+from .trial import Guard, TrialConfig, run_trial
 
 log = logging.getLogger("sgoce.robot")
 GATES = ("auto", "console", "bus")
@@ -54,7 +54,7 @@ class RobotEndpoint(Worker):
 
     def __init__(self, driver: Driver, *, gate: str = "auto",
                  source: PositionSource | None = None, realtime: bool = True,
-                 period_s: float = 0.01, inline_network: bool = False, **worker_kw: Any):
+                 period_s: float = 0.01, **worker_kw: Any):
         if gate not in GATES:
             raise ValueError(f"unknown gate {gate!r}; one of {', '.join(GATES)}")
         if gate == "auto" and not driver.can_reset:
@@ -70,7 +70,6 @@ class RobotEndpoint(Worker):
         sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL_S))
         self.driver, self.gate, self.realtime = driver, gate, realtime
         self.source = source or GroundTruth(driver)
-        self.inline_network = inline_network
         self.make_evaluator = self._make_robot_evaluator
         self.estop = EStop()
         self.estop.listeners.append(self._on_estop)
@@ -87,7 +86,7 @@ class RobotEndpoint(Worker):
                            self.watchdog if realtime else None, threading.Event())
         self.gate_event = threading.Event()
         self.owner: str | None = None
-        self.net: Brain | InlineNet | None = None
+        self.net: Brain | None = None
         self.trials = 0
 
     # -- safety events ------------------------------------------------------------------
@@ -205,13 +204,13 @@ class RobotEndpoint(Worker):
             return None
         return sys.stdin.readline() if r else None
 
-    def _network(self) -> Brain | InlineNet:
+    def _network(self) -> Brain:
         if self.net is None:
-            self.net = InlineNet() if self.inline_network else Brain()
+            self.net = Brain()
         return self.net
 
     def _drop_network(self) -> None:
-        if isinstance(self.net, Brain):
+        if self.net is not None:
             self.net.kill()
         self.net = None
 
@@ -252,7 +251,7 @@ class RobotEndpoint(Worker):
 
     def close(self) -> None:
         self.watchdog.close()
-        if isinstance(self.net, Brain):
+        if self.net is not None:
             self.net.close()
         self.net = None
         with contextlib.suppress(Exception):

@@ -28,7 +28,7 @@ import functools
 import math
 import threading
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -283,4 +283,4 @@ def lockstep(world: SectWorld = TRAINING, **kw: object) -> SimSectDriver:
 
 
 __all__ = ["ROBOT", "TRAINING", "SectWorld", "SimSectDriver", "build_model", "lockstep",
-           "replace", "to_angle"]
+           "to_angle"]

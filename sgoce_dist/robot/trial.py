@@ -42,8 +42,6 @@ from .mapping import MotorMap
 from .position import PositionSource
 from .safety import EStop, Limiter, Watchdog
 
-TRIAL_KEYS = ROBOT_EVALUATOR_KEYS
-
 
 @dataclass(frozen=True)
 class TrialConfig:
@@ -71,11 +69,11 @@ class TrialConfig:
 
     @classmethod
     def from_evaluator(cls, ev: dict, kind: str = "robot") -> TrialConfig:
-        unknown = sorted(set(ev) - {"kind", *TRIAL_KEYS})
+        unknown = sorted(set(ev) - {"kind", *ROBOT_EVALUATOR_KEYS})
         if unknown:
             raise ValueError(f"unknown [evaluator] key(s) {unknown} for kind {kind!r}; known: "
-                             f"{sorted(TRIAL_KEYS)}")
-        cfg = cls(**{k: ev[k] for k in TRIAL_KEYS if k in ev})
+                             f"{sorted(ROBOT_EVALUATOR_KEYS)}")
+        cfg = cls(**{k: ev[k] for k in ROBOT_EVALUATOR_KEYS if k in ev})
         if not (isinstance(cfg.duration_cycles, int) and 1 <= cfg.duration_cycles <= 100_000):
             raise ValueError(f"duration_cycles must be an integer in 1..100000, got "
                              f"{cfg.duration_cycles!r}")

@@ -94,17 +94,23 @@ def test_a_blocked_driver_trips_the_watchdog_and_the_safe_pose():
     assert sorted(lat)[1] < PERIOD and max(lat) < 3 * PERIOD, lat
 
 
+def signal_once_ticking(drv: RecordingDriver, pid: int, sig: int) -> None:
+    """Send ``sig`` to ``pid`` once the trial has ticked 20 times (after the network's
+    spawn and development), from a thread."""
+    def send():
+        t_end = time.monotonic() + 30
+        while len(drv.commands) < 20 and time.monotonic() < t_end:
+            time.sleep(0.005)
+        os.kill(pid, sig)
+    threading.Thread(target=send, daemon=True).start()
+
+
 def test_a_stopped_network_process_fails_the_trial_in_the_safe_pose():
     drv = RecordingDriver()
     g = _guard(drv, watchdog=False)
     brain = Brain()
     try:
-        def stop_it():  # once the trial ticks (after the spawn and the development)
-            t_end = time.monotonic() + 30
-            while len(drv.commands) < 20 and time.monotonic() < t_end:
-                time.sleep(0.005)
-            os.kill(brain.pid, signal.SIGSTOP)
-        threading.Thread(target=stop_it, daemon=True).start()
+        signal_once_ticking(drv, brain.pid, signal.SIGSTOP)
         r = run_trial(drv, brain, robot_experiment(), champion_wire(), 1, TrialConfig(),
                       _NoPosition(), g)
         assert r["failed"] and "controller stalled" in r["reason"], r["reason"]
@@ -182,12 +188,7 @@ def test_a_network_process_that_dies_mid_trial_fails_it_in_the_safe_pose():
     drv = RecordingDriver()
     brain = Brain()
     try:
-        def kill_it():
-            t_end = time.monotonic() + 30
-            while len(drv.commands) < 20 and time.monotonic() < t_end:
-                time.sleep(0.005)
-            os.kill(brain.pid, signal.SIGKILL)
-        threading.Thread(target=kill_it, daemon=True).start()
+        signal_once_ticking(drv, brain.pid, signal.SIGKILL)
         r = run_trial(drv, brain, robot_experiment(), champion_wire(), 1, TrialConfig(),
                       _NoPosition(), _guard(drv, watchdog=False))
         assert r["failed"] and ("network process died" in r["reason"]
