@@ -33,15 +33,17 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict]]]:
+def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict, int]]]:
+    """The header and the replayed records, each with its original log time (ns): the
+    continued log and its live view keep the run's own clock."""
     header = None
     records = []
     problems: list[LogProblem] = []
-    for topic, m, _t in read_log(path, problems):
+    for topic, m, t in read_log(path, problems):
         if topic == "/run" and header is None:
             header = m
         elif topic in REPLAYED:
-            records.append((topic, m))
+            records.append((topic, m, t))
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
     for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
@@ -63,7 +65,7 @@ def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
         name = f"{stem}.r{k}.mcap"
     if args.cid == "c0":  # a fresh coordinator id: stale results to the old one are not ours
         args.cid = f"{str(header.get('coordinator', 'c0'))[:40]}-r{int(time.time()) % 1000000}"
-    n_res = sum(1 for t, _ in records if t in ("/result", "/failure"))
+    n_res = sum(1 for r in records if r[0] in ("/result", "/failure"))
     print(f"resuming run {header['run']} from {src}: {n_res} results logged of "
           f"{header['budget']} budget; continuing into {out / name}", file=sys.stderr)
     return launch(args, header["experiment"], seed=int(header["seed"]),

@@ -14,7 +14,8 @@ champion (best integrated fitness, earliest on ties: the Evolver's rule; champio
 arrive by external migration are noted but not re-simulated, their seed is not ours).
 
 What it shows (see :mod:`.viz_rerun` for the entity paths and the blueprint):
-best/median fitness per island, the rings, evaluations/s and failures per worker, and at
+best/median fitness per island, the rings, a progress panel, evaluations/s (run and per
+worker, over a sliding window of record time), counts and failures, and at
 each champion change its network at the cells' substrate positions (developed here, with
 ``core``), its genome, and -- from a re-simulation in a spawned child process
 (:mod:`sgoce_dist.tools.viz_child` -> :mod:`sgoce_dist.sim.resim`) -- its gait raster
@@ -32,6 +33,7 @@ latest waiting one is re-simulated. A failure inside the monitor never stops the
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import queue
@@ -42,7 +44,9 @@ from typing import Any
 
 import numpy as np
 
+from . import viz_champion as C
 from . import viz_rerun as V
+from . import viz_run as R
 
 log = logging.getLogger("sgoce.monitor")
 
@@ -53,11 +57,11 @@ def same_bits(a: float, b: float) -> bool:
 
 
 class _WorkerStats:
-    __slots__ = ("n", "failed", "expired", "n_prev", "t_prev", "rate", "alive")
+    __slots__ = ("n", "failed", "expired", "window", "alive")
 
-    def __init__(self, t: float) -> None:
-        self.n = self.failed = self.expired = self.n_prev = 0
-        self.t_prev, self.rate, self.alive = t, 0.0, True
+    def __init__(self) -> None:
+        self.n = self.failed = self.expired = 0
+        self.window, self.alive = R.RateWindow(), True
 
 
 class Monitor:
@@ -95,7 +99,8 @@ class Monitor:
         self.progress: dict = {}
         self._t = 0                # latest record time (ns)
         self._t_tick = None        # record time of the last run-view update
-        self._n_tick, self._t_rate = 0, None
+        self._rate = R.RateWindow()  # the run's evaluations/s (integrated)
+        self._finished = False
         self._dirty_champion = False
         self._shown_champion: int | None = None
         self._spec = None          # built experiment (network development), or False
@@ -118,7 +123,7 @@ class Monitor:
             rid = self._rid or (self.header or {}).get("run")
             self.sink = V.Sink(str(self._sink_spec), app_id=self._app_id, recording_id=rid,
                                blueprint=V.blueprint(self.n_islands))
-        V.style_series(self.sink.rec, self.n_islands)
+        R.style_series(self.sink.rec, self.n_islands)
 
     @property
     def rec(self) -> Any:
@@ -178,6 +183,8 @@ class Monitor:
         elif topic == "/worker":
             wid, ev = str(m.get("worker", "")), m.get("event")
             w = self._worker(wid)
+            if ev == "joined":
+                w.window = R.RateWindow()  # a rejoining worker's rate starts afresh
             if ev == "deadline":
                 w.expired += 1
             else:
@@ -190,9 +197,12 @@ class Monitor:
             self._text(f"migration {m.get('direction')}: island {m.get('src_island')} -> "
                        f"{m.get('dst_island')} ({len(m.get('migrants', []))} migrants)")
         elif topic == "/summary":
+            self._finished = bool(m.get("done", True))
             self.tick(force=True)
             self._text(f"run ended: {m.get('integrated')} evaluations, champion fitness "
                        f"{m.get('champion_fitness')}")
+        if self._t_tick is not None and self._t < self._t_tick:
+            self._t_tick = self._t  # older records (a resumed log's prefix): their own clock
         if self._t_tick is None or self._t - self._t_tick >= self.interval_ns:
             self.tick()
 
@@ -253,14 +263,14 @@ class Monitor:
     def _worker(self, wid: str) -> _WorkerStats:
         w = self.workers.get(wid)
         if w is None:
-            w = self.workers[wid] = _WorkerStats(self._t)
+            w = self.workers[wid] = _WorkerStats()
         return w
 
     def _text(self, text: str, level: str = "INFO") -> None:
         if self.sink is None and self.header is None:
             return
         self._set_time()
-        V.log_text(self.rec, text, level)
+        R.log_text(self.rec, text, level)
 
     def on_progress(self, d: Mapping) -> None:
         """Take the coordinator's progress dict (``Coordinator._progress_dict``)."""
@@ -290,27 +300,36 @@ class Monitor:
         t = self._t
         self._set_time()
         rec = self.rec
-        V.log_rings(rec, self.rings)
-        dt = (t - self._t_tick) / 1e9 if self._t_tick is not None else 0.0
-        ws = {}
+        R.log_rings(rec, self.rings)
+        self._rate.add(t, self.integrated)
+        rates = {}
         for wid, w in self.workers.items():
-            wdt = (t - w.t_prev) / 1e9
-            if wdt > 0:
-                w.rate = (w.n - w.n_prev) / wdt
-                w.n_prev, w.t_prev = w.n, t
+            w.window.add(t, w.n)
             if wid:
-                ws[wid] = {"rate": w.rate, "failed": w.failed, "expired": w.expired}
-        V.log_workers(rec, ws)
-        rate = (self.integrated - self._n_tick) / dt if dt > 0 else None
-        totals = {**self.totals, "evals_per_s": rate, "integrated": self.integrated}
+                rates[wid] = w.window.rate if w.alive else 0.0
+        R.log_rates(rec, self._rate.rate, rates)
+        totals = {**self.totals, "integrated": self.integrated}
         for k in ("in_flight", "reissued", "workers"):
             if k in self.progress:
                 totals[k] = self.progress[k]
-        V.log_totals(rec, totals)
-        self._t_tick, self._n_tick = t, self.integrated
+        R.log_totals(rec, totals, {wid: w.failed + w.expired
+                                   for wid, w in self.workers.items() if wid})
+        R.log_progress(rec, self._progress_text())
+        self._t_tick = t
         if self._dirty_champion:
             self._dirty_champion = False
             self._show_champion(self.champion)
+
+    def _progress_text(self) -> str:
+        h, p = self.header or {}, self.progress
+        budget = p.get("budget_events", h.get("budget"))
+        initial = self.pop_size * self.n_islands
+        planned = p.get("evaluations_planned")
+        if planned is None and budget is not None:
+            planned = initial + int(budget)
+        return R.progress_text(self.integrated, planned, budget, initial, self._rate.rate,
+                               self.best, p.get("workers"), p.get("in_flight"),
+                               finished=self._finished)
 
     def _built(self) -> Any:
         if self._spec is None:
@@ -323,15 +342,31 @@ class Monitor:
                 self._text(f"no network view: the experiment does not build ({exc})", "WARN")
         return self._spec or None
 
+    @contextlib.contextmanager
+    def _at_champion(self, ch: Mapping) -> Any:
+        """Stamp what is logged inside at the event (and time) the champion was found, so
+        every card of one champion shares one time and the latest written wins."""
+        saved = self.integrated, self._t
+        self.integrated, self._t = ch.get("event", self.integrated), ch.get("t", self._t)
+        try:
+            self._set_time(cycle=True)
+            yield
+        finally:
+            self.integrated, self._t = saved
+            self._set_time()
+
     def _show_champion(self, ch: dict | None) -> None:
         if ch is None or ch["eval_id"] == self._shown_champion:
             return
         self._shown_champion = ch["eval_id"]
-        self._set_time(cycle=True)
-        rec = self.rec
-        info = dict(ch)
         self._text(f"new champion: eval {ch['eval_id']} (island {ch['island']}), fitness "
                    f"{ch['fitness']:.6g}")
+        with self._at_champion(ch):
+            self._champion_views(ch)
+
+    def _champion_views(self, ch: dict) -> None:
+        rec = self.rec
+        info = dict(ch)
         spec = self._built()
         if spec is not None and "genome" in ch:
             try:
@@ -342,15 +377,14 @@ class Monitor:
                 net = spec.develop(g).network
                 info["network_size"] = (f"{net.n_neurons} neurons, {net.n_inputs} sensors, "
                                         f"{net.n_connections} connections")
-                self._set_time(cycle=True)
-                V.log_network(rec, net.to_wire())
+                C.log_network(rec, net.to_wire())
             except Exception as exc:
                 info["network_size"] = f"development failed: {exc}"
-        self._set_time(cycle=True)
-        V.log_champion_info(rec, info)
+        resim = (self.resim_enabled and "genome" in ch
+                 and (self.experiment or {}).get("evaluator", {}).get("kind") == "sim")
+        C.log_champion_info(rec, {**info, "resim_pending": resim})
         ch["info"] = info
-        if (self.resim_enabled and "genome" in ch
-                and (self.experiment or {}).get("evaluator", {}).get("kind") == "sim"):
+        if resim:
             self._request_resim(ch)
 
     # ------------------------------------------------------------ re-simulation
@@ -445,22 +479,16 @@ class Monitor:
             self._text(f"re-simulation of eval {ch['eval_id']} gives {res['fitness']!r}, "
                        f"logged {logged!r} (versions here: {res.get('versions')})", "ERROR")
         rec = self.rec
-        # shown at the event where this champion appeared
-        saved = self.integrated, self._t
-        self.integrated, self._t = ch.get("event", self.integrated), ch.get("t", self._t)
-        try:
-            self._set_time(cycle=True)
+        with self._at_champion(ch):  # the same stamp as its first card, which this replaces
             info = {**ch.get("info", ch), "resim_fitness": res["fitness"], "identical": same}
             info.pop("info", None)
-            V.log_champion_info(rec, info)
+            C.log_champion_info(rec, info)
             envs = res.get("envs") or []
             if envs:
-                V.log_raster(rec, envs[0]["trace"])
+                C.log_raster(rec, envs[0]["trace"])
                 if "poses" in envs[0] and "body" in res:
-                    V.log_body(rec, envs[0], res["body"],
+                    C.log_body(rec, envs[0], res["body"],
                                {"event": self.integrated, "time": self._t})
-        finally:
-            self.integrated, self._t = saved
 
     # --------------------------------------------------------------------- close
     def close(self) -> None:

@@ -147,8 +147,11 @@ class Coordinator:
             if plan else None
 
     # ============================================================ replay (resume)
-    def replay(self, records: Iterable[tuple[str, dict]]) -> int:
+    def replay(self, records: Iterable[tuple]) -> int:
         """Feed a previous log's ask/tell sequence to the Evolver (no re-evaluation).
+
+        ``records``: ``(topic, message)`` or ``(topic, message, log_time_ns)``; with the
+        time, the copies keep it (and so does a live view fed from this log).
 
         ``/request`` with ``new=True`` → ``ask()`` (checked to give the same eval id);
         ``/result`` and ``/failure`` → ``tell()``; ``/migration`` ``in`` → immigrate.
@@ -158,7 +161,9 @@ class Coordinator:
         """
         asked: dict[int, Any] = {}
         n = 0
-        for topic, m in records:
+        for rec in records:
+            topic, m = rec[0], rec[1]
+            t_ns = rec[2] if len(rec) > 2 else None
             if topic == "/request" and m.get("new"):
                 t = self.evolver.ask()
                 if t is None or t.eval_id != m["eval_id"]:
@@ -166,7 +171,7 @@ class Coordinator:
                                        f"the Evolver gave {getattr(t, 'eval_id', None)}")
                 asked[t.eval_id] = t
                 if self.log:
-                    self.log.write("/request", m)
+                    self.log.write("/request", m, t_ns=t_ns)
             elif topic in ("/result", "/failure"):
                 eid = m["eval_id"]
                 if eid not in asked or eid in self.done_ids:
@@ -178,9 +183,9 @@ class Coordinator:
                     r = _result_obj(self.result_cls, -math.inf, {}, True, m["reason"])
                 events = self._tell(eid, r, replaying=True)
                 if self.log:
-                    self.log.write(topic, m)
+                    self.log.write(topic, m, t_ns=t_ns)
                     if events:  # the continued log is complete: every record type
-                        self.log.write("/event", {"events": events})
+                        self.log.write("/event", {"events": events}, t_ns=t_ns)
                 del asked[eid]
                 n += 1
             elif topic == "/migration" and m.get("direction") == "in":
@@ -188,7 +193,7 @@ class Coordinator:
             elif topic == "/migration" and m.get("direction") == "out":
                 self.evolver.emigrants(int(m["local_island"]))  # advances its stream
                 if self.log:
-                    self.log.write(topic, m)
+                    self.log.write(topic, m, t_ns=t_ns)
         for _eid, t in sorted(asked.items()):
             self._open_task(t, log_request=False)
         self._integrated_at_start = self.stats.integrated

@@ -121,9 +121,9 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
     problems: list[LogProblem] = []
     for n, (topic, m, t) in enumerate(read_log(path, problems), 1):
         s.topics[topic] += 1
-        if not s.first_ns:
+        if not s.first_ns or t < s.first_ns:  # a resumed log's copied prefix is older
             s.first_ns = t
-        s.last_ns = t
+        s.last_ns = max(s.last_ns, t)
         if topic == "/robot_result":
             s.robot.append({k: v for k, v in m.items() if k != "trace"})
         elif topic == "/request":

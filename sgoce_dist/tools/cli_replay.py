@@ -122,6 +122,7 @@ def show_rerun(spec: str, s: LogSummary, rec: EvalRecord, res: dict, identical: 
     """Log the champion views of one evaluation to a Rerun sink."""
     import numpy as np
 
+    from ..coordinator import viz_champion as C
     from ..coordinator import viz_rerun as V
     from ..core.tree import Genome
 
@@ -141,13 +142,13 @@ def show_rerun(spec: str, s: LogSummary, rec: EvalRecord, res: dict, identical: 
             net = res["network"]
             info["network_size"] = (f"{len(net['tau'])} neurons, {len(net['input_names'])} "
                                     f"sensors, {len(net['weight'])} connections")
-            V.log_network(r, net)
-        V.log_champion_info(r, info)
+            C.log_network(r, net)
+        C.log_champion_info(r, info)
         envs = res.get("envs") or []
         if envs:
-            V.log_raster(r, envs[0]["trace"])
+            C.log_raster(r, envs[0]["trace"])
             if "poses" in envs[0] and "body" in res:
-                V.log_body(r, envs[0], res["body"], {"event": rec.eval_id, "time": 0})
+                C.log_body(r, envs[0], res["body"], {"event": rec.eval_id, "time": 0})
     finally:
         sink.close(keep_server=True)
     if sink.server is not None:

@@ -16,6 +16,7 @@ import pytest
 import zenoh
 
 from sgoce_dist import protocol as P
+from sgoce_dist.coordinator.log import read_log
 
 from .helpers import (
     PY,
@@ -183,6 +184,11 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
                         "--quiet"], env=env(), capture_output=True, timeout=60)
     assert r.returncode == 0, r.stderr.decode()
     check_complete(out / "run.r1.mcap", 508)
+    # the copied prefix keeps its own clock: one continuous timeline for a live view
+    before = {m["eval_id"]: t for topic, m, t in read_log(mcap) if topic == "/result"}
+    after = {m["eval_id"]: t for topic, m, t in read_log(out / "run.r1.mcap")
+             if topic == "/result" and m["eval_id"] in before}
+    assert after and all(after[e] == before[e] for e in after)
 
 
 def test_unordered_mode_completes_and_refuses_other_major_and_robot_workers(procs, tmp_path):
