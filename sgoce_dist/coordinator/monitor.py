@@ -88,7 +88,7 @@ class Monitor:
         self.close_timeout = close_timeout
         self.header: dict | None = None
         self.experiment: dict | None = None
-        self.n_islands, self.pop_size = 1, 0
+        self.n_islands, self.pop_size, self.island_base = 1, 0, 0
         self.rings: list[np.ndarray] = []
         self.integrated = 0
         self.best = -math.inf
@@ -122,8 +122,9 @@ class Monitor:
         if self.sink is None:
             rid = self._rid or (self.header or {}).get("run")
             self.sink = V.Sink(str(self._sink_spec), app_id=self._app_id, recording_id=rid,
-                               blueprint=V.blueprint(self.n_islands))
-        R.style_series(self.sink.rec, self.n_islands)
+                               blueprint=V.blueprint(self.n_islands,
+                                                     island_base=self.island_base))
+        R.style_series(self.sink.rec, self.n_islands, self.island_base)
 
     @property
     def rec(self) -> Any:
@@ -219,7 +220,9 @@ class Monitor:
         except Exception:
             self.n_islands = int(evo.get("n_islands", 1))
             self.pop_size = int(evo.get("pop_size", 0))
-        self.rings = [np.full(self.pop_size, -np.inf) for _ in range(self.n_islands)]
+        self.island_base = int(m.get("island_base", 0) or 0)
+        # NaN: not evaluated yet (-inf: failed)
+        self.rings = [np.full(self.pop_size, np.nan) for _ in range(self.n_islands)]
         if self.sink is None:
             self._open()
         self._text(f"run {m.get('run')} (coordinator {m.get('coordinator')}): seed "
@@ -246,9 +249,9 @@ class Monitor:
                     r[int(e["slot"])] = f
                 if f > self.best:
                     self.best = f
-                    self.champion = {"eval_id": eid, "island": int(e.get("island", 0)),
-                                     "fitness": f, "event": self.integrated,
-                                     "t": self._t, **(c or {})}
+                    self.champion = {**(c or {}), "eval_id": eid, "fitness": f,
+                                     "island": self.island_base + int(e.get("island", 0)),
+                                     "event": self.integrated, "t": self._t}
                     self._dirty_champion = True
             elif typ == "migrate":
                 f = float(e["fitness"])
@@ -300,7 +303,7 @@ class Monitor:
         t = self._t
         self._set_time()
         rec = self.rec
-        R.log_rings(rec, self.rings)
+        R.log_rings(rec, self.rings, self.island_base)
         self._rate.add(t, self.integrated)
         rates = {}
         for wid, w in self.workers.items():

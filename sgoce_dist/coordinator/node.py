@@ -640,7 +640,7 @@ class Coordinator:
                                 "seed": self.seed, "budget": self.budget, "mode": self.mode,
                                 "window": self.window, "protocol": list(P.VERSION),
                                 "deadline_s": self.deadline_s, "max_attempts": self.max_attempts,
-                                **self.header_extra})
+                                "island_base": self.island_base, **self.header_extra})
         self.log.flush()  # the header in its own chunk: a log cut anywhere keeps it
 
     def snapshot(self) -> None:

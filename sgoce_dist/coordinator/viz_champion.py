@@ -19,7 +19,6 @@ from .viz_data import (
     network_drawing,
     quat_rotate,
     raster_segments,
-    runs,
 )
 
 KIND_COLOURS = {0: (150, 150, 150), 1: (255, 140, 0), 2: (34, 160, 60)}
@@ -81,12 +80,12 @@ def log_network(rec: Any, net: Mapping[str, Any], path: str = "champion/network"
     rec.log(f"{path}/cells", rr.Points2D(pos, colors=kc, radii=size, labels=d.labels,
                                          show_labels=False, draw_order=2.0))
     # the key: one labelled point per colour, in a column well left of the substrate
-    lx = float(pos[:, 0].min()) - 0.6 * scale if pos.size else 0.0
-    ly = float(pos[:, 1].max()) if pos.size else 0.0
+    lx = float(pos[:, 0].min()) - 0.5 * scale if pos.size else 0.0
+    ly = float(pos[:, 1].min()) if pos.size else 0.0
     key = [("sensor", KIND_COLOURS[2]), ("motoneuron", KIND_COLOURS[1]),
            ("interneuron", KIND_COLOURS[0]), ("excitatory", EXC), ("inhibitory", INH)]
     rec.log(f"{path}/key", rr.Points2D(
-        [[lx, ly - 0.1 * scale * i] for i in range(len(key))],
+        [[lx, ly + 0.22 * scale * i] for i in range(len(key))],
         colors=[c for _, c in key], labels=[n for n, _ in key],
         radii=[0.015 * scale] * len(key), show_labels=True))
 
@@ -108,12 +107,14 @@ def log_raster(rec: Any, trace_wire: Mapping, path: str = "champion/raster") -> 
                                                    draw_order=2.0))
     else:
         rec.log(f"{path}/legs_up", rr.Clear(recursive=False))
-    bad = runs(~tr.stable)
-    if bad:  # a thick line is a filled band (2-D boxes are drawn as outlines only)
-        mid = (n - 1) / 2
+    bad = np.flatnonzero(~tr.stable)
+    if bad.size:  # shading: a vertical line one cycle wide per unstable cycle (2-D boxes
+        # are drawn as outlines only, and a thick horizontal line has round caps)
+        x = (bad + 0.5) * sx
         rec.log(f"{path}/unstable", rr.LineStrips2D(
-            [[[a * sx, mid], [b * sx, mid]] for a, b in bad], colors=[UNSTABLE],
-            radii=[n / 2], draw_order=0.0))
+            np.stack([np.column_stack([x, np.full(x.size, -0.5)]),
+                      np.column_stack([x, np.full(x.size, n - 0.5)])], axis=1),
+            colors=[UNSTABLE], radii=[sx / 2], draw_order=0.0))
     else:
         rec.log(f"{path}/unstable", rr.Clear(recursive=False))
     rec.log(f"{path}/legs", rr.Points2D([[-1.5, r] for r in range(n)], labels=list(tr.legs),

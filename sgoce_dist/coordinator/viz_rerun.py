@@ -164,22 +164,23 @@ class Sink:
 
 
 # ------------------------------------------------------------------------- blueprint
-def blueprint(n_islands: int = 1, champion: bool = True, run: bool = True) -> Any:
+def blueprint(n_islands: int = 1, champion: bool = True, run: bool = True,
+              island_base: int = 0) -> Any:
     """The default layout: run views on the left, the champion's on the right; the
-    ``event`` timeline selected."""
+    ``event`` timeline selected. Islands are named by their run-wide index (a coordinator
+    of a multi-coordinator run holds islands ``island_base ..``)."""
     import rerun.blueprint as rrb
 
     left = []
     if run:
         rings = [rrb.BarChartView(origin=f"/ring/island{i}", name=f"ring, island {i}")
-                 for i in range(max(1, n_islands))]
+                 for i in range(island_base, island_base + max(1, n_islands))]
         left = [
             rrb.TimeSeriesView(origin="/fitness", name="best / median fitness per island",
                                time_ranges=None),
             rrb.Horizontal(rrb.Spatial2DView(origin="/ring/circle",
                                              name="rings (colour = fitness, red = failed)"),
-                           rrb.Tabs(*rings) if len(rings) > 1 else rings[0],
-                           column_shares=[1, 2]),
+                           rrb.Tabs(*rings) if len(rings) > 1 else rings[0]),
             rrb.Horizontal(rrb.TextDocumentView(origin="/progress", name="progress"),
                            rrb.TimeSeriesView(origin="/rate", name=f"evaluations/s "
                                               f"({RATE_WINDOW_S:.0f} s window)"),
@@ -196,7 +197,7 @@ def blueprint(n_islands: int = 1, champion: bool = True, run: bool = True) -> An
         right = [
             rrb.Spatial3DView(origin="/champion/body", name="champion body (re-simulated)",
                               eye_controls=rrb.EyeControls3D(
-                                  kind=rrb.Eye3DKind.Orbital, position=[-0.7, -0.9, 0.55],
+                                  kind=rrb.Eye3DKind.Orbital, position=[-0.35, -0.5, 0.3],
                                   look_target=[0.0, 0.0, 0.0],
                                   tracking_entity="/champion/body/torso")),
             rrb.Spatial2DView(origin="/champion/raster", name="champion gait raster "

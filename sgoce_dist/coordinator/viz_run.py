@@ -16,17 +16,19 @@ ISLAND_COLOURS = [(31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40),
 RATE_WINDOW_S = 30.0
 """Rates are evaluations counted over the last this many seconds of record time."""
 FAILED = (230, 30, 30)
+EMPTY = (215, 215, 215)
+"""A slot not evaluated yet (NaN in the ring mirror), unlike a failed one (-inf)."""
 VIRIDIS = np.array([(68, 1, 84), (71, 44, 122), (59, 81, 139), (44, 113, 142),
                     (33, 144, 141), (39, 173, 129), (92, 200, 99), (170, 220, 50),
                     (253, 231, 37)], float)
 """Anchors of the viridis map (perceptually uniform, never grey), evenly spaced on [0, 1]."""
 
 
-def style_series(rec: Any, n_islands: int) -> None:
+def style_series(rec: Any, n_islands: int, island_base: int = 0) -> None:
     """Static series styles (colours, names) of the fitness curves."""
     import rerun as rr
 
-    for i in range(n_islands):
+    for i in range(island_base, island_base + n_islands):
         c = ISLAND_COLOURS[i % len(ISLAND_COLOURS)]
         rec.log(f"fitness/island{i}/best", rr.SeriesLines(colors=[c], names=[f"best {i}"],
                                                           widths=[2.0]), static=True)
@@ -41,19 +43,22 @@ def _finite(a: np.ndarray) -> np.ndarray:
 
 
 def colormap(u: np.ndarray) -> np.ndarray:
-    """(n, 3) uint8 viridis colours of ``u`` in [0, 1]; ``u < 0`` (failed) is red."""
+    """(n, 3) uint8 viridis colours of ``u`` in [0, 1]; ``u = -1`` (failed) is red,
+    NaN (not evaluated yet) light grey."""
     u = np.asarray(u, float)
-    x = np.clip(u, 0, 1) * (len(VIRIDIS) - 1)
+    x = np.clip(np.nan_to_num(u, nan=0.0), 0, 1) * (len(VIRIDIS) - 1)
     i = np.minimum(x.astype(int), len(VIRIDIS) - 2)
     f = (x - i)[:, None]
     c = VIRIDIS[i] * (1 - f) + VIRIDIS[i + 1] * f
     c[u < 0] = FAILED
+    c[np.isnan(u)] = EMPTY
     return np.rint(c).astype(np.uint8)
 
 
-def log_rings(rec: Any, rings: Sequence[np.ndarray]) -> None:
+def log_rings(rec: Any, rings: Sequence[np.ndarray], island_base: int = 0) -> None:
     """Best/median per island (scalars), each ring as a bar chart and on a circle, with a
-    colour key (lowest, highest, failed)."""
+    colour key (lowest, highest, failed); island ``i`` of ``rings`` is run-wide island
+    ``island_base + i``."""
     import rerun as rr
 
     allf = _finite(np.concatenate([np.asarray(r, float) for r in rings])) if rings else []
@@ -61,29 +66,32 @@ def log_rings(rec: Any, rings: Sequence[np.ndarray]) -> None:
     hi = float(np.max(allf)) if len(allf) else 1.0
     span = hi - lo if hi > lo else 1.0
     pts, cols, rad = [], [], []
-    for i, f in enumerate(rings):
+    for i, f in enumerate(rings, start=island_base):
         f = np.asarray(f, float)
         fin = _finite(f)
         if fin.size:
             rec.log(f"fitness/island{i}/best", rr.Scalars([float(fin.max())]))
-            rec.log(f"fitness/island{i}/median", rr.Scalars([float(np.median(f))]))
+            rec.log(f"fitness/island{i}/median", rr.Scalars([float(np.median(f[~np.isnan(f)]))]))
         bars = np.where(np.isfinite(f), f, lo if fin.size else 0.0)
         rec.log(f"ring/island{i}", rr.BarChart(bars, color=ISLAND_COLOURS[i % 8]))
         n = f.size
         a = 2 * math.pi * np.arange(n) / max(n, 1)
-        r0 = 1.0 + 0.35 * i
+        r0 = 1.0 + 0.35 * (i - island_base)
         pts.append(np.stack([r0 * np.cos(a), r0 * np.sin(a)], axis=1))
-        u = np.where(np.isfinite(f), (f - lo) / span, -1.0)
+        u = np.where(np.isfinite(f), (f - lo) / span, np.where(np.isnan(f), np.nan, -1.0))
         cols.append(colormap(u))
-        rad.append(np.where(u >= 0, 0.02 + 0.05 * u, 0.03))
+        rad.append(np.where(u >= 0, 0.02 + 0.05 * u, np.where(np.isnan(u), 0.015, 0.03)))
     if pts:
         rec.log("ring/circle/slots", rr.Points2D(np.concatenate(pts),
                                                  colors=np.concatenate(cols),
                                                  radii=np.concatenate(rad)))
-        kx = 1.0 + 0.35 * (len(rings) - 1) + 0.4
+        # the key: a colour bar right of the outermost ring (best at the top: y points
+        # down in 2-D views), failed below it
+        kx, u = 1.0 + 0.35 * (len(rings) - 1) + 0.8, np.linspace(1.0, 0.0, 11)
         rec.log("ring/circle/key", rr.Points2D(
-            [[kx, -0.3], [kx, 0.0], [kx, 0.3]], colors=colormap(np.array([1.0, 0.0, -1.0])),
-            radii=[0.07, 0.02, 0.03], labels=[f"best {hi:.4g}", f"worst {lo:.4g}", "failed"],
+            np.column_stack([np.full(u.size + 1, kx), np.append(0.8 - 1.6 * u, 1.4)]),
+            colors=colormap(np.append(u, -1.0)), radii=[0.08],
+            labels=[f"best {hi:.4g}"] + [""] * 9 + [f"worst {lo:.4g}", "failed"],
             show_labels=True))
 
 
@@ -139,7 +147,9 @@ def log_totals(rec: Any, totals: Mapping[str, float],
             if v is not None and math.isfinite(float(v)):
                 rec.log(f"{group}/{k}", rr.Scalars([float(v)]))
     for wid, v in (worker_failures or {}).items():
-        rec.log(f"problems/worker/{rr.escape_entity_path_part(wid)}", rr.Scalars([float(v)]))
+        path = f"problems/worker/{rr.escape_entity_path_part(wid)}"
+        rec.log(path, rr.SeriesLines(names=[f"{wid} failed"]), static=True)
+        rec.log(path, rr.Scalars([float(v)]))
 
 
 def progress_text(done: int, planned: int | None, budget: int | None, initial: int,

@@ -120,9 +120,9 @@ def test_the_champion_card_a_viewer_shows_carries_the_resimulation_check():
 
 
 def test_colormap_is_viridis_with_red_for_failed_and_never_grey():
-    c = R.colormap(np.array([0.0, 1.0, -1.0]))
+    c = R.colormap(np.array([0.0, 1.0, -1.0, np.nan]))
     assert c[0].tolist() == [68, 1, 84] and c[1].tolist() == [253, 231, 37]
-    assert c[2].tolist() == list(R.FAILED)
+    assert c[2].tolist() == list(R.FAILED) and c[3].tolist() == list(R.EMPTY)
     ramp = R.colormap(np.linspace(0, 1, 201)).astype(int)
     spread = ramp.max(axis=1) - ramp.min(axis=1)  # grey = all channels alike
     assert spread.min() > 60, spread.min()
@@ -138,3 +138,22 @@ def test_progress_text():
     assert "workers: 2, in flight: 16" in t
     assert "evaluations/s (last 30 s): -" in R.progress_text(3, 600, 400, 200, None,
                                                            -np.inf, None, None)
+
+
+def test_islands_are_named_run_wide():
+    """A coordinator holding islands 2 and 3 of a run draws them as islands 2 and 3."""
+    sink = FakeSink()
+    mon = Monitor(sink, resim=False, interval_s=0.0)
+    real = mon.write
+
+    def write(topic, obj, t_ns=None):
+        real(topic, {**obj, "island_base": 2} if topic == "/run" else obj, t_ns)
+
+    mon.write = write
+    drive(mon, NULL_EXP, budget=20)
+    mon.close()
+    paths = {p for _tp, p, _a in sink.rec.rows}
+    assert {"fitness/island2/best", "fitness/island3/best", "ring/island2",
+            "ring/island3"} <= paths
+    assert not any(p.startswith(("fitness/island0", "ring/island0")) for p in paths)
+    assert mon.champion["island"] in (2, 3)
