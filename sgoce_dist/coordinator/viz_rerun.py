@@ -115,11 +115,11 @@ class Sink:
             chost = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
             try:
                 _wait_port(chost, port, 15.0, self.server)
-            except SinkError:
-                self._stop_server()
+                self.url = f"rerun+http://{chost}:{port}/proxy"
+                self.rec.connect_grpc(self.url, default_blueprint=blueprint)
+            except BaseException:  # a failed start, or Ctrl-C / SIGTERM while it starts:
+                self._stop_server()  # nobody else holds this object to stop it later
                 raise
-            self.url = f"rerun+http://{chost}:{port}/proxy"
-            self.rec.connect_grpc(self.url, default_blueprint=blueprint)
             print(f"rerun: serving on {host}:{port}; view with: rerun --connect {self.url}",
                   file=sys.stderr)
         elif self.kind == "memory":
