@@ -20,7 +20,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--listen", action="append", default=None,
                    help="also listen on this endpoint (default: none)")
     p.add_argument("--slots", type=int, default=1, help="evaluations run concurrently")
-    p.add_argument("--run", default="default", help="run namespace (key prefix sgoce/<run>)")
+    p.add_argument("--run", default=None, help="serve only this run (key prefix "
+                   "sgoce/<run>); default: every run whose coordinator it sees")
     p.add_argument("--id", dest="wid", default=None,
                    help="worker label (default w-<host>-<pid>); the worker's address adds "
                         "'.' and 8 hex digits of its session, so each process is its own worker")

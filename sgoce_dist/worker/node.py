@@ -5,12 +5,22 @@ Identity: a worker is a process. Its address ``wid`` is its label (``--id``, def
 processes started with the same ``--id`` are two workers, and a token that vanishes (a
 killed or hung process's lease) only ever removes the process that held it.
 
-A worker subscribes to ``sgoce/<run>/worker/<wid>/eval``, then declares its liveliness
-token (``alive/worker/<wid>/<kind>/<slots>/<version>``), so a coordinator that sees the
-token can already reach it. Each request message carries one or more evaluations
-(``items``) and names the experiment config by content hash; a config not yet cached is
-fetched once from ``sgoce/<run>/config/<hash>`` and its hash checked. Results are sent,
-batched, to ``sgoce/<run>/results/<coord>`` with eval id, attempt, worker id and timings.
+Runs: a worker started with a run name serves that run; without one it serves every run
+it can see (and is authorised for): each time a coordinator of a new run appears it
+declares its token in that run, and withdraws it when the run's last coordinator is gone.
+Its slots are shared by all the runs it serves: each coordinator keeps at most its
+credits (slots x depth) in flight at the worker, and the worker takes requests first come,
+first served, so runs that keep it busy share it about equally.
+
+A worker subscribes to ``sgoce/<run>/worker/<wid>/eval`` (``<run>`` = ``*`` when it serves
+every run), then declares its liveliness token
+(``alive/worker/<wid>/<kind>/<slots>/<version>``), so a coordinator that sees the token
+can already reach it. A request is taken only if the run in its message is the run in the
+key it came on (what an ACL authorised) and one the worker serves. Each request message
+carries one or more evaluations (``items``) and names the experiment config by content
+hash; a config not yet cached is fetched once from ``sgoce/<run>/config/<hash>`` and its
+hash checked. Results are sent, batched, to ``sgoce/<run>/results/<coord>`` with eval
+id, attempt, worker id and timings.
 
 An evaluation whose deadline (the coordinator's wall clock, in the request) has passed
 when it arrives or when its batch would start is dropped unanswered: the coordinator has
@@ -55,13 +65,13 @@ def default_worker_id() -> str:
 
 
 class Worker:
-    def __init__(self, *, run: str = "default", connect: list[str] | None = None,
+    def __init__(self, *, run: str | None = None, connect: list[str] | None = None,
                  listen: list[str] | None = None, slots: int = 1, wid: str | None = None,
                  kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
                  zenoh_config_file: str | None = None, zenoh_extra: dict | None = None,
                  parent_pid: int | None = None, config_timeout_s: float = 5.0,
                  drain_s: float = 10.0):
-        self.run = P.check_id(run, "run")
+        self.run = P.check_id(run, "run") if run is not None else None  # None: every run
         self.label = P.check_id(wid or default_worker_id(), "worker id")
         if len(self.label) > LABEL_MAX:
             raise ValueError(f"invalid worker id {self.label!r}: at most {LABEL_MAX} "
@@ -79,7 +89,8 @@ class Worker:
         self.outbox: queue.SimpleQueue = queue.SimpleQueue()  # (coord, kind, item)
         self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
         self.dropped = 0  # evaluations dropped past their deadline
-        self._seen_coords: set[str] = set()  # coordinators of our run seen alive
+        self._seen_coords: set[tuple[str, str]] = set()  # (run, coordinator) seen alive
+        self._tokens: dict[str, Any] = {}  # run -> our liveliness token in it
         self.configs: dict[str, dict] = {}
         self.evaluators: dict[str, Any] = {}
         self.executors: dict[str, Executor] = {}
@@ -87,8 +98,9 @@ class Worker:
         self.abort_event = threading.Event()
         self.drain_s = float(drain_s)
         self.leaving = False
-        self._running: dict[Future, tuple[str, list[dict]]] = {}  # submitted chunks
-        self._coords: set[str] = set()  # coordinators that sent requests (told on leaving)
+        # a destination is (run, coordinator id)
+        self._running: dict[Future, tuple[tuple[str, str], list[dict]]] = {}  # submitted
+        self._coords: set[tuple[str, str]] = set()  # sent us requests (told on leaving)
         self._lock = threading.Lock()
         self.n_done = 0
         self._session = None
@@ -97,13 +109,19 @@ class Worker:
 
     # -------------------------------------------------------------- zenoh plumbing
     def _on_request(self, sample: Any) -> None:
-        try:
-            self.inbox.put(bytes(sample.payload.to_bytes()))
+        try:  # the run the key names (sgoce/<run>/worker/...), which is what ACLs check
+            run = str(sample.key_expr).split("/", 2)[1]
+            self.inbox.put((run, bytes(sample.payload.to_bytes())))
         except Exception as e:  # never let an exception escape into Zenoh's thread
             self.rejections.add(P.Rejection("malformed", f"unreadable sample: {e}"))
 
-    def _fetch_config(self, h: str) -> dict | None:
-        key = P.key_config(self.run, h)
+    @property
+    def runs(self) -> list[str]:
+        """The runs this worker serves now."""
+        return sorted(self._tokens)
+
+    def _fetch_config(self, run: str, h: str) -> dict | None:
+        key = P.key_config(run, h)
         try:
             replies = self._session.get(key, timeout=self.config_timeout_s)
             for reply in replies:
@@ -154,27 +172,35 @@ class Worker:
         self.stop_event.set()
         self._wake()
 
-    def _handle(self, data: bytes) -> None:
-        msg = P.decode(data, "eval_req", run=self.run)
+    def _handle(self, data: tuple) -> None:
+        if data[0] == "coordinator":  # a liveliness change, from Zenoh's thread
+            self._coordinator_seen(*data[1:])
+            return
+        run, raw = data
+        msg = P.decode(raw, "eval_req", run=run)
         if not msg:
             self.rejections.add(msg, "request")
             return
         if msg["worker"] != self.wid:
             self.rejections.add(P.Rejection("wrong_worker", f"addressed to {msg['worker']}"))
             return
+        if run not in self._tokens:
+            self.rejections.add(P.Rejection("wrong_run", f"run {run!r} is not served here"))
+            return
+        coord = (run, msg["coord"])
         if self.leaving:
-            self._nack(msg["coord"], msg["items"], "worker leaving", leaving=True)
+            self._nack(coord, msg["items"], "worker leaving", leaving=True)
             return
         refused = self._refuse(msg)
         if refused:
-            self._nack(msg["coord"], msg["items"], refused)
+            self._nack(coord, msg["items"], refused)
             return
-        self._coords.add(msg["coord"])
+        self._coords.add(coord)
         t_recv = time.time()
-        coord, h = msg["coord"], msg["config"]
+        h = msg["config"]
         exp = self.configs.get(h)
         if exp is None:
-            exp = self._fetch_config(h)
+            exp = self._fetch_config(run, h)
             if exp is None:
                 self._nack(coord, msg["items"], f"config {h[:12]} unavailable")
                 return
@@ -240,7 +266,7 @@ class Worker:
                     "far; if this repeats, check that this machine's clock agrees with the "
                     "coordinator's)", self.wid, len(items), late, self.dropped)
 
-    def _pool_done(self, coord: str, chunk: list[dict], t_recv: float):
+    def _pool_done(self, coord: tuple[str, str], chunk: list[dict], t_recv: float):
         def cb(fut: Future) -> None:
             if fut.cancelled():  # _hand_back cancelled it (and nacks it)
                 return
@@ -273,8 +299,8 @@ class Worker:
         """Extra declarations once the session is open (undeclared at exit)."""
         return []
 
-    def _emit(self, coord: str, eid: int, att: int, r: dict, t_recv: float, t0: float,
-              t1: float) -> None:
+    def _emit(self, coord: tuple[str, str], eid: int, att: int, r: dict, t_recv: float,
+              t0: float, t1: float) -> None:
         item = {"eval_id": eid, "attempt": att, "fitness": r["fitness"], "terms": r["terms"],
                 "failed": r["failed"], "reason": r["reason"],
                 "t_recv": t_recv, "t_start": t0, "t_end": t1}
@@ -283,7 +309,8 @@ class Worker:
                 item[k] = r[k]
         self.outbox.put((coord, "res", item))
 
-    def _nack(self, coord: str, items: list[dict], reason: str, leaving: bool = False) -> None:
+    def _nack(self, coord: tuple[str, str], items: list[dict], reason: str,
+              leaving: bool = False) -> None:
         log.warning("worker %s: nack %d evaluations: %s", self.wid, len(items), reason)
         for it in items:
             self.outbox.put((coord, "nack" if not leaving else "leave",
@@ -310,10 +337,10 @@ class Worker:
         """The graceful leave: hand back what waits, let the rest finish (bounded)."""
         self.leaving = True
         queued = self._hand_back(started_too=False)
-        for coord in sorted(self._coords):  # "send me nothing more", even with nothing queued
+        for run, coord in sorted(self._coords):  # "send me nothing more", even if idle
             try:
-                self._session.put(P.key_results(self.run, coord), P.pack(P.make_eval_nack(
-                    self.run, coord, self.wid, [], leaving=True)), congestion_control=self._block)
+                self._session.put(P.key_results(run, coord), P.pack(P.make_eval_nack(
+                    run, coord, self.wid, [], leaving=True)), congestion_control=self._block)
             except Exception as e:
                 log.warning("worker %s: cannot tell %s it leaves: %s", self.wid, coord, e)
         with self._lock:
@@ -336,42 +363,62 @@ class Worker:
         self._flush()
 
     def _flush(self) -> None:
-        batches: dict[tuple[str, str], list[dict]] = {}
+        batches: dict[tuple[tuple[str, str], str], list[dict]] = {}
         while True:
             try:
                 coord, k, item = self.outbox.get_nowait()
             except queue.Empty:
                 break
             batches.setdefault((coord, k), []).append(item)
-        for (coord, k), items in batches.items():
+        for ((run, coord), k), items in batches.items():
             for i in range(0, len(items), P.MAX_ITEMS):
                 chunk = items[i:i + P.MAX_ITEMS]
                 if k == "res":
                     self.n_done += len(chunk)
-                    m = P.make_eval_result(self.run, coord, self.wid, chunk)
+                    m = P.make_eval_result(run, coord, self.wid, chunk)
                 else:
-                    m = P.make_eval_nack(self.run, coord, self.wid, chunk,
+                    m = P.make_eval_nack(run, coord, self.wid, chunk,
                                          leaving=k == "leave")
                 try:
-                    self._session.put(P.key_results(self.run, coord), P.pack(m),
+                    self._session.put(P.key_results(run, coord), P.pack(m),
                                       congestion_control=self._block)
                 except Exception as e:
                     log.warning("worker %s: cannot send results: %s", self.wid, e)
 
     def _on_coordinator(self, sample: Any) -> None:
-        """A coordinator of our run appeared or left (liveliness): say so, once each."""
-        try:
-            cid = str(sample.key_expr).rsplit("/", 1)[-1]
+        """A coordinator appeared or left (liveliness): handled in the main loop."""
+        try:  # sgoce/<run>/alive/coordinator/<cid>
+            parts = str(sample.key_expr).split("/")
+            run, cid = parts[1], parts[-1]
             gone = "DELETE" in str(sample.kind).upper()
+            self.inbox.put(("coordinator", run, cid, gone))
         except Exception:  # noqa: BLE001 (a callback must never raise)
             return
+
+    def _coordinator_seen(self, run: str, cid: str, gone: bool) -> None:
+        """Say so, once each; serving every run, join a new run or leave a finished one."""
         if gone:
-            self._seen_coords.discard(cid)
+            self._seen_coords.discard((run, cid))
             log.warning("worker %s: coordinator %s of run %s is gone; waiting for another",
-                        self.wid, cid, self.run)
-        elif cid not in self._seen_coords:
-            self._seen_coords.add(cid)
-            log.info("worker %s: serving run %s for coordinator %s", self.wid, self.run, cid)
+                        self.wid, cid, run)
+            if self.run is None and not any(r == run for r, _ in self._seen_coords):
+                token = self._tokens.pop(run, None)
+                if token is not None:
+                    token.undeclare()
+                    log.info("worker %s: no coordinator of run %s left; serving %s", self.wid,
+                             run, ", ".join(self.runs) or "no run yet")
+        elif (run, cid) not in self._seen_coords:
+            if self.leaving:  # no new run while leaving
+                return
+            self._seen_coords.add((run, cid))
+            if run not in self._tokens:
+                self._declare(run)
+            log.info("worker %s: serving run %s for coordinator %s", self.wid, run, cid)
+
+    def _declare(self, run: str) -> None:
+        """Declare this worker's liveliness token in ``run`` (coordinators then use it)."""
+        self._tokens[run] = self._session.liveliness().declare_token(
+            P.key_alive_worker(run, self.wid, self.kind, self.slots))
 
     def _say_reach(self, session: Any) -> None:
         """A few seconds after start: whether anything is reachable, and what to check."""
@@ -386,10 +433,13 @@ class Worker:
             log.warning("worker %s: nothing reachable at %s after %.0f s (is a coordinator "
                         "or router listening there? a firewall?); retrying every second",
                         self.wid, ", ".join(self.connect), REACH_CHECK_S)
-        elif not self._seen_coords:
+        elif not self._seen_coords and self.run is not None:
             log.warning("worker %s: connected, but no coordinator of run %s yet (wrong "
                         "--run? the coordinator prints its run name); waiting", self.wid,
                         self.run)
+        elif not self._seen_coords:
+            log.warning("worker %s: connected, but no coordinator of any run it may serve "
+                        "yet; waiting", self.wid)
 
     def _open(self, cfg: Any) -> Any:
         """The Zenoh session, retried with backoff (1, 2, 4 ... 10 s) while nothing is
@@ -435,14 +485,16 @@ class Worker:
             self._session = session
             self.wid = f"{self.label}.{str(session.info.zid())[:8]}"
             self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
-            sub = session.declare_subscriber(P.key_worker_eval(self.run, self.wid),
+            sub = session.declare_subscriber(P.key_worker_eval(self.run or "*", self.wid),
                                              self._on_request)
-            token = session.liveliness().declare_token(
-                P.key_alive_worker(self.run, self.wid, self.kind, self.slots))
-            log.info("worker %s ready (run %s, kind %s, %d slots, protocol %d.%d)", self.wid,
-                     self.run, self.kind, self.slots, P.PROTOCOL_MAJOR, P.PROTOCOL_MINOR)
+            if self.run is not None:
+                self._declare(self.run)
+            log.info("worker %s ready (%s, kind %s, %d slots, protocol %d.%d)", self.wid,
+                     f"run {self.run}" if self.run else "every run it sees", self.kind,
+                     self.slots, P.PROTOCOL_MAJOR, P.PROTOCOL_MINOR)
             coords = session.liveliness().declare_subscriber(
-                P.key_alive_coordinator(self.run, "*"), self._on_coordinator, history=True)
+                P.key_alive_coordinator(self.run or "*", "*"), self._on_coordinator,
+                history=True)
             extra_decl = self._on_session(session)
             last_parent_check = time.monotonic()
             reach_check = last_parent_check + REACH_CHECK_S
@@ -493,7 +545,9 @@ class Worker:
                 self._flush()
                 for d in extra_decl:
                     d.undeclare()
-                token.undeclare()
+                for token in self._tokens.values():
+                    token.undeclare()
+                self._tokens.clear()
                 coords.undeclare()
                 sub.undeclare()
                 self._session = None

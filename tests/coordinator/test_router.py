@@ -100,3 +100,31 @@ def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
     assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
     assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
     assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
+
+
+def test_one_worker_serves_two_runs_through_a_router(procs, tmp_path):
+    router_ep = f"tcp/127.0.0.1:{free_port()}"
+    procs.start(["router", "--listen", router_ep], tmp_path / "router.log")
+    wait_for(lambda: "listening on" in (tmp_path / "router.log").read_text(), 20, "router")
+    wlog = tmp_path / "w.log"
+    procs.start(["worker", "--connect", router_ep, "--id", "wall", "--slots", "2",
+                 "--log-level", "INFO"], wlog)
+    wait_for(lambda: "every run it sees" in wlog.read_text(), 20, "worker ready")
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
+    coords = {}
+    for run in ("ra", "rb"):
+        coords[run] = subprocess.Popen(
+            [PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "100", "--workers",
+             "0", "--min-workers", "1", "--connect", router_ep, "--listen",
+             f"tcp/127.0.0.1:{free_port()}", "--run", run, "--out", str(tmp_path / run),
+             "--quiet"], env=env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    for run, p in coords.items():
+        assert p.wait(timeout=120) == 0, p.stderr.read().decode()
+        f = check_complete(tmp_path / run / "run.mcap", 108)
+        by_worker = Counter(w for w, _e, _a in dispatched(f["records"]))
+        assert set(by_worker) == {"wall"}, by_worker
+    text = wlog.read_text()
+    for run in ("ra", "rb"):
+        assert f"serving run {run} for coordinator c0" in text
+    wait_for(lambda: wlog.read_text().count("no coordinator of run") == 2, 20,
+             "the worker leaves both finished runs")
