@@ -3,7 +3,8 @@
 # usage: deploy/gen-certs.sh OUT_DIR [SERVER_NAME] [CLIENT_NAME...]
 #   OUT_DIR/ca.pem ca.key                  the certificate authority (keep ca.key offline)
 #   OUT_DIR/<name>.pem <name>.key          a certificate per name, signed by the CA; the
-#                                          server's has SAN DNS:<name>, DNS:localhost, IP:127.0.0.1
+#                                          server's has SAN DNS:<name> (IP:<name> for an
+#                                          IPv4 address), DNS:localhost, IP:127.0.0.1
 set -eu
 out=${1:?usage: gen-certs.sh OUT_DIR [SERVER_NAME] [CLIENT_NAME...]}
 server=${2:-coordinator}
@@ -19,6 +20,10 @@ cert() {  # name san
         -extfile "$1.ext" -out "$1.pem" 2>/dev/null
     rm -f "$1.csr" "$1.ext"
 }
-cert "$server" "DNS:$server,DNS:localhost,IP:127.0.0.1"
+case "$server" in
+    *[!0-9.]*) san="DNS:$server" ;;
+    *) san="IP:$server" ;;
+esac
+cert "$server" "$san,DNS:localhost,IP:127.0.0.1"
 for c in "$@"; do cert "$c" "DNS:$c"; done
 echo "certificates in $out: ca.pem $server.pem ${*:-}"

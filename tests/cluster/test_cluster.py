@@ -104,12 +104,13 @@ def test_a_run_across_six_hosts_with_workers_joining_and_leaving(procs, tmp_path
 
 
 def test_faults_across_hosts_with_authentication_and_an_exact_result(procs, tmp_path, cluster):
-    """With the router's user/password ACL on: a worker host's link is cut and restored,
-    the router is killed and restarted, a client without credentials tries to join; the
-    run still integrates every evaluation once and, in ordered mode, ends in the state of
-    the same run on one machine, bit for bit."""
-    ns, router = cluster["ns"], cluster["router"]
-    cfg = router_acl_configs(tmp_path)
+    """Over TLS, with the router's user/password ACL on: a worker host's link is cut and
+    restored, the router is killed and restarted, a client without credentials (but with
+    the CA) tries to join; the run still integrates every evaluation once and, in ordered
+    mode, ends in the state of the same run on one machine, bit for bit."""
+    ns = cluster["ns"]
+    router = cluster["router"].replace("tcp/", "tls/")  # its certificate names its IP
+    cfg = router_acl_configs(tmp_path, router_name=router[4:].rsplit(":", 1)[0])
 
     def on(host: str) -> list[str]:
         return ["ip", "netns", "exec", ns[host]]
@@ -151,7 +152,8 @@ def test_faults_across_hosts_with_authentication_and_an_exact_result(procs, tmp_
     anon = subprocess.run([*on("w4"), sys.executable, "-c", (
         "import zenoh,sys; from sgoce_dist import protocol as P\n"
         f"c=P.zenoh_config(connect=['{router}'], mode='client', "
-        "extra={'connect/timeout_ms': 2000})\n"
+        "extra={'connect/timeout_ms': 2000, 'transport/link/tls/root_ca_certificate': "
+        f"'{tmp_path / 'certs' / 'ca.pem'}'}})\n"
         "try:\n    zenoh.open(c)\nexcept zenoh.ZError:\n    sys.exit(3)\n")],
         capture_output=True, text=True, timeout=30, env=env())
     assert anon.returncode == 3, anon.stderr[-500:]

@@ -146,13 +146,22 @@ def deploy_config(tmp: Path, name: str, subst: dict[str, str]) -> str:
     return str(out)
 
 
-def router_acl_configs(tmp: Path, users: str = "") -> dict[str, str]:
+def router_acl_configs(tmp: Path, users: str = "", router_name: str = "router"
+                       ) -> dict[str, str]:
     """The shipped router ACL and the coordinator's and worker's credentials, with a test
-    dictionary (router, coordinator, worker, plus ``users`` lines ``name:password``)."""
+    dictionary (router, coordinator, worker, plus ``users`` lines ``name:password``) and
+    TLS certificates from ``deploy/gen-certs.sh`` (the router's for ``router_name``)."""
+    certs = tmp / "certs"
+    subprocess.run(["sh", str(REPO / "deploy" / "gen-certs.sh"), str(certs), router_name],
+                   check=True, capture_output=True)
+    if router_name != "router":  # the config names the router's files router.pem/.key
+        for ext in ("pem", "key"):
+            (certs / f"{router_name}.{ext}").rename(certs / f"router.{ext}")
     cred = tmp / "credentials.txt"
     cred.write_text("router:rpw\ncoordinator:cpw\nworker:wpw\n" + users)
     cred.chmod(0o600)
-    subst = {"/etc/sgoce/credentials.txt": str(cred), "CHANGE-ME-router-password": "rpw",
+    subst = {"/etc/sgoce/credentials.txt": str(cred), "/etc/sgoce/certs": str(certs),
+             "CHANGE-ME-router-password": "rpw",
              "CHANGE-ME-coordinator-password": "cpw", "CHANGE-ME-worker-password": "wpw"}
     return {name: deploy_config(tmp, name, subst)
             for name in ("router-acl.json5", "coordinator-usrpwd.json5", "worker-usrpwd.json5")}
