@@ -102,14 +102,16 @@ def _start(model: mujoco.MjModel, env: Environment, body: BodyConfig) -> mujoco.
     return d
 
 
-def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: InputSchedule,
+def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment,
+                   schedule: InputSchedule | Sequence[InputSchedule],
                    duration_cycles: int, seeds: Sequence[int],
                    config: SimConfig | None = None,
                    fitness: str | FitnessSpec = "locomotion",
                    observer: Callable[[mujoco.MjData], None] | None = None) -> list[SimResult]:
     """Evaluate several networks at once (one MjData each, one batched CTRNN).
 
-    A network's result is bit-identical alone or in any batch. Divergence gives
+    ``schedule``: one input schedule for all, or one per network. A network's result is
+    bit-identical alone or in any batch. Divergence gives
     ``failed=True`` with a reason; bad names or arguments raise ValueError.
     ``observer(data)`` is called with each animat's MjData at the start and after each
     cycle (see :func:`sgoce_dist.sim.loop.run_loop`); it must not change the state.
@@ -135,7 +137,13 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment, schedule: Inp
     if observer is not None:
         for d in datas:
             observer(d)
-    commands = schedule.table(int(duration_cycles))
+    if isinstance(schedule, InputSchedule):
+        commands = schedule.table(int(duration_cycles))  # (T, 2): the same for all
+    else:
+        if len(schedule) != len(specs):
+            raise ValueError(f"evaluate_batch got {len(schedule)} schedules for "
+                             f"{len(specs)} networks")
+        commands = np.stack([s.table(int(duration_cycles)) for s in schedule], axis=1)
     loop = run_loop(model, lay, datas, net, wiring, env, commands, cfg, fit, source, observer)
     return [_result(loop, b, lay, env, cfg, fit, commands, source) for b in range(len(specs))]
 
@@ -144,12 +152,13 @@ def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: 
             fit: FitnessSpec, commands: np.ndarray, source: np.ndarray | None) -> SimResult:
     """Derive network ``b``'s recording from the raw sensor rows, score it, trace it."""
     n, T = int(loop.cycles[b]), len(commands)
+    own = commands[:n] if commands.ndim == 2 else commands[:n, b]  # (n, 2) of network b
     f0 = Frame(loop.sd0[b:b + 1], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
     f = Frame(loop.sd[b, :n], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
     col = collided(f, env) if fit.stops_at_collision and env.obstacles else np.zeros(n, bool)
     rec = Recording(cfg.control_dt, f0.com[0].copy(), f0.goal_point()[0], f0.heading[0],
                     f0.theta[0].copy(), f0.h[0].copy(), f.com.copy(), f.theta.copy(),
-                    f.h.copy(), f.stable(), f.speed(), f.goal_point(), col, commands[:n],
+                    f.h.copy(), f.stable(), f.speed(), f.goal_point(), col, own,
                     n, T)
     trace = make_trace(rec, cfg.leg_up_height)
     if loop.failed[b]:

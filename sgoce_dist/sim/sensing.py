@@ -124,7 +124,7 @@ def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: fl
     Args:
         frame: the current sensor frame.
         env: the environment (odour sources, obstacles).
-        commands: (2,) command values of this cycle.
+        commands: (2,) command values of this cycle, or (B, 2): one row per animat.
         odour_ref: reference distance d0 of the odour law min(1, s (d0/d)^2), m.
         out: output array, returned.
     """

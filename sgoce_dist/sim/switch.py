@@ -93,10 +93,11 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
         if not live:
             break
         nxt = []
-        for i in live:  # schedules differ per evaluation: one batch each
+        scheds = [schedules(*times[i], f.pulse_cycles)[phase - 1] for i in live]
+        rs = evaluate_batch([nets[i] for i in live], env, scheds, duration,
+                            [seeds[i] for i in live], config, walk)  # one schedule each
+        for i, r in zip(live, rs, strict=True):
             t1, t2 = times[i]
-            sched = schedules(t1, t2, f.pulse_cycles)[phase - 1]
-            r = evaluate_batch([nets[i]], env, sched, duration, [seeds[i]], config, walk)[0]
             terms[i]["stage"] = float(phase)
             if r.failed:
                 out[i] = _done(r, terms[i], float("-inf"))

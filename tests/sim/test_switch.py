@@ -65,6 +65,7 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
     T, dt = 1000, 0.01
 
     def fake(nets, env, sched, duration, seeds, config, fit):
+        sched = sched if isinstance(sched, sw.InputSchedule) else sched[0]  # one network
         ch = dict(sched.changes)
         t1 = next((c for c, v in ch.items() if v == (1.0, 0.0)), None)
         t2 = next((c for c, v in ch.items() if v == (0.0, 1.0)), None)
@@ -85,3 +86,16 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
     assert r.terms["c2"] == 1.0  # stood still and stable from S1 on
     assert r.terms["resume"] == pytest.approx(0.15 * dt * (T - t2), rel=0.02)
     assert r.terms["c3"] == 1.0 and r.total == 3.0
+
+
+def test_one_schedule_per_network_in_a_batch_equals_each_alone():
+    """Phases 2 and 3 batch their networks although each has its own stimulus times."""
+    from sgoce_dist.sim.evaluate import evaluate_batch
+
+    nets, cfg = [tripod_cpg()] * 3, SimConfig(noise=0.1)
+    scheds = [schedules(t1, t1 + 150, 20)[2] for t1 in (30, 60, 90)]
+    together = evaluate_batch(nets, Environment(), scheds, 300, [1, 2, 3], cfg)
+    for net, sched, seed, r in zip(nets, scheds, (1, 2, 3), together, strict=True):
+        alone = evaluate_batch([net], Environment(), sched, 300, [seed], cfg)[0]
+        assert alone.total == r.total and alone.terms == r.terms
+        np.testing.assert_array_equal(alone.trace.com, r.trace.com)
