@@ -14,8 +14,9 @@ Sinks (``--rerun SPEC``):
 * ``memory``: keep it in memory (tests); ``off``: nothing.
 
 Entity paths (the blueprint lays them out; drawn by :mod:`.viz_run` and
-:mod:`.viz_champion`): ``fitness/island<i>/{best,median}``, ``ring/circle/{slots,key}``
-(every island's ring, fitness around the circle), ``ring/island<i>`` (bar chart by slot),
+:mod:`.viz_champion`): ``fitness/island<i>/{best,median}``,
+``ring/circle/{island<i>,key<i>}`` (every island's ring, fitness around the circle, by
+run-wide island index), ``ring/island<i>`` (bar chart by slot),
 ``progress`` (text), ``rate/{run,worker/<worker>}`` (evaluations/s over a sliding window),
 ``count/*`` and ``problems/*`` (totals, per-worker failures), ``champion/{info,raster,
 network,body}``, ``log`` (text events). Timelines: ``event`` (evaluations integrated, the

@@ -65,7 +65,6 @@ def log_rings(rec: Any, rings: Sequence[np.ndarray], island_base: int = 0) -> No
     lo = float(np.min(allf)) if len(allf) else 0.0
     hi = float(np.max(allf)) if len(allf) else 1.0
     span = hi - lo if hi > lo else 1.0
-    pts, cols, rad = [], [], []
     for i, f in enumerate(rings, start=island_base):
         f = np.asarray(f, float)
         fin = _finite(f)
@@ -74,21 +73,21 @@ def log_rings(rec: Any, rings: Sequence[np.ndarray], island_base: int = 0) -> No
             rec.log(f"fitness/island{i}/median", rr.Scalars([float(np.median(f[~np.isnan(f)]))]))
         bars = np.where(np.isfinite(f), f, lo if fin.size else 0.0)
         rec.log(f"ring/island{i}", rr.BarChart(bars, color=ISLAND_COLOURS[i % 8]))
+        # one circle per island, by run-wide index: the coordinators of one run that
+        # stream into one recording draw concentric circles, not over each other
         n = f.size
         a = 2 * math.pi * np.arange(n) / max(n, 1)
-        r0 = 1.0 + 0.35 * (i - island_base)
-        pts.append(np.stack([r0 * np.cos(a), r0 * np.sin(a)], axis=1))
+        r0 = 1.0 + 0.35 * i
         u = np.where(np.isfinite(f), (f - lo) / span, np.where(np.isnan(f), np.nan, -1.0))
-        cols.append(colormap(u))
-        rad.append(np.where(u >= 0, 0.02 + 0.05 * u, np.where(np.isnan(u), 0.015, 0.03)))
-    if pts:
-        rec.log("ring/circle/slots", rr.Points2D(np.concatenate(pts),
-                                                 colors=np.concatenate(cols),
-                                                 radii=np.concatenate(rad)))
-        # the key: a colour bar right of the outermost ring (best at the top: y points
-        # down in 2-D views), failed below it
-        kx, u = 1.0 + 0.35 * (len(rings) - 1) + 0.8, np.linspace(1.0, 0.0, 11)
-        rec.log("ring/circle/key", rr.Points2D(
+        rec.log(f"ring/circle/island{i}", rr.Points2D(
+            np.stack([r0 * np.cos(a), r0 * np.sin(a)], axis=1), colors=colormap(u),
+            radii=np.where(u >= 0, 0.02 + 0.05 * u, np.where(np.isnan(u), 0.015, 0.03))))
+    if rings:
+        # the key (this coordinator's range): a colour bar right of its outermost ring
+        # (best at the top: y points down in 2-D views), failed below it
+        kx = 1.0 + 0.35 * (island_base + len(rings) - 1) + 0.8
+        u = np.linspace(1.0, 0.0, 11)
+        rec.log(f"ring/circle/key{island_base}", rr.Points2D(
             np.column_stack([np.full(u.size + 1, kx), np.append(0.8 - 1.6 * u, 1.4)]),
             colors=colormap(np.append(u, -1.0)), radii=[0.08],
             labels=[f"best {hi:.4g}"] + [""] * 9 + [f"worst {lo:.4g}", "failed"],

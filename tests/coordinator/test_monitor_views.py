@@ -154,6 +154,8 @@ def test_islands_are_named_run_wide():
     mon.close()
     paths = {p for _tp, p, _a in sink.rec.rows}
     assert {"fitness/island2/best", "fitness/island3/best", "ring/island2",
-            "ring/island3"} <= paths
-    assert not any(p.startswith(("fitness/island0", "ring/island0")) for p in paths)
+            "ring/island3", "ring/circle/island2", "ring/circle/island3",
+            "ring/circle/key2"} <= paths  # nothing another coordinator's islands would use
+    assert not any(p.startswith(("fitness/island0", "ring/island0", "ring/circle/island0"))
+                   for p in paths)
     assert mon.champion["island"] in (2, 3)
