@@ -33,8 +33,13 @@ from ..clihelp import parser
 log = logging.getLogger("sgoce.evolve")
 
 
-def join_line(run: str, cid: str, listen: list[str], n_local: int) -> str:
+def join_line(run: str, cid: str, listen: list[str], n_local: int,
+              connect: list[str] | None = None) -> str:
     """What the coordinator says at start: where it listens, its run, how to join it."""
+    if not listen:  # a client of a router: everything goes through it
+        return (f"coordinator {cid} of run {run} connected to {', '.join(connect or [])} "
+                f"(a client of that router, listening nowhere); join with: sgoce worker "
+                f"--connect {(connect or ['ROUTER'])[0]} --run {run}")
     ep = listen[0]
     proto, _, addr = ep.partition("/")
     host, _, port = addr.rpartition(":")
@@ -213,7 +218,10 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
 
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
-    listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
+    if args.listen is None and args.connect and args.workers == 0:
+        listen = []  # only a router to reach: a Zenoh client of it (it routes for us)
+    else:
+        listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
     try:
         P.check_endpoints(listen, args.connect)
     except ValueError as exc:
@@ -255,11 +263,11 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
                                 # a run that did not ask for it
     # spawn the workers before the coordinator opens its Zenoh session (never fork after
     # a session is open); they retry connecting until it listens
-    endpoint = listen[0].replace("0.0.0.0", "127.0.0.1")
+    endpoint = listen[0].replace("0.0.0.0", "127.0.0.1") if listen else ""
     procs = spawn_workers(n_workers, endpoint, run, args.slots, args.lease_ms,
                           args.worker_zenoh_config, args.log_level)
     if not args.quiet:
-        print(join_line(run, args.cid, listen, n_workers), file=sys.stderr)
+        print(join_line(run, args.cid, listen, n_workers, args.connect), file=sys.stderr)
     interrupted = False
     summary: dict = {}
     t_started = time.monotonic()

@@ -663,8 +663,11 @@ class Coordinator:
         self._write_header()
         if replay is not None:
             self.replay(replay)
+        # listening nowhere, connected to a router: a client of it, so that the router
+        # routes between it and everyone else (it does not between peers)
+        mode = "client" if self.connect and not self.listen else "peer"
         cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
-                             config_file=self.zcfg_file, extra=self.zextra)
+                             mode=mode, config_file=self.zcfg_file, extra=self.zextra)
         interrupted = False
         self._block = zenoh.CongestionControl.BLOCK
         with zenoh.open(cfg) as session:

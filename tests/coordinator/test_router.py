@@ -128,3 +128,29 @@ def test_one_worker_serves_two_runs_through_a_router(procs, tmp_path):
         assert f"serving run {run} for coordinator c0" in text
     wait_for(lambda: wlog.read_text().count("no coordinator of run") == 2, 20,
              "the worker leaves both finished runs")
+
+
+def test_islands_on_two_coordinators_exchange_migrants_through_a_router(procs, tmp_path):
+    """Two coordinators of one run, one island each, that know only the router (they
+    listen nowhere: Zenoh clients of it) and a worker that knows only the router: both
+    runs are served and migrants pass both ways."""
+    router_ep = f"tcp/127.0.0.1:{free_port()}"
+    procs.start(["router", "--listen", router_ep], tmp_path / "router.log")
+    wait_for(lambda: "listening on" in (tmp_path / "router.log").read_text(), 20, "router")
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.005)
+    common = ["--budget", "300", "--workers", "0", "--min-workers", "1", "--run", "isl",
+              "--quiet", "--migrate-every", "50", "--connect", router_ep]
+    procs.start(["worker", "--connect", router_ep, "--run", "isl", "--id", "wi",
+                 "--slots", "2"], tmp_path / "w.log")
+    coords = {}
+    for me, base, to, seed in (("a", 0, 1, 1), ("b", 1, 0, 2)):
+        coords[me] = procs.start(
+            ["evolve", str(exp), *common, "--id", f"c{me}", "--island-base", str(base),
+             "--migrate-to", str(to), "--out", str(tmp_path / me), "--seed", str(seed)],
+            tmp_path / f"{me}.log")  # no --listen: a client of the router
+    for me, p in coords.items():
+        assert p.wait(timeout=90) == 0, (tmp_path / f"{me}.log").read_text()
+    for me, other in (("a", "cb"), ("b", "ca")):
+        f = check_complete(tmp_path / me / "run.mcap", 308)
+        inc = [m for t, m in f["records"] if t == "/migration" and m["direction"] == "in"]
+        assert inc and all(m["coordinator"] == other for m in inc), inc
