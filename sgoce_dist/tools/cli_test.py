@@ -5,7 +5,8 @@ The generalisation harness (the paper's Figures 21 and 24). ``RUN`` is a run log
 champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an arena as in an
 experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``,
 ``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
-``duration_cycles``. Each arena is simulated alone with the run's own experiment (setup,
+``duration_cycles``; ``--envs training`` takes the run's own training environments. Each
+arena is simulated alone with the run's own experiment (setup,
 frozen modules, fitness, physics), on noise seed ``--seed``. Per arena it prints whether
 the goal was reached (centre between the antenna tips within the goal radius), whether the
 torso hit an obstacle, the time it took, the closest approach, the distance walked, the
@@ -47,7 +48,8 @@ def read_arenas(path: Path) -> tuple[list[dict], int | None]:
 def build_parser() -> argparse.ArgumentParser:
     p = parser("sgoce test", __doc__)
     p.add_argument("log", help="run log (run.mcap) or its folder")
-    p.add_argument("--envs", required=True, type=Path, help="arena file ([[environment]])")
+    p.add_argument("--envs", required=True, help="arena file ([[environment]]), or "
+                   "'training': the run's own training environments")
     p.add_argument("--eval", dest="eval_id", default="champion",
                    help="eval id, or 'champion' (default)")
     p.add_argument("--seed", type=int, default=1001, help="noise seed (default 1001)")
@@ -62,15 +64,25 @@ def main(argv: list[str] | None = None) -> int:
     if log.is_dir():
         log = log / "run.mcap"
     args.log = str(log)
-    try:
-        arenas, duration = read_arenas(args.envs)
-    except (OSError, ValueError, tomllib.TOMLDecodeError) as exc:
-        print(f"sgoce test: {exc}", file=sys.stderr)
-        return 2
+    training = args.envs == "training"
+    if not training:
+        try:
+            arenas, duration = read_arenas(Path(args.envs))
+        except (OSError, ValueError, tomllib.TOMLDecodeError) as exc:
+            print(f"sgoce test: {exc}", file=sys.stderr)
+            return 2
     loaded = load_eval_arg(args, "sgoce test")
     if loaded is None:
         return 2
     s, rec = loaded
+    if training:  # the arenas it was evolved in, on a noise seed of your choice
+        envs = s.header["experiment"]["evaluator"].get("environments")
+        if not envs:
+            print("sgoce test: --envs training: the run has no [evaluator].environments "
+                  "list; give an arena file", file=sys.stderr)
+            return 2
+        arenas = [dict(e, name=e.get("name", f"env{i}")) for i, e in enumerate(envs)]
+        duration = None
     from ..sim.figures import trajectories_page
     from ..sim.gait import analyse
     from ..sim.resim import environment_of, resimulate, trace_of
@@ -86,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         print(f"sgoce test: {args.envs}: {exc}", file=sys.stderr)
         return 2
-    out = args.out or log.parent / f"test-{args.envs.stem}"
+    out = args.out or log.parent / f"test-{'training' if training else Path(args.envs).stem}"
     out.mkdir(parents=True, exist_ok=True)
     rows, panels = [], []
     for arena in arenas:

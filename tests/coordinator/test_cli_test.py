@@ -69,3 +69,9 @@ def test_reached_collided_and_missed_are_told_apart(tmp_path):
     (tmp_path / "bad.toml").write_text('[[environment]]\nname = "x"\ncircle = [[0, 0, 1]]\n')
     r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "bad.toml"))
     assert r.returncode == 2 and "unknown key" in r.stderr and "Traceback" not in r.stderr
+    # the run's own training arena: the goal 2 m ahead is not reached in 0.6 s
+    r = sgoce("test", str(tmp_path / "run"), "--envs", "training", "--out", str(tmp_path / "tr"))
+    assert r.returncode == 0, r.stderr
+    rows = json.loads((tmp_path / "tr" / "test.json").read_text())["arenas"]
+    assert [a["arena"] for a in rows] == ["train"] and not rows[0]["reached"]
+    assert rows[0]["t_end"] == pytest.approx(0.6)  # the run's own duration, 60 cycles
