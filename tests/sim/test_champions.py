@@ -19,7 +19,9 @@ FIELDS = {"stage", "genome", "experiment", "seed", "noise_seeds", "distance",
 
 
 STAGE_FIELDS = {"speed_boolean": {"stage", "genome", "experiment", "seed", "noise_seeds",
-                                  "frozen", "moves", "training_success", "clamped"}}
+                                  "frozen", "moves", "training_success", "clamped"},
+                "goal": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
+                         "base", "training_reached", "heldout", "heldout_reached"}}
 
 
 def test_index_entries_are_complete_and_name_one_loco1():
@@ -57,3 +59,19 @@ def test_every_speed_champion_moves_as_recorded_on_its_first_noise_seed(entry):
     moved = [float(np.hypot(*(tr.com[b - 1, :2] - tr.com[a, :2])))
              for a, b in zip(cuts, cuts[1:], strict=False)]
     assert moved == pytest.approx([x for _on, x in entry["moves"][0]], abs=2e-3)
+
+
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "goal"],
+                         ids=lambda e: e["genome"])
+def test_every_goal_champion_reaches_its_training_goals_as_recorded(entry):
+    """Each training source simulated alone on the first noise seed (``sgoce test
+    --envs training``): as many reached as the index says."""
+    d = load_experiment(ROOT / entry["experiment"])
+    g = parse_genome((ROOT / entry["genome"]).read_text())
+    ev = d["evaluator"]
+    reached = 0
+    for env in ev["environments"]:
+        e = {**d, "evaluator": {**ev, "environments": [env]}}
+        reached += bool(resimulate(e, g, entry["noise_seeds"][0], poses=False)["terms"]
+                        ["reached"])
+    assert reached == entry["training_reached"][0]
