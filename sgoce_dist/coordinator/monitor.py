@@ -89,6 +89,7 @@ class Monitor:
         self.header: dict | None = None
         self.experiment: dict | None = None
         self.n_islands, self.pop_size, self.island_base = 1, 0, 0
+        self._other_islands: set[int] = set()  # islands of other coordinators seen
         self.rings: list[np.ndarray] = []
         self.integrated = 0
         self.best = -math.inf
@@ -195,6 +196,7 @@ class Monitor:
         elif topic == "/run":
             self._header(m)
         elif topic == "/migration":
+            self._island_seen(m.get("src_island"), m.get("dst_island"))
             self._text(f"migration {m.get('direction')}: island {m.get('src_island')} -> "
                        f"{m.get('dst_island')} ({len(m.get('migrants', []))} migrants)")
         elif topic == "/summary":
@@ -228,6 +230,17 @@ class Monitor:
         self._text(f"run {m.get('run')} (coordinator {m.get('coordinator')}): seed "
                    f"{m.get('seed')}, budget {m.get('budget')}, {m.get('mode')} mode, "
                    f"{self.n_islands} island(s) of {self.pop_size}")
+
+    def _island_seen(self, *islands: Any) -> None:
+        """Another coordinator's island (a migration's end): add its tab to the layout, so
+        that a recording the run's coordinators share shows every island's ring."""
+        own = range(self.island_base, self.island_base + self.n_islands)
+        new = {int(i) for i in islands if isinstance(i, int) and i >= 0} - set(own)
+        if new - self._other_islands and self.sink is not None:
+            self._other_islands |= new
+            self.sink.rec.send_blueprint(V.blueprint(
+                self.n_islands, island_base=self.island_base,
+                islands=sorted(set(own) | self._other_islands)))
 
     def _ring(self, isl: int) -> np.ndarray | None:
         if isl is None or not 0 <= int(isl) < len(self.rings):

@@ -166,16 +166,18 @@ class Sink:
 
 # ------------------------------------------------------------------------- blueprint
 def blueprint(n_islands: int = 1, champion: bool = True, run: bool = True,
-              island_base: int = 0) -> Any:
+              island_base: int = 0, islands: list[int] | None = None) -> Any:
     """The default layout: run views on the left, the champion's on the right; the
     ``event`` timeline selected. Islands are named by their run-wide index (a coordinator
-    of a multi-coordinator run holds islands ``island_base ..``)."""
+    of a multi-coordinator run holds islands ``island_base ..``); ``islands``, if given,
+    are the ring tabs to show (its own and those it exchanges migrants with)."""
     import rerun.blueprint as rrb
 
     left = []
     if run:
+        tabs = islands if islands else range(island_base, island_base + max(1, n_islands))
         rings = [rrb.BarChartView(origin=f"/ring/island{i}", name=f"ring, island {i}")
-                 for i in range(island_base, island_base + max(1, n_islands))]
+                 for i in tabs]
         left = [
             rrb.TimeSeriesView(origin="/fitness", name="best / median fitness per island",
                                time_ranges=None),

@@ -159,3 +159,21 @@ def test_islands_are_named_run_wide():
     assert not any(p.startswith(("fitness/island0", "ring/island0", "ring/circle/island0"))
                    for p in paths)
     assert mon.champion["island"] in (2, 3)
+
+
+def test_another_coordinators_island_gets_a_tab_once_migrants_come_from_it(monkeypatch):
+    layouts, sent = [], []
+    real = V.blueprint
+    monkeypatch.setattr(V, "blueprint", lambda *a, **k: layouts.append(k.get("islands"))
+                        or real(*a, **k))
+    sink = FakeSink()
+    sink.rec.send_blueprint = sent.append
+    mon = Monitor(sink, resim=False, interval_s=0.0)
+    exp = {**SIM_EXP, "evaluator": {"kind": "null"}}
+    mon.write("/run", {"run": "r", "experiment": exp, "seed": 0, "budget": 1,
+                       "island_base": 0}, 1)
+    for _ in range(2):  # the same island twice: one new layout
+        mon.write("/migration", {"direction": "in", "src_island": 3, "dst_island": 0,
+                                 "migrants": []}, 2)
+    mon.close()
+    assert len(sent) == 1 and layouts == [[0, 3]]
