@@ -21,7 +21,9 @@ FIELDS = {"stage", "genome", "experiment", "seed", "noise_seeds", "distance",
 STAGE_FIELDS = {"speed_boolean": {"stage", "genome", "experiment", "seed", "noise_seeds",
                                   "frozen", "moves", "training_success", "clamped"},
                 "goal": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
-                         "base", "training_reached", "heldout", "heldout_reached"}}
+                         "base", "training_reached", "heldout", "heldout_reached"},
+                "switch": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
+                           "base", "stage_reached", "c2", "c3", "success"}}
 
 
 def test_index_entries_are_complete_and_name_one_loco1():
