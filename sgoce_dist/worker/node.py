@@ -57,6 +57,7 @@ from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
 log = logging.getLogger("sgoce.worker")
 LABEL_MAX = 55  # --id length: the address adds "." and 8 hex digits (ids are <= 64)
 REACH_CHECK_S = 3.0  # after this, the worker says whether it reached anyone
+LEAVE_GRACE_S = 0.3  # a leaving worker keeps its token this long after its notices
 
 
 def default_worker_id() -> str:
@@ -348,9 +349,12 @@ class Worker:
         log.info("worker %s leaving: %d evaluations handed back, %d running (up to %g s)",
                  self.wid, queued, running, self.drain_s)
         end = time.monotonic() + self.drain_s
+        # Stay at least LEAVE_GRACE_S: the token's deletion can overtake the "leaving"
+        # notice through a router, and the coordinator would see a departure, not a leave.
+        grace = time.monotonic() + LEAVE_GRACE_S
         while not self.abort_event.is_set() and time.monotonic() < end:
             with self._lock:
-                if not self._running:
+                if not self._running and time.monotonic() >= grace:
                     break
             try:
                 data = self.inbox.get(timeout=0.1)
