@@ -58,6 +58,7 @@ log = logging.getLogger("sgoce.worker")
 LABEL_MAX = 55  # --id length: the address adds "." and 8 hex digits (ids are <= 64)
 REACH_CHECK_S = 3.0  # after this, the worker says whether it reached anyone
 LEAVE_GRACE_S = 0.3  # a leaving worker keeps its token this long after its notices
+COORDINATOR = object()  # marks a liveliness change in the inbox (a run name never is it)
 
 
 def default_worker_id() -> str:
@@ -174,7 +175,7 @@ class Worker:
         self._wake()
 
     def _handle(self, data: tuple) -> None:
-        if data[0] == "coordinator":  # a liveliness change, from Zenoh's thread
+        if data[0] is COORDINATOR:  # a liveliness change, from Zenoh's thread
             self._coordinator_seen(*data[1:])
             return
         run, raw = data
@@ -395,7 +396,7 @@ class Worker:
             parts = str(sample.key_expr).split("/")
             run, cid = parts[1], parts[-1]
             gone = "DELETE" in str(sample.kind).upper()
-            self.inbox.put(("coordinator", run, cid, gone))
+            self.inbox.put((COORDINATOR, run, cid, gone))
         except Exception:  # noqa: BLE001 (a callback must never raise)
             return
 
