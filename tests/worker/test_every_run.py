@@ -18,7 +18,7 @@ def test_a_request_is_taken_only_for_a_served_run_on_its_own_key():
     w._handle(("rb", P.pack(req)))  # came on run rb's key but names run ra
     w._handle(("coordinator", P.pack(req)))  # a run named "coordinator" is just a run
     assert w.rejections.as_dict() == {"wrong_run": 3}
-    w._session = StubSession()
+    w._session = FakeSession()
     w._handle((COORDINATOR, "ra", "c0", False))  # a coordinator of run ra appears
     assert w.runs == ["ra"] and w._session.tokens == [P.key_alive_worker("ra", w.wid, "sim", 1)]
     w._handle(("ra", P.pack(req)))  # now taken: no config to be had, so nacked to ra's c0
@@ -28,7 +28,7 @@ def test_a_request_is_taken_only_for_a_served_run_on_its_own_key():
     assert w.runs == [] and w._session.undeclared == 1
 
 
-class StubSession:
+class FakeSession:
     """What ``Worker`` asks of a Zenoh session here: tokens and config queries."""
 
     def __init__(self) -> None:
@@ -40,11 +40,11 @@ class StubSession:
 
     def declare_token(self, key: str):
         self.tokens.append(key)
-        stub = self
+        session = self
 
         class Token:
             def undeclare(self) -> None:
-                stub.undeclared += 1
+                session.undeclared += 1
 
         return Token()
 
