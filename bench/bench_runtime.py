@@ -24,6 +24,7 @@ from sgoce_dist.coordinator.cli_evolve import free_port, spawn_workers, stop_wor
 from sgoce_dist.coordinator.evolver import make_evolver  # noqa: E402
 from sgoce_dist.coordinator.log import RunLog  # noqa: E402
 from sgoce_dist.coordinator.node import Coordinator  # noqa: E402
+from sgoce_dist.coordinator.settings import RuntimeConfig  # noqa: E402
 
 
 def experiment(kind: str, pop: int = 50, **ev) -> dict:
@@ -42,8 +43,9 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
     tmp = tempfile.mkdtemp(prefix="sgoce-bench-")
     rl = RunLog(Path(tmp) / "run.mcap") if log else None
     coord = Coordinator(exp, ev, run=run_id, seed=1, budget=budget, mode=mode, window=window,
-                        runlog=rl, listen=[ep], depth=depth, batch_max=batch, result_cls=rc,
-                        snapshot_s=5.0, min_workers=workers)
+                        runlog=rl, listen=[ep], result_cls=rc,
+                        runtime=RuntimeConfig(depth=depth, batch_max=batch, snapshot_s=5.0,
+                                              min_workers=workers))
     procs = spawn_workers(workers, ep, run_id, slots, None, None, "WARNING",
                           ["--pool", pool])
     first: dict = {}

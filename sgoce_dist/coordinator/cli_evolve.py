@@ -29,6 +29,8 @@ from typing import Any
 
 from .. import protocol as P
 from ..clihelp import parser
+from .settings import DEFAULTS as RT
+from .settings import RuntimeConfig
 
 log = logging.getLogger("sgoce.evolve")
 
@@ -93,22 +95,25 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="Zenoh endpoint to connect to (router, other coordinators)")
     p.add_argument("--run", default=None, help="run namespace (default from experiment name)")
     p.add_argument("--id", dest="cid", default="c0", help="coordinator id")
-    p.add_argument("--deadline", type=float, default=60.0,
+    p.add_argument("--deadline", type=float, default=RT.deadline_s,
                    help="seconds before an attempt is re-issued")
-    p.add_argument("--max-attempts", type=int, default=3)
-    p.add_argument("--depth", type=int, default=8,
+    p.add_argument("--max-attempts", type=int, default=RT.max_attempts,
+                   help="attempts per evaluation before it is recorded as failed")
+    p.add_argument("--depth", type=int, default=RT.depth,
                    help="evaluations in flight per slot (a worker evaluates a request's "
                         "items as one batch: deeper = bigger simulator batches)")
-    p.add_argument("--min-workers", type=int, default=0,
+    p.add_argument("--min-workers", type=int, default=RT.min_workers,
                    help="wait for that many workers before dispatching the first evaluation")
-    p.add_argument("--batch", type=int, default=64, help="max evaluations per request message")
-    p.add_argument("--lease-ms", type=int, default=None,
+    p.add_argument("--batch", type=int, default=RT.batch_max,
+                   help="max evaluations per request message")
+    p.add_argument("--lease-ms", type=int, default=RT.lease_ms,
                    help="Zenoh transport lease (hung peers are detected after it)")
     p.add_argument("--zenoh-config", default=None, help="json5 Zenoh config (auth, TLS, ACL)")
     p.add_argument("--worker-zenoh-config", default=None,
                    help="json5 Zenoh config for the local workers")
-    p.add_argument("--snapshot-s", type=float, default=10.0, help="population snapshot period")
-    p.add_argument("--flush-s", type=float, default=1.0,
+    p.add_argument("--snapshot-s", type=float, default=RT.snapshot_s,
+                   help="population snapshot period")
+    p.add_argument("--flush-s", type=float, default=RT.flush_s,
                    help="log flush period: at most this much of the log is lost to a crash")
     p.add_argument("--island-base", type=int, default=0,
                    help="global number of this coordinator's first island (multi-coordinator)")
@@ -123,6 +128,15 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="live Rerun view: save:PATH.rrd | grpc[:URL] | serve[:ADDR] (serve "
                         "binds 127.0.0.1 unless ADDR says otherwise); see docs/monitoring.md")
     p.add_argument("--log-level", default="WARNING")
+
+
+def runtime_config(args: argparse.Namespace) -> RuntimeConfig:
+    """The :class:`RuntimeConfig` of :func:`add_runtime_args`' flags (ValueError names a
+    bad one)."""
+    return RuntimeConfig(deadline_s=args.deadline, max_attempts=args.max_attempts,
+                         depth=args.depth, batch_max=args.batch, min_workers=args.min_workers,
+                         lease_ms=args.lease_ms, snapshot_s=args.snapshot_s,
+                         flush_s=args.flush_s)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -223,6 +237,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     else:
         listen = args.listen or [f"tcp/127.0.0.1:{free_port()}"]
     try:
+        runtime = runtime_config(args)
         P.check_endpoints(listen, args.connect)
     except ValueError as exc:
         print(f"sgoce evolve: {exc}", file=sys.stderr)
@@ -240,7 +255,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     if frozen:  # what the evolved module is built on, by content (the header has the text)
         header_extra = {**(header_extra or {}), "frozen": frozen}
     log_path = out / log_name
-    runlog: Any = RunLog(log_path, flush_s=args.flush_s)
+    runlog: Any = RunLog(log_path, flush_s=runtime.flush_s)
     progress = None if args.quiet else progress_printer()
     if getattr(args, "rerun", None) and args.rerun != "off":
         # the monitor sees every log record (docs/monitoring.md); never imports the sim
@@ -253,10 +268,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     coord = Coordinator(
         experiment, evolver, run=run, cid=args.cid, seed=seed, budget=budget, mode=mode,
         window=window, runlog=runlog, listen=listen, connect=args.connect,
-        lease_ms=args.lease_ms, deadline_s=args.deadline, max_attempts=args.max_attempts,
-        depth=args.depth, batch_max=args.batch, min_workers=args.min_workers,
-        zenoh_config_file=args.zenoh_config,
-        snapshot_s=args.snapshot_s, progress=progress,
+        runtime=runtime, zenoh_config_file=args.zenoh_config, progress=progress,
         result_cls=result_cls, header_extra=header_extra, island_base=args.island_base,
         migrate_to=args.migrate_to, migrate_every=args.migrate_every,
         accept_kinds=("sim",))  # simulation workers only: a robot endpoint never joins

@@ -4,22 +4,10 @@ Threading: Zenoh callbacks only put raw bytes / liveliness events into ``inbox``
 single main loop owns all state (Evolver, scheduler, log), so the order of ``ask`` and
 ``tell`` calls is exactly the order of the log records.
 
-Scheduling (credit based): a worker with ``slots`` slots gets ``slots * d`` credits, ``d``
-evaluations in flight per slot so that workers never wait for the next request: ``d`` starts
-at ``depth`` and adapts to ``depth + ceil(overhead / eval_time)`` (capped at ``max_depth``),
-where ``overhead`` is the measured round trip minus the time the worker held the request
-(so fast evaluations get deep pipelines, slow ones stay at ``depth``).
-Each loop fills free credits, re-issues first, then fresh tasks from ``Evolver.ask()``,
-batched: one request message per worker per loop (up to ``batch_max`` evaluations),
-addressed to that worker's own key (``sgoce/<run>/worker/<wid>/eval``).
-
-Faults: an attempt whose worker's liveliness token vanishes, whose deadline passes, that
-the worker nacks, or whose result is invalid is re-issued to another worker (attempt + 1)
-up to ``max_attempts``; then the evaluation is recorded as failed (told to the Evolver as
-a failed result, fitness -inf). The first valid result for an eval id wins (a late result
-of an earlier attempt is accepted while the evaluation is still open); later ones are
-dropped and counted. Results claiming an attempt that was not assigned to the sending
-worker are rejected.
+Scheduling and fault handling (credits, deadlines, quarantine, re-issue, first valid
+result wins) live in :class:`.scheduler.Scheduler`, which has no Zenoh and no clock of its
+own; this class wires it to the session, the log and the Evolver, one request message per
+worker per loop, addressed to that worker's own key (``sgoce/<run>/worker/<wid>/eval``).
 """
 
 from __future__ import annotations
@@ -30,47 +18,16 @@ import math
 import queue
 import threading
 import time
-from collections import deque
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field
 from typing import Any
 
 from .. import protocol as P
 from .log import RunLog
 from .robots import RobotDesk, RobotPlan
-from .workers import (
-    HealthPolicy,
-    WorkerState,
-    adapt_depth,
-    new_worker,
-    record_incident,
-    record_valid,
-)
+from .scheduler import Outcome, Scheduler
+from .settings import DEFAULTS, RuntimeConfig
 
 log = logging.getLogger("sgoce.coordinator")
-
-
-@dataclass
-class _Eval:
-    task: Any
-    wire: Any
-    attempt: int = 0                       # last attempt issued
-    assigned: dict[int, str] = field(default_factory=dict)   # attempt -> worker id
-    sent: dict[int, float] = field(default_factory=dict)      # attempt -> monotonic send time
-    first_sent: float = 0.0
-
-
-@dataclass
-class Stats:
-    integrated: int = 0
-    failures: int = 0
-    reissued: int = 0
-    duplicates: int = 0
-    late_accepted: int = 0
-    expired: int = 0
-    nacks: int = 0
-    requests: int = 0
-    messages_out: int = 0
 
 
 REJECTIONS_LOGGED = 20  # /rejection records per reason before only every 1000th is logged
@@ -83,33 +40,26 @@ def _result_obj(result_cls: Any, fitness: float, terms: dict, failed: bool, reas
 class Coordinator:
     def __init__(self, experiment: dict, evolver: Any, *, run: str, cid: str = "c0",
                  seed: int = 0, budget: int = 0, mode: str = "ordered", window: int = 0,
-                 runlog: RunLog | None = None, listen: list[str] | None = None,
-                 connect: list[str] | None = None, lease_ms: int | None = None,
-                 deadline_s: float = 60.0, max_attempts: int = 3, depth: int = 2,
-                 batch_max: int = 64, max_depth: int = 64, min_workers: int = 0,
-                 zenoh_config_file: str | None = None,
-                 zenoh_extra: dict | None = None, snapshot_s: float = 10.0,
-                 progress: Callable[[dict], None] | None = None, progress_s: float = 1.0,
+                 runtime: RuntimeConfig = DEFAULTS, runlog: RunLog | None = None,
+                 listen: list[str] | None = None, connect: list[str] | None = None,
+                 zenoh_config_file: str | None = None, zenoh_extra: dict | None = None,
+                 progress: Callable[[dict], None] | None = None,
                  result_cls: Any = None, accept_kinds: Iterable[str] | None = None,
                  header_extra: dict | None = None, island_base: int = 0,
-                 migrate_to: int | None = None, migrate_every: int = 0):
+                 migrate_to: int | None = None, migrate_every: int = 0,
+                 wall: Callable[[], float] = time.time):
         self.experiment = experiment
         self.config_hash = P.config_hash(experiment)
         self.evolver = evolver
         self.run, self.cid = P.check_id(run, "run"), P.check_id(cid, "coordinator id")
         self.seed, self.budget, self.mode, self.window = seed, budget, mode, window
         self.log = runlog
-        self.listen, self.connect, self.lease_ms = listen, connect, lease_ms
-        self.deadline_s, self.max_attempts = deadline_s, max_attempts
-        self.depth, self.batch_max, self.max_depth = depth, batch_max, max(depth, max_depth)
-        self.policy = HealthPolicy(deadline_s=deadline_s, depth=depth,
-                                   max_depth=self.max_depth)
+        self.listen, self.connect = listen, connect
+        self.runtime = runtime
         self._events: list = []                # integration events, logged once per loop
-        self.min_workers = int(min_workers)    # wait for that many workers before starting
-        self._started = False
+        self._started = False                  # min_workers reached
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
-        self.snapshot_s = snapshot_s
-        self.progress, self.progress_s = progress, progress_s
+        self.progress = progress
         if result_cls is None:
             from ..core.evolve import EvalResult as result_cls
         self.result_cls = result_cls
@@ -125,11 +75,9 @@ class Coordinator:
 
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.rejections = P.RejectionCounter(log, f"coordinator {cid}: ")
-        self.workers: dict[str, WorkerState] = {}
-        self.open: dict[int, _Eval] = {}
-        self.done_ids: set[int] = set()
-        self.ready: deque[int] = deque()       # eval ids waiting for a worker
-        self.stats = Stats()
+        self.sched = Scheduler(runtime, name=cid, emit=self._record, reject=self._reject,
+                               finish=self._finish, wall=wall)
+        self.stats = self.sched.stats
         self.stop_event = threading.Event()
         self.best = -math.inf
         self._session = None
@@ -174,7 +122,7 @@ class Coordinator:
                     self.log.write("/request", m, t_ns=t_ns)
             elif topic in ("/result", "/failure"):
                 eid = m["eval_id"]
-                if eid not in asked or eid in self.done_ids:
+                if eid not in asked or eid in self.sched.done_ids:
                     continue
                 if topic == "/result":
                     r = _result_obj(self.result_cls, m["fitness"], m.get("terms", {}),
@@ -195,7 +143,7 @@ class Coordinator:
                 if self.log:
                     self.log.write(topic, m, t_ns=t_ns)
         for _eid, t in sorted(asked.items()):
-            self._open_task(t, log_request=False)
+            self.sched.add(t)
         self._integrated_at_start = self.stats.integrated
         if self.migrate_every:
             done = self._offspring_integrated()
@@ -246,14 +194,9 @@ class Coordinator:
                                           "detail": rej.detail, "count": n,
                                           "total": self.rejections.total})
 
-    def _open_task(self, task: Any, log_request: bool = True) -> None:
-        eid = task.eval_id
-        self.open[eid] = _Eval(task=task, wire=task.genome.to_wire())
-        self.ready.append(eid)
-
     def _tell(self, eid: int, result: Any, replaying: bool = False) -> list:
         events = self.evolver.tell(eid, result)
-        self.done_ids.add(eid)
+        self.sched.done_ids.add(eid)
         self.stats.integrated += 1
         if result.failed:
             self.stats.failures += 1
@@ -309,73 +252,42 @@ class Coordinator:
                                           "coordinator": m.get("coord", m.get("coordinator")),
                                           "migrants": m["migrants"], "events": events or []})
 
-    def _reissue(self, eid: int, why: str) -> None:
-        ev = self.open.get(eid)
-        if ev is None:
+    def _record(self, topic: str, rec: dict) -> None:
+        if self.log:
+            self.log.write(topic, rec)
+
+    def _finish(self, out: Outcome) -> None:
+        """An evaluation is over (the scheduler's decision): tell the Evolver."""
+        rec = out.record
+        if rec is None:
+            self._tell(out.eval_id, _result_obj(self.result_cls, -math.inf, {}, True,
+                                                out.reason))
             return
-        if ev.attempt >= self.max_attempts:
-            reason = f"gave up after {ev.attempt} attempts; last: {why}"
-            log.warning("coordinator %s: eval %d failed: %s", self.cid, eid, reason)
-            del self.open[eid]
-            if self.log:
-                self.log.write("/failure", {"eval_id": eid, "attempts": ev.attempt,
-                                            "reason": reason})
-            self._tell(eid, _result_obj(self.result_cls, -math.inf, {}, True, reason))
-            return
-        self.stats.reissued += 1
-        self.ready.appendleft(eid)
+        self._count_failure(rec)
+        if self.robots is not None:
+            self.robots.offer(out.eval_id, out.task.genome.to_wire(), out.task.seed, rec)
+        self._tell(out.eval_id, _result_obj(self.result_cls, rec["fitness"],
+                                            dict(rec["terms"]), rec["failed"], rec["reason"]))
 
     def _worker_joined(self, tok: P.WorkerToken, key: str = "") -> None:
-        w = self.workers.get(tok.wid)
-        if w is not None and w.alive:
-            return
         if tok.kind == "robot" and self.robots is not None:
             self.robots.joined(tok, key)  # chosen evaluations only, never the population's
+            return
+        w = self.sched.workers.get(tok.wid)
+        if w is not None and w.alive:
             return
         if self.accept_kinds is not None and tok.kind not in self.accept_kinds:
             self._reject(P.Rejection("kind", f"worker {tok.wid} of kind {tok.kind} not used"),
                          tok.wid)
             return
-        self.workers[tok.wid] = new_worker(tok.wid, tok.kind, tok.slots, key, self.policy)
-        log.info("coordinator %s: worker %s joined (%s, %d slots)", self.cid, tok.wid, tok.kind,
-                 tok.slots)
-        if self.log:
-            self.log.write("/worker", {"worker": tok.wid, "event": "joined", "kind": tok.kind,
-                                       "slots": tok.slots})
-
-    def _worker_left(self, wid: str) -> None:
-        w = self.workers.pop(wid, None)
-        if w is None:
-            return
-        w.alive = False
-        lost = sorted(w.outstanding)
-        log.warning("coordinator %s: worker %s left with %d evaluations in flight", self.cid,
-                    wid, len(lost))
-        if self.log:
-            self.log.write("/worker", {"worker": wid, "event": "left", "in_flight": len(lost)})
-        for eid, att in lost:
-            ev = self.open.get(eid)
-            if ev is not None and ev.attempt == att:
-                self._reissue(eid, f"worker {wid} vanished")
-
-    def _adapt(self, w: WorkerState, ev: _Eval, att: int, it: dict, now: float) -> None:
-        sent = ev.sent.get(att)
-        if sent is not None:
-            adapt_depth(w, now - sent, it["t_recv"], it["t_start"], it["t_end"], self.policy)
-
-    def _release(self, wid: str, eid: int, att: int) -> bool:
-        w = self.workers.get(wid)
-        return w is not None and w.outstanding.pop((eid, att), None) is not None
+        self.sched.join(tok, key)
 
     # ============================================================ inbox handling
     def _handle_alive(self, key: str, kind: str) -> None:
         if "DELETE" in kind.upper():
             # only the token a worker was admitted with removes it: withdrawing another
             # (a refused one, a second process's) under the same id changes nothing
-            w = next((w for w in self.workers.values() if w.token == key), None)
-            if w is not None:
-                self._worker_left(w.wid)
-            elif self.robots is not None:
+            if not self.sched.withdraw(key) and self.robots is not None:
                 self.robots.left(key)
             return
         tok = P.parse_worker_token(self.run, key)
@@ -396,82 +308,9 @@ class Coordinator:
         if self.robots is not None and self.robots.handle(msg):
             return
         if msg["t"] == "eval_nack":
-            w = self.workers.get(wid)
-            if msg.get("leaving") and w is not None and not w.leaving:
-                w.leaving = True
-                log.info("coordinator %s: worker %s is leaving", self.cid, wid)
-                if self.log:
-                    self.log.write("/worker", {"worker": wid, "event": "leaving",
-                                               "in_flight": len(w.outstanding)})
-            for it in msg["items"]:
-                eid, att = it["eval_id"], it["attempt"]
-                ev = self.open.get(eid)
-                if ev is None or ev.assigned.get(att) != wid:
-                    if eid not in self.done_ids:
-                        self._reject(P.Rejection("unknown_id", f"nack for eval {eid} attempt "
-                                                 f"{att}, not assigned to {wid}"), wid)
-                    continue
-                self.stats.nacks += 1
-                if w is not None and not msg.get("leaving"):
-                    self._incident(w, now, "nack")
-                if self._release(wid, eid, att) and ev.attempt == att:
-                    self._reissue(eid, f"nack from {wid}: {it['reason']}")
-            return
-        w = self.workers.get(wid)
-        for it in msg["items"]:
-            bad = P.check_result_item(it)
-            eid, att = it.get("eval_id"), it.get("attempt")
-            if not isinstance(eid, int) or not isinstance(att, int):
-                self._reject(bad or P.Rejection("wrong_type", "ids"), wid)
-                continue
-            ev = self.open.get(eid)
-            if bad is not None:
-                # invalid (NaN, wrong types...): never reaches the population; if it was a
-                # live assignment of this worker, re-issue now rather than at the deadline
-                self._reject(bad, wid)
-                if (ev is not None and ev.assigned.get(att) == wid
-                        and self._release(wid, eid, att) and ev.attempt == att):
-                    if w is not None:
-                        self._incident(w, now, "invalid result")
-                    self._reissue(eid, f"invalid result from {wid}: {bad.reason}")
-                continue
-            if ev is None:
-                if eid in self.done_ids:
-                    self.stats.duplicates += 1
-                    self._release(wid, eid, att)
-                    if w is not None:
-                        self._cleared(w)  # a valid result, even late: it works again
-                    if self.log:
-                        self.log.write("/dropped", {"eval_id": eid, "attempt": att,
-                                                    "worker": wid, "why": "duplicate"})
-                else:
-                    self._reject(P.Rejection("unknown_id", f"eval {eid} was never issued"), wid)
-                continue
-            if ev.assigned.get(att) != wid:
-                self._reject(P.Rejection("unassigned", f"eval {eid} attempt {att} was not "
-                                         f"assigned to {wid}"), wid)
-                continue
-            # ---- accepted: the first valid result wins
-            for a, aw in ev.assigned.items():
-                self._release(aw, eid, a)
-            if att < ev.attempt:
-                self.stats.late_accepted += 1
-            del self.open[eid]
-            if w is not None:
-                w.n_results += 1
-                self._cleared(w)
-                self._adapt(w, ev, att, it, now)
-            rec = {"eval_id": eid, "attempt": att, "worker": wid, "fitness": float(it["fitness"]),
-                   "terms": it["terms"], "failed": it["failed"], "reason": it["reason"],
-                   "t_recv": it["t_recv"], "t_start": it["t_start"], "t_end": it["t_end"],
-                   "latency": now - ev.first_sent, "island": int(getattr(ev.task, "island", 0))}
-            if self.log:
-                self.log.write("/result", rec)
-            self._count_failure(rec)
-            if self.robots is not None:
-                self.robots.offer(eid, ev.task.genome.to_wire(), ev.task.seed, rec)
-            self._tell(eid, _result_obj(self.result_cls, rec["fitness"], dict(it["terms"]),
-                                        it["failed"], it["reason"]))
+            self.sched.on_nack(msg, now)
+        else:
+            self.sched.on_results(msg, now)
 
     def _count_failure(self, rec: dict) -> None:
         """Stop the run when its first ``fail_fast`` results all failed (a fresh run)."""
@@ -500,110 +339,36 @@ class Coordinator:
         except Exception as e:
             self._reject(P.Rejection("migrants_refused", f"migrants: {e}"[:300]), msg["coord"])
 
-    def _cleared(self, w: WorkerState) -> None:
-        """A valid result from ``w``: its incidents are forgiven, quarantine lifted."""
-        if record_valid(w):
-            log.info("coordinator %s: worker %s answers again: quarantine lifted", self.cid,
-                     w.wid)
-            if self.log:
-                self.log.write("/worker", {"worker": w.wid, "event": "released"})
-
-    def _incident(self, w: WorkerState, now: float, what: str) -> None:
-        """``w`` lost an attempt (deadline passed, nack, invalid result): the rules of
-        :func:`.workers.record_incident`; a new quarantine is logged."""
-        others = any(o is not w and o.alive and o.penalty_until <= now
-                     for o in self.workers.values())
-        if record_incident(w, others, now, self.policy):
-            log.warning("coordinator %s: worker %s quarantined for %.0f s after %d "
-                        "incidents (last: %s)", self.cid, w.wid, self.policy.quarantine_s,
-                        w.expired_streak, what)
-            if self.log:
-                self.log.write("/worker", {"worker": w.wid, "event": "quarantined"})
-
-    def _check_deadlines(self, now: float) -> None:
-        """Expire attempts past their deadline (each an incident of its worker,
-        :meth:`_incident`) and re-issue them."""
-        for w in list(self.workers.values()):
-            expired = [k for k, dl in w.outstanding.items() if dl < now]
-            for eid, att in expired:
-                del w.outstanding[(eid, att)]
-                self.stats.expired += 1
-                self._incident(w, now, "deadline")
-                if self.log:
-                    self.log.write("/worker", {"worker": w.wid, "event": "deadline",
-                                               "eval_id": eid, "attempt": att})
-                ev = self.open.get(eid)
-                if ev is not None and ev.attempt == att:
-                    self._reissue(eid, f"deadline passed on {w.wid}")
-
     # ============================================================ dispatch
     def _dispatch(self, now: float) -> None:
+        """Ask the Evolver for as many new evaluations as there are free credits beyond
+        the queued ones, let the scheduler assign them, send one message per worker."""
+        sched = self.sched
         if not self._started:
-            if sum(1 for w in self.workers.values() if w.alive) < self.min_workers:
+            if sum(1 for w in sched.workers.values() if w.alive) < self.runtime.min_workers:
                 return
             self._started = True
             self._t0 = time.monotonic()
-        live = [w for w in self.workers.values() if w.free(now) > 0]
-        if not live:
-            alive = [w for w in self.workers.values() if w.alive]
-            if self.ready and alive and all(w.quarantined for w in alive):
-                for w in alive:        # nobody else left: better a suspect than nobody
-                    w.penalty_until = 0.0
-                    w.quarantined = False
-            return
-        free_total = sum(w.free(now) for w in live)
-        while len(self.ready) < free_total:
+        free = sched.free_credits(now)
+        while len(sched.ready) < free:
             t = self.evolver.ask()
             if t is None:
                 break
-            self._open_task(t)
+            sched.add(t)
             if self.log:
                 self.log.write("/request", {"eval_id": t.eval_id, "attempt": 0,
                                             "island": int(t.island), "seed": int(t.seed),
-                                            "worker": "", "genome": self.open[t.eval_id].wire,
+                                            "worker": "", "genome": sched.open[t.eval_id].wire,
                                             "new": True})
-        if not self.ready:
-            return
-        live.sort(key=lambda w: -w.free(now))
-        batches: dict[str, list[dict]] = {}
-        deadline_wall = time.time() + self.deadline_s
-        progressed = True
-        while self.ready and progressed:
-            progressed = False
-            for w in live:
-                n = min(w.free(now), self.batch_max - len(batches.get(w.wid, ())))
-                if n <= 0:
-                    continue
-                # give a fair share per round so that many workers all get work
-                share = max(1, min(n, math.ceil(len(self.ready) / len(live))))
-                for _ in range(share):
-                    if not self.ready:
-                        break
-                    eid = self.ready.popleft()
-                    ev = self.open.get(eid)
-                    if ev is None:
-                        continue
-                    ev.attempt += 1
-                    ev.assigned[ev.attempt] = w.wid
-                    ev.sent[ev.attempt] = now
-                    if not ev.first_sent:
-                        ev.first_sent = now
-                    w.outstanding[(eid, ev.attempt)] = now + self.deadline_s
-                    item = {"eval_id": eid, "attempt": ev.attempt, "seed": int(ev.task.seed),
-                            "genome": ev.wire, "deadline": deadline_wall}
-                    batches.setdefault(w.wid, []).append(item)
-                    progressed = True
-        for wid, items in batches.items():
+        for wid, items in sched.assign(now).items():
             msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
             # BLOCK, not Zenoh's default DROP for puts: a request is never silently lost
             # to a full queue (a hung peer's transport closes at lease expiry anyway)
             self._session.put(P.key_worker_eval(self.run, wid), P.pack(msg),
                               congestion_control=self._block)
-            self.stats.requests += len(items)
-            self.stats.messages_out += 1
             if self.log:
                 # one record per request message: which attempts went to which worker
-                self.log.write("/dispatch", {"worker": wid, "deadline": deadline_wall,
+                self.log.write("/dispatch", {"worker": wid, "deadline": items[0]["deadline"],
                                              "items": [[it["eval_id"], it["attempt"]]
                                                        for it in items]})
 
@@ -627,8 +392,8 @@ class Coordinator:
         return {"integrated": done, "evaluations_planned": total,
                 "budget_events": int(self.budget), "rate": rate, "best": self.best,
                 "eta_s": (left / rate) if rate > 0 else math.inf,
-                "workers": sum(1 for w in self.workers.values() if w.alive),
-                "in_flight": sum(len(w.outstanding) for w in self.workers.values()),
+                "workers": sum(1 for w in self.sched.workers.values() if w.alive),
+                "in_flight": self.sched.in_flight(),
                 "failures": self.stats.failures, "rejected": self.rejections.total,
                 "duplicates": self.stats.duplicates, "reissued": self.stats.reissued}
 
@@ -639,7 +404,8 @@ class Coordinator:
                                 "experiment": self.experiment, "config_hash": self.config_hash,
                                 "seed": self.seed, "budget": self.budget, "mode": self.mode,
                                 "window": self.window, "protocol": list(P.VERSION),
-                                "deadline_s": self.deadline_s, "max_attempts": self.max_attempts,
+                                "deadline_s": self.runtime.deadline_s,
+                                "max_attempts": self.runtime.max_attempts,
                                 "island_base": self.island_base, **self.header_extra})
         self.log.flush()  # the header in its own chunk: a log cut anywhere keeps it
 
@@ -666,8 +432,9 @@ class Coordinator:
         # listening nowhere, connected to a router: a client of it, so that the router
         # routes between it and everyone else (it does not between peers)
         mode = "client" if self.connect and not self.listen else "peer"
-        cfg = P.zenoh_config(listen=self.listen, connect=self.connect, lease_ms=self.lease_ms,
-                             mode=mode, config_file=self.zcfg_file, extra=self.zextra)
+        cfg = P.zenoh_config(listen=self.listen, connect=self.connect,
+                             lease_ms=self.runtime.lease_ms, mode=mode,
+                             config_file=self.zcfg_file, extra=self.zextra)
         interrupted = False
         self._block = zenoh.CongestionControl.BLOCK
         with zenoh.open(cfg) as session:
@@ -721,15 +488,15 @@ class Coordinator:
                         except queue.Empty:
                             item = None
                     if now - last_dl > 0.05:
-                        self._check_deadlines(now)
+                        self.sched.check_deadlines(now)
                         last_dl = now
                     if self.log:
                         self._flush_events()
                         self.log.maybe_flush()
-                    if now - last_snap > self.snapshot_s:
+                    if now - last_snap > self.runtime.snapshot_s:
                         self.snapshot()
                         last_snap = now
-                    if self.progress and now - last_prog > self.progress_s:
+                    if self.progress and now - last_prog > self.runtime.progress_s:
                         self.progress(self._progress_dict())
                         last_prog = now
                 if self.progress:

@@ -40,6 +40,9 @@ class FitnessSpec:
             ``lift_height``, so feet that never clear the ground (a shuffle) lose the
             distance (0 = no factor).
         lift_height: foot slide above which a foot counts as lifted for ``lift_min``, m.
+        distance_cap: a ceiling on the distance ``locomotion``'s share pays: with
+            ``distance_cap`` > 0 the share counts ``min(x, distance_cap)``, so once a walker
+            is that fast only stability and stepping raise its fitness (0 = no cap), m.
         walk_min, pass_score, pulse_cycles, s1_window, s2_gap: the ``switch`` stage's
             conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
             walking (m), score that passes a phase, stimulus pulse length (cycles), range
@@ -57,6 +60,7 @@ class FitnessSpec:
     stable_power: float = 2.0
     lift_min: float = 0.0
     lift_height: float = 0.01
+    distance_cap: float = 0.0
     walk_min: float = 0.3
     pass_score: float = 0.8
     pulse_cycles: int = 20
@@ -80,6 +84,9 @@ class FitnessSpec:
             raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
         if not 0.0 <= self.lift_min <= 1.0:
             raise ValueError(f"FitnessSpec.lift_min must be in [0, 1], got {self.lift_min!r}")
+        if not self.distance_cap >= 0.0:
+            raise ValueError(
+                f"FitnessSpec.distance_cap must be >= 0, got {self.distance_cap!r}")
 
     @property
     def stops_at_goal(self) -> bool:
@@ -106,10 +113,11 @@ def _forward(rec: Recording) -> float:
 def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
     """f = x(T) * (1 - a + a * s_bar) * g * l + eps * integral sum_p (|dtheta_p/dt| + |dh_p/dt|) dt.
 
-    x is the CoM displacement along the initial heading, ``a`` = ``f.stability`` (0, the
-    paper's fitness, by default), ``s_bar`` the stable fraction of the cycles, ``g`` the
-    stability gate ``min(1, s_bar / f.stable_min) ** f.stable_power`` (1 when
-    ``stable_min`` = 0, the default) and ``l`` the stepping factor: the mean over legs of
+    x is the CoM displacement along the initial heading (at most ``f.distance_cap`` in the
+    share when the cap is on; the term ``x`` is always the true displacement), ``a`` =
+    ``f.stability`` (0, the paper's fitness, by default), ``s_bar`` the stable fraction of
+    the cycles, ``g`` the stability gate ``min(1, s_bar / f.stable_min) ** f.stable_power``
+    (1 when ``stable_min`` = 0, the default) and ``l`` the stepping factor: the mean over legs of
     ``min(1, u_p / f.lift_min)``, ``u_p`` the fraction of cycles foot p is above
     ``f.lift_height`` (1 when ``lift_min`` = 0, the default). Terms: ``x``, ``motion``,
     ``stable`` (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``) and ``lift``
@@ -120,13 +128,14 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
     motion = float(np.abs(np.diff(th, axis=0)).sum() + np.abs(np.diff(h, axis=0)).sum())
     x = _forward(rec)
     terms = {"x": x, "motion": motion}
+    x_paid = min(x, f.distance_cap) if f.distance_cap > 0.0 else x
     if f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0:
-        return terms, x + f.epsilon * motion
-    share = x
+        return terms, x_paid + f.epsilon * motion
+    share = x_paid
     if f.stability > 0.0 or f.stable_min > 0.0:
         s_bar = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
         terms["stable"] = s_bar
-        share = x * (1.0 - f.stability + f.stability * s_bar)
+        share = x_paid * (1.0 - f.stability + f.stability * s_bar)
         if f.stable_min > 0.0:
             terms["gate"] = min(1.0, s_bar / f.stable_min) ** f.stable_power
             share *= terms["gate"]

@@ -8,7 +8,9 @@ import math
 import pytest
 
 from sgoce_dist import protocol as P
-from sgoce_dist.coordinator.node import Coordinator, _Eval
+from sgoce_dist.coordinator.node import Coordinator
+from sgoce_dist.coordinator.scheduler import OpenEval
+from sgoce_dist.coordinator.settings import RuntimeConfig
 
 RUN, CID = "h", "c0"
 
@@ -32,7 +34,7 @@ class _Evolver:
 @pytest.fixture
 def coord() -> Coordinator:
     c = Coordinator({"experiment": {"name": "t"}}, evolver=_Evolver(), run=RUN, cid=CID,
-                    deadline_s=10.0, max_attempts=1000)
+                    runtime=RuntimeConfig(deadline_s=10.0, max_attempts=1000, depth=2))
     for wid in ("wa.00000001", "wb.00000002"):
         join(c, wid)
     return c
@@ -48,10 +50,10 @@ def join(c: Coordinator, wid: str, slots: int = 4, kind: str = "sim") -> str:
 def hold(c: Coordinator, wid: str, ids: range, deadline: float, attempt: int = 1) -> None:
     """``wid`` holds attempt ``attempt`` of each eval id, due at ``deadline``."""
     for eid in ids:
-        ev = c.open.setdefault(eid, _Eval(task=_Task(eid), wire=None))
+        ev = c.sched.open.setdefault(eid, OpenEval(task=_Task(eid), wire=None))
         ev.attempt = attempt
         ev.assigned[attempt] = wid
-        c.workers[wid].outstanding[(eid, attempt)] = deadline
+        c.sched.workers[wid].outstanding[(eid, attempt)] = deadline
 
 
 def result(c: Coordinator, wid: str, eid: int, attempt: int, now: float) -> None:
@@ -61,28 +63,28 @@ def result(c: Coordinator, wid: str, eid: int, attempt: int, now: float) -> None
 
 
 def test_one_stall_holding_many_items_is_one_incident(coord):
-    wa = coord.workers["wa.00000001"]
+    wa = coord.sched.workers["wa.00000001"]
     hold(coord, wa.wid, range(0, 9), deadline=100.0)       # 9 items, one stall
     hold(coord, wa.wid, range(9, 12), deadline=100.5)      # sent a moment later
-    coord._check_deadlines(100.2)
-    coord._check_deadlines(101.0)
+    coord.sched.check_deadlines(100.2)
+    coord.sched.check_deadlines(101.0)
     assert coord.stats.expired == 12
     assert wa.expired_streak == 1 and not wa.quarantined
     assert wa.penalty_until == pytest.approx(101.0 + 5.0)  # min(deadline, 5 s) rest
-    assert len(coord.ready) == 12                          # all re-issued
+    assert len(coord.sched.ready) == 12                          # all re-issued
 
 
 def test_three_incidents_quarantine_and_any_valid_result_lifts_it(coord):
-    wa = coord.workers["wa.00000001"]
+    wa = coord.sched.workers["wa.00000001"]
     for k, t in enumerate((100.0, 120.0, 140.0)):          # three stalls, a deadline apart
         hold(coord, wa.wid, range(10 * k, 10 * k + 5), deadline=t)
-        coord._check_deadlines(t + 0.1)
+        coord.sched.check_deadlines(t + 0.1)
     assert wa.expired_streak == 3 and wa.quarantined
-    assert wa.penalty_until == pytest.approx(140.1 + coord.policy.quarantine_s)
+    assert wa.penalty_until == pytest.approx(140.1 + coord.sched.policy.quarantine_s)
     assert wa.free(141.0) == 0
     # a late result for an evaluation that another worker has already done: still valid
-    del coord.open[3]
-    coord.done_ids.add(3)
+    del coord.sched.open[3]
+    coord.sched.done_ids.add(3)
     result(coord, wa.wid, 3, 1, now=150.0)
     assert coord.stats.duplicates == 1
     assert not wa.quarantined and wa.expired_streak == 0 and wa.free(150.0) > 0
@@ -91,25 +93,25 @@ def test_three_incidents_quarantine_and_any_valid_result_lifts_it(coord):
 def test_incidents_are_counted_per_process(coord):
     """Two processes of the same label are two workers: one's stalls never touch the other."""
     join(coord, "wa.00000003")
-    old, new = coord.workers["wa.00000001"], coord.workers["wa.00000003"]
+    old, new = coord.sched.workers["wa.00000001"], coord.sched.workers["wa.00000003"]
     for k, t in enumerate((100.0, 120.0, 140.0)):
         hold(coord, old.wid, range(10 * k, 10 * k + 5), deadline=t)
-        coord._check_deadlines(t + 0.1)
+        coord.sched.check_deadlines(t + 0.1)
     assert old.quarantined and not new.quarantined and new.free(141.0) == new.credits
     coord._handle_alive(P.key_alive_worker(RUN, old.wid, "sim", 4), "SampleKind.DELETE")
-    assert "wa.00000001" not in coord.workers and "wa.00000003" in coord.workers
+    assert "wa.00000001" not in coord.sched.workers and "wa.00000003" in coord.sched.workers
 
 
 def test_a_leaving_worker_gets_no_new_work_and_its_handed_back_items_are_reissued(coord):
-    wa = coord.workers["wa.00000001"]
+    wa = coord.sched.workers["wa.00000001"]
     hold(coord, wa.wid, range(0, 3), deadline=1e9)
     items = [{"eval_id": e, "attempt": 1, "reason": "worker leaving"} for e in (1, 2)]
     msg = P.make_eval_nack(RUN, CID, wa.wid, items, leaving=True)
     coord._handle_results(P.pack(msg), 10.0)
     assert wa.leaving and wa.free(10.0) == 0
-    assert sorted(coord.ready) == [1, 2] and (0, 1) in wa.outstanding
+    assert sorted(coord.sched.ready) == [1, 2] and (0, 1) in wa.outstanding
     result(coord, wa.wid, 0, 1, now=11.0)                  # what it finishes still counts
-    assert 0 not in coord.open and not wa.outstanding and coord.evolver.told == [0]
+    assert 0 not in coord.sched.open and not wa.outstanding and coord.evolver.told == [0]
 
 
 class _Log:
@@ -156,7 +158,8 @@ class _Genome:
 
 def live_coord(n_tasks: int, *wids: str, slots: int = 1) -> Coordinator:
     c = Coordinator({"experiment": {"name": "t"}}, evolver=_Ask(n_tasks), run=RUN, cid=CID,
-                    deadline_s=10.0, max_attempts=3, depth=1, runlog=_Log())
+                    runtime=RuntimeConfig(deadline_s=10.0, max_attempts=3, depth=1),
+                    runlog=_Log())
     c._session, c._block = _Session(), None
     for wid in wids:
         join(c, wid, slots=slots)
@@ -170,10 +173,10 @@ def test_absurd_timings_neither_crash_nor_blow_up_the_depth():
     item = {"eval_id": eid, "attempt": att, "fitness": 1.0, "terms": {}, "failed": False,
             "reason": "", "t_recv": -1e308, "t_start": -1e308, "t_end": 1e308}
     c._handle_results(P.pack(P.make_eval_result(RUN, CID, wid, [item])), 100.5)
-    w = c.workers[wid]
+    w = c.sched.workers[wid]
     assert c.evolver.told == [eid]
     assert all(map(math.isfinite, (w.ewma_eval, w.ewma_overhead)))
-    assert w.ewma_eval <= 0.5 and c.depth <= w.credits <= c.max_depth
+    assert w.ewma_eval <= 0.5 and c.runtime.depth <= w.credits <= c.runtime.max_depth
 
 
 def test_a_nacking_worker_is_penalised_and_its_items_go_elsewhere():
@@ -184,7 +187,8 @@ def test_a_nacking_worker_is_penalised_and_its_items_go_elsewhere():
                                              "reason": "cannot build evaluator"}])
     c._handle_results(P.pack(nack), 100.001)
     c._dispatch(100.002)   # alone, the nacker gets no new attempt straight back
-    assert len(c._session.sent) == 1 and list(c.ready) == [eid] and not c.log.topic("/failure")
+    assert len(c._session.sent) == 1 and list(c.sched.ready) == [eid]
+    assert not c.log.topic("/failure")
     join(c, "wb.00000002")
     c._dispatch(100.003)   # a newcomer takes it
     assert c._session.sent[-1] == ("wb.00000002", [(eid, att + 1)])
@@ -192,7 +196,7 @@ def test_a_nacking_worker_is_penalised_and_its_items_go_elsewhere():
 
 def test_invalid_results_count_as_incidents_and_lead_to_quarantine():
     c = live_coord(3, "wa.00000001", "wb.00000002")
-    wa = c.workers["wa.00000001"]
+    wa = c.sched.workers["wa.00000001"]
     for k, now in enumerate((100.0, 120.0, 140.0)):
         mine = [(e, a) for w, items in c._session.sent for e, a in items if w == wa.wid]
         if not mine:
@@ -209,13 +213,13 @@ def test_invalid_results_count_as_incidents_and_lead_to_quarantine():
 
 
 def test_only_the_admitted_token_removes_a_worker(coord):
-    wa = coord.workers["wa.00000001"]
+    wa = coord.sched.workers["wa.00000001"]
     other = join(coord, wa.wid, slots=7)      # same address, other slots: ignored
-    assert coord.workers[wa.wid] is wa and wa.slots == 4
+    assert coord.sched.workers[wa.wid] is wa and wa.slots == 4
     coord._handle_alive(other, "SampleKind.DELETE")
-    assert coord.workers.get(wa.wid) is wa     # withdrawing the ignored token: no effect
+    assert coord.sched.workers.get(wa.wid) is wa     # withdrawing the ignored token: no effect
     coord._handle_alive(P.key_alive_worker(RUN, wa.wid, "sim", 4), "SampleKind.DELETE")
-    assert wa.wid not in coord.workers
+    assert wa.wid not in coord.sched.workers
 
 
 def test_rejection_records_are_rate_limited_and_the_summary_has_the_count():
@@ -232,4 +236,4 @@ def test_a_worker_of_a_kind_the_run_does_not_use_is_refused():
     c = Coordinator({"experiment": {"name": "t"}}, evolver=_Evolver(), run=RUN, cid=CID,
                     accept_kinds=("sim",), runlog=_Log())
     join(c, "robot1.00000001", slots=1, kind="robot")
-    assert not c.workers and c.log.topic("/rejection")[0]["reason"] == "kind"
+    assert not c.sched.workers and c.log.topic("/rejection")[0]["reason"] == "kind"
