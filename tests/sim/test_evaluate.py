@@ -192,3 +192,22 @@ def test_rough_terrain_runs():
     env = Environment(terrain=RoughTerrain(3, amplitude=0.02))
     r = evaluate(tripod_cpg(), env, NONE, 300, 0)
     assert not r.failed and r.terms["x"] > 0.1
+
+
+def test_locomotion_distance_cap_pays_at_most_the_cap(tripod_result):
+    """distance_cap = c: the share counts min(x, c); the term x stays the true distance."""
+    eps = FitnessSpec().epsilon
+    spec = {"stability": 1.0, "stable_min": 0.9}
+    base = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(**spec))
+    x = base.terms["x"]
+    assert x > 0.5  # the reference tripod walks
+    for cap, paid in ((0.5, 0.5), (x + 1.0, x)):
+        r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                     fitness=FitnessSpec(**spec, distance_cap=cap))
+        assert r.terms["x"] == x
+        assert r.total == pytest.approx(paid * r.terms["stable"] * r.terms["gate"]
+                                        + eps * r.terms["motion"])
+    paper = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(distance_cap=0.5))
+    assert paper.total == pytest.approx(0.5 + eps * paper.terms["motion"])
+    with pytest.raises(ValueError, match="distance_cap"):
+        FitnessSpec(distance_cap=-1.0)
