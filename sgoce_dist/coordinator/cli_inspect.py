@@ -47,6 +47,7 @@ def as_dict(s: LogSummary, n_champions: int = 20) -> dict:
     islands = {}
     for isl, st in sorted(s.islands.items()):
         ring = st.ring if st.ring is not None else np.zeros(0)
+        ring = np.where(np.isnan(ring), -np.inf, ring)  # a slot never filled: as failed
         fin = ring[np.isfinite(ring)]
         islands[str(isl)] = {"results": st.results, "failed": st.failed,
                              "best_result": _num(st.best),

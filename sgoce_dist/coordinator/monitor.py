@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import math
 import queue
 import struct
 import time
@@ -47,6 +46,7 @@ import numpy as np
 from . import viz_champion as C
 from . import viz_rerun as V
 from . import viz_run as R
+from .runstate import RunState
 
 log = logging.getLogger("sgoce.monitor")
 
@@ -54,14 +54,6 @@ log = logging.getLogger("sgoce.monitor")
 def same_bits(a: float, b: float) -> bool:
     """Bit-for-bit float equality (``-inf == -inf``; ``0.0`` and ``-0.0`` differ)."""
     return struct.pack("<d", float(a)) == struct.pack("<d", float(b))
-
-
-class _WorkerStats:
-    __slots__ = ("n", "failed", "expired", "window", "alive")
-
-    def __init__(self) -> None:
-        self.n = self.failed = self.expired = 0
-        self.window, self.alive = R.RateWindow(), True
 
 
 class Monitor:
@@ -86,17 +78,10 @@ class Monitor:
         self.resim_enabled = resim
         self.interval_ns = int(interval_s * 1e9)
         self.close_timeout = close_timeout
-        self.header: dict | None = None
-        self.experiment: dict | None = None
-        self.n_islands, self.pop_size, self.island_base = 1, 0, 0
+        self.state = RunState()    # what the records say (the reducer inspect uses too)
         self._other_islands: set[int] = set()  # islands of other coordinators seen
-        self.rings: list[np.ndarray] = []
-        self.integrated = 0
-        self.best = -math.inf
-        self.champion: dict | None = None
-        self._cache: dict[int, dict] = {}
-        self.workers: dict[str, _WorkerStats] = {}
-        self.totals = {"failures": 0, "rejections": 0, "dropped": 0, "results": 0}
+        self._windows: dict[str, R.RateWindow] = {}   # evaluations/s per worker
+        self._event_at: int | None = None  # the event number views are stamped at, if not now
         self.progress: dict = {}
         self._t = 0                # latest record time (ns)
         self._t_tick = None        # record time of the last run-view update
@@ -113,6 +98,18 @@ class Monitor:
         self.resim_results: list[dict] = []   # (for tests) champion checks done
         self.failed = False
         self.closed = False
+
+    # the state's parts the views read (RunState: one reducer for every reader)
+    header = property(lambda self: self.state.header)
+    experiment = property(lambda self: self.state.experiment)
+    n_islands = property(lambda self: self.state.n_islands)
+    pop_size = property(lambda self: self.state.pop_size)
+    island_base = property(lambda self: self.state.island_base)
+    integrated = property(lambda self: self.state.integrated)
+    best = property(lambda self: self.state.best)
+    champion = property(lambda self: self.state.champion)
+    workers = property(lambda self: self.state.workers)
+    rings = property(lambda self: self.state.rings())
 
     # ------------------------------------------------------------------- plumbing
     def wrap(self, runlog: Any) -> TeeLog:
@@ -135,7 +132,8 @@ class Monitor:
 
     def _set_time(self, cycle: bool = False) -> None:
         r = self.rec
-        r.set_time("event", sequence=self.integrated)
+        r.set_time("event", sequence=self.integrated if self._event_at is None
+                   else self._event_at)
         r.set_time("time", timestamp=np.datetime64(int(self._t), "ns"))
         if cycle:
             r.set_time("cycle", sequence=0)
@@ -156,43 +154,22 @@ class Monitor:
             log.warning("monitor disabled after an error: %r", exc, exc_info=True)
 
     def _record(self, topic: str, m: Mapping) -> None:
-        if topic == "/event":
-            self._events(m.get("events", ()))
-        elif topic == "/request":
-            if m.get("new", True) and "genome" in m:
-                self._cache[int(m["eval_id"])] = {"genome": m["genome"],
-                                                  "seed": int(m.get("seed", 0)),
-                                                  "island": int(m.get("island", 0))}
-        elif topic == "/result":
-            self.totals["results"] += 1
-            w = self._worker(str(m.get("worker", "")))
-            w.n += 1
-            if m.get("failed"):
-                w.failed += 1
-            c = self._cache.get(int(m["eval_id"]))
-            if c is not None:
-                c["terms"], c["logged_fitness"] = m.get("terms", {}), m.get("fitness")
-                c["worker"] = m.get("worker")
-        elif topic == "/failure":
-            self.totals["failures"] += 1
+        for h in self.state.apply(topic, m, self._t):
+            if h.kind == "champion":
+                self._dirty_champion = True
+            elif h.kind == "immigrant_best":
+                self._text(f"champion by immigration into island {h.data.get('island_to')}: "
+                           f"fitness {float(h.data['fitness']):.6g} (evaluated elsewhere, not "
+                           "re-simulated)")
+        if topic == "/failure":
             self._text(f"eval {m.get('eval_id')} failed after {m.get('attempts')} attempts: "
                        f"{m.get('reason')}", "WARN")
-        elif topic == "/rejection":  # rate-limited records carry the running total
-            self.totals["rejections"] = max(self.totals["rejections"] + 1,
-                                            int(m.get("total", 0)))
-        elif topic == "/dropped":
-            self.totals["dropped"] += 1
-        elif topic == "/worker":
+        elif topic == "/worker" and m.get("event") != "deadline":
             wid, ev = str(m.get("worker", "")), m.get("event")
-            w = self._worker(wid)
             if ev == "joined":
-                w.window = R.RateWindow()  # a rejoining worker's rate starts afresh
-            if ev == "deadline":
-                w.expired += 1
-            else:
-                w.alive = ev not in ("left", "refused", "timeout")
-                self._text(f"worker {wid} {ev}" + (f" ({m.get('kind')}, {m.get('slots')} slots)"
-                                                   if ev == "joined" else ""))
+                self._windows[wid] = R.RateWindow()  # a rejoining worker's rate starts afresh
+            self._text(f"worker {wid} {ev}" + (f" ({m.get('kind')}, {m.get('slots')} slots)"
+                                               if ev == "joined" else ""))
         elif topic == "/run":
             self._header(m)
         elif topic == "/migration":
@@ -210,21 +187,6 @@ class Monitor:
             self.tick()
 
     def _header(self, m: Mapping) -> None:
-        self.header = dict(m)
-        self.experiment = m.get("experiment") or {}
-        evo = dict(self.experiment.get("evolution", {}))
-        try:
-            from ..core.evolve import EAConfig
-
-            known = set(EAConfig.__dataclass_fields__)
-            cfg = EAConfig.from_dict({k: v for k, v in evo.items() if k in known})
-            self.n_islands, self.pop_size = cfg.n_islands, cfg.pop_size
-        except Exception:
-            self.n_islands = int(evo.get("n_islands", 1))
-            self.pop_size = int(evo.get("pop_size", 0))
-        self.island_base = int(m.get("island_base", 0) or 0)
-        # NaN: not evaluated yet (-inf: failed)
-        self.rings = [np.full(self.pop_size, np.nan) for _ in range(self.n_islands)]
         if self.sink is None:
             self._open()
         self._text(f"run {m.get('run')} (coordinator {m.get('coordinator')}): seed "
@@ -241,46 +203,6 @@ class Monitor:
             self.sink.rec.send_blueprint(V.blueprint(
                 self.n_islands, island_base=self.island_base,
                 islands=sorted(set(own) | self._other_islands)))
-
-    def _ring(self, isl: int) -> np.ndarray | None:
-        if isl is None or not 0 <= int(isl) < len(self.rings):
-            return None
-        return self.rings[int(isl)]
-
-    def _events(self, events: Any) -> None:
-        for e in events:
-            typ = e.get("type")
-            if typ in ("init", "replace", "discard"):
-                self.integrated += 1
-                eid = int(e["eval_id"])
-                c = self._cache.pop(eid, None)
-                if typ == "discard":
-                    continue
-                f = float(e["fitness"])
-                r = self._ring(e.get("island"))
-                if r is not None and 0 <= int(e["slot"]) < r.size:
-                    r[int(e["slot"])] = f
-                if f > self.best:
-                    self.best = f
-                    self.champion = {**(c or {}), "eval_id": eid, "fitness": f,
-                                     "island": self.island_base + int(e.get("island", 0)),
-                                     "event": self.integrated, "t": self._t}
-                    self._dirty_champion = True
-            elif typ == "migrate":
-                f = float(e["fitness"])
-                r = self._ring(e.get("island_to"))
-                if r is not None and 0 <= int(e.get("slot_to", -1)) < r.size:
-                    r[int(e["slot_to"])] = f
-                if f > self.best and e.get("source") == "external":
-                    self.best = f
-                    self._text(f"champion by immigration into island {e.get('island_to')}: "
-                               f"fitness {f:.6g} (evaluated elsewhere, not re-simulated)")
-
-    def _worker(self, wid: str) -> _WorkerStats:
-        w = self.workers.get(wid)
-        if w is None:
-            w = self.workers[wid] = _WorkerStats()
-        return w
 
     def _text(self, text: str, level: str = "INFO") -> None:
         if self.sink is None and self.header is None:
@@ -320,15 +242,18 @@ class Monitor:
         self._rate.add(t, self.integrated)
         rates = {}
         for wid, w in self.workers.items():
-            w.window.add(t, w.n)
+            win = self._windows.setdefault(wid, R.RateWindow())
+            win.add(t, w.results)
             if wid:
-                rates[wid] = w.window.rate if w.alive else 0.0
+                rates[wid] = win.rate if w.alive else 0.0
         R.log_rates(rec, self._rate.rate, rates)
-        totals = {**self.totals, "integrated": self.integrated}
+        st = self.state
+        totals = {"failures": st.failures, "rejections": st.rejections_total,
+                  "dropped": st.dropped, "results": st.results, "integrated": st.integrated}
         for k in ("in_flight", "reissued", "workers"):
             if k in self.progress:
                 totals[k] = self.progress[k]
-        R.log_totals(rec, totals, {wid: w.failed + w.expired
+        R.log_totals(rec, totals, {wid: w.failed + w.deadlines
                                    for wid, w in self.workers.items() if wid})
         R.log_progress(rec, self._progress_text())
         self._t_tick = t
@@ -362,13 +287,13 @@ class Monitor:
     def _at_champion(self, ch: Mapping) -> Any:
         """Stamp what is logged inside at the event (and time) the champion was found, so
         every card of one champion shares one time and the latest written wins."""
-        saved = self.integrated, self._t
-        self.integrated, self._t = ch.get("event", self.integrated), ch.get("t", self._t)
+        saved = self._event_at, self._t
+        self._event_at, self._t = ch.get("event", self.integrated), ch.get("t", self._t)
         try:
             self._set_time(cycle=True)
             yield
         finally:
-            self.integrated, self._t = saved
+            self._event_at, self._t = saved
             self._set_time()
 
     def _show_champion(self, ch: dict | None) -> None:

@@ -97,7 +97,7 @@ def test_monitor_mirrors_the_evolver_and_saves_a_valid_recording(tmp_path):
     for ring, mirror in zip(ev.rings, mon.rings, strict=True):
         assert np.array_equal(np.asarray(ring.fitness, float), mirror)
     assert mon.champion["eval_id"] == ev.snapshot()["champion"]["eval_id"]
-    assert mon.workers["w0"].n == 80 and mon.workers["w0"].failed > 0  # NaN -> failed
+    assert mon.workers["w0"].results == 80 and mon.workers["w0"].failed > 0  # NaN -> failed
     assert mon.resim_results == []  # null evaluator: nothing to re-simulate
     verify(rrd)
 
