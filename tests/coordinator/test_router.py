@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import time
 from collections import Counter
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -13,8 +15,10 @@ from sgoce_dist import protocol as P
 
 from .helpers import (
     PY,
+    REPO,
     check_complete,
     count_results,
+    deploy_config,
     dispatched,
     env,
     free_port,
@@ -94,6 +98,81 @@ def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
                 s.put(P.key_results("acl", "c0"), P.pack(P.make_eval_result(
                     "acl", "c0", "wa", [item])))
                 s.liveliness().declare_token(P.key_alive_worker("acl", "evil", "sim", 64))
+            time.sleep(0.3)
+    assert coord.wait(timeout=60) == 0, (tmp_path / "coord.log").read_text()
+    f = check_complete(mcap, 208)
+    assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
+    assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
+
+
+def test_the_mtls_router_has_the_acl_routers_rules_with_certificate_subjects():
+    acl, mtls = (zenoh.Config.from_file(str(REPO / "deploy" / "zenoh" / n))
+                 for n in ("router-acl.json5", "router-mtls.json5"))
+    for part in ("rules", "policies", "default_permission", "enabled"):
+        path = f"access_control/{part}"
+        assert acl.get_json(path) == mtls.get_json(path), part
+    subjects = json.loads(mtls.get_json("access_control/subjects"))
+    assert {s["id"]: s["cert_common_names"] for s in subjects} == {
+        "coordinators": ["coordinator"], "workers": ["worker"], "robots": ["robot"],
+        "monitors": ["monitor"], "operators": ["operator"]}
+    assert not any(s.get("usernames") for s in subjects)
+
+
+def test_an_mtls_router_admits_by_certificate_name(procs, tmp_path):
+    """``deploy/zenoh/router-mtls.json5``: coordinator and worker show certificates whose
+    common names the ACL knows, and the run completes through the router; a client without
+    a certificate, or with one from another CA, cannot connect; one whose certificate's
+    name is not in the ACL connects but injects nothing."""
+    certs, other = tmp_path / "certs", tmp_path / "other"
+    for d in (certs, other):
+        subprocess.run(["sh", str(REPO / "deploy" / "gen-certs.sh"), str(d), "router",
+                        "coordinator", "worker", "observer"], check=True, capture_output=True)
+    subst = {"/etc/sgoce/certs": str(certs)}
+    cfgs = {n: deploy_config(tmp_path, n, subst) for n in
+            ("router-mtls.json5", "coordinator-router-mtls.json5", "worker-mtls.json5")}
+    port = free_port()
+    listen_ep, router_ep = f"tls/127.0.0.1:{port}", f"tls/localhost:{port}"
+    procs.start(["router", "--listen", listen_ep, "--zenoh-config", cfgs["router-mtls.json5"]],
+                tmp_path / "router.log")
+    wait_for(lambda: "listening on" in (tmp_path / "router.log").read_text(), 20, "router")
+    procs.worker(router_ep, "mt", "wa", tmp_path / "wa.log", "--zenoh-config",
+                 cfgs["worker-mtls.json5"])
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.02)
+    out = tmp_path / "out"
+    coord = procs.start(["evolve", str(exp), "--budget", "200", "--workers", "0",
+                         "--connect", router_ep, "--zenoh-config",
+                         cfgs["coordinator-router-mtls.json5"], "--run", "mt",
+                         "--out", str(out), "--quiet", "--flush-s", "0.1"],
+                        tmp_path / "coord.log")
+    mcap = out / "run.mcap"
+    wait_for(lambda: mcap.exists() and count_results(mcap) > 10, 30, "first results")
+    tls = "transport/link/tls/"
+
+    def client(d: Path | None, name: str = "observer") -> dict:
+        c = {tls + "root_ca_certificate": str(certs / "ca.pem"), "connect/timeout_ms": 2000}
+        if d is not None:
+            c.update({tls + "connect_certificate": str(d / f"{name}.pem"),
+                      tls + "connect_private_key": str(d / f"{name}.key"),
+                      tls + "enable_mtls": True})
+        return c
+
+    item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,
+            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
+    for extra, reaches in ((client(certs), True), (client(None), False),
+                           (client(other, "worker"), False)):
+        cfg = P.zenoh_config(connect=[router_ep], mode="client", extra=extra)
+        try:
+            s = zenoh.open(cfg)
+        except zenoh.ZError:
+            assert not reaches, extra
+            continue
+        with s:
+            assert reaches and list(s.info.routers_zid()), extra
+            for _ in range(3):
+                s.put(P.key_results("mt", "c0"), P.pack(P.make_eval_result(
+                    "mt", "c0", "wa", [item])))
+                s.liveliness().declare_token(P.key_alive_worker("mt", "evil", "sim", 64))
             time.sleep(0.3)
     assert coord.wait(timeout=60) == 0, (tmp_path / "coord.log").read_text()
     f = check_complete(mcap, 208)

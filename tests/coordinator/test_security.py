@@ -114,5 +114,6 @@ def test_default_is_loopback_without_scouting():
     assert cfg.get_json("scouting/multicast/enabled") == "false"
     assert cfg.get_json("listen/endpoints") == "[]"   # not Zenoh's tcp/[::]:0
     for name in ("coordinator-acl.json5", "worker-usrpwd.json5", "coordinator-mtls.json5",
-                 "worker-mtls.json5", "router-acl.json5", "coordinator-usrpwd.json5"):
+                 "worker-mtls.json5", "router-acl.json5", "coordinator-usrpwd.json5",
+                 "router-mtls.json5", "coordinator-router-mtls.json5"):
         zenoh.Config.from_file(str(DEPLOY / name))    # the shipped configs parse
