@@ -130,13 +130,22 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--log-level", default="WARNING")
 
 
+_FLAGS = {"deadline": "--deadline", "max_attempts": "--max-attempts", "depth": "--depth",
+          "batch_max": "--batch", "min_workers": "--min-workers", "lease_ms": "--lease-ms",
+          "snapshot_s": "--snapshot-s", "flush_s": "--flush-s"}
+
+
 def runtime_config(args: argparse.Namespace) -> RuntimeConfig:
-    """The :class:`RuntimeConfig` of :func:`add_runtime_args`' flags (ValueError names a
-    bad one)."""
-    return RuntimeConfig(deadline_s=args.deadline, max_attempts=args.max_attempts,
-                         depth=args.depth, batch_max=args.batch, min_workers=args.min_workers,
-                         lease_ms=args.lease_ms, snapshot_s=args.snapshot_s,
-                         flush_s=args.flush_s)
+    """The :class:`RuntimeConfig` of :func:`add_runtime_args`' flags (a ValueError names
+    the bad flag)."""
+    try:
+        return RuntimeConfig(deadline_s=args.deadline, max_attempts=args.max_attempts,
+                             depth=args.depth, batch_max=args.batch,
+                             min_workers=args.min_workers, lease_ms=args.lease_ms,
+                             snapshot_s=args.snapshot_s, flush_s=args.flush_s)
+    except ValueError as exc:
+        field, _, rest = str(exc).partition(" ")
+        raise ValueError(f"{_FLAGS.get(field, field)} {rest}") from None
 
 
 def build_parser() -> argparse.ArgumentParser:

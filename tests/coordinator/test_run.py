@@ -416,3 +416,17 @@ def test_the_coordinator_says_where_it_listens_and_how_to_join(tmp_path):
     assert "of run joinme listening on tcp/127.0.0.1:" in line and "loopback only" in line
     port = line.split("listening on tcp/127.0.0.1:")[1].split(" ")[0]
     assert line.endswith(f"join with: sgoce worker --connect tcp/127.0.0.1:{port} --run joinme")
+
+
+@pytest.mark.parametrize(("flag", "value", "says"), [
+    ("--depth", "0", "--depth must be an integer >= 1, got 0"),
+    ("--deadline", "-1", "--deadline must be > 0 s, got -1.0"),
+    ("--batch", "0", "--batch must be an integer >= 1, got 0"),
+    ("--flush-s", "0", "--flush-s must be > 0 s, got 0.0")])
+def test_a_bad_runtime_setting_is_one_line_and_starts_nothing(tmp_path, flag, value, says):
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "5",
+                        "--workers", "1", "--out", str(tmp_path / "out"), flag, value],
+                       env=env(), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and r.stderr.strip() == f"sgoce evolve: {says}", r.stderr
+    assert not (tmp_path / "out").exists()
