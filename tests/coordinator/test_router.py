@@ -60,6 +60,36 @@ def test_a_malformed_router_endpoint_is_one_line(tmp_path):
     assert r.returncode == 2 and "e.g. tcp/0.0.0.0:7447" in r.stderr
 
 
+def inject_then_check(router_ep: str, run: str, clients: list[tuple[dict, bool]],
+                      coord, mcap: Path) -> None:
+    """Each client (extra Zenoh config, whether it should connect) puts forged results
+    and declares a fake worker token; the run (200 events of 8) still completes with
+    nothing of theirs in the log: no rejection (it never reached the coordinator), no
+    other worker, no forged fitness."""
+    item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,
+            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
+    for extra, reaches in clients:
+        cfg = P.zenoh_config(connect=[router_ep], mode="client",
+                             extra={**extra, "connect/timeout_ms": 2000})
+        try:
+            s = zenoh.open(cfg)
+        except zenoh.ZError:
+            assert not reaches, extra
+            continue
+        with s:
+            assert reaches and list(s.info.routers_zid()), extra
+            for _ in range(3):
+                s.put(P.key_results(run, "c0"), P.pack(P.make_eval_result(
+                    run, "c0", "wa", [item])))
+                s.liveliness().declare_token(P.key_alive_worker(run, "evil", "sim", 64))
+            time.sleep(0.3)
+    assert coord.wait(timeout=60) == 0
+    f = check_complete(mcap, 208)
+    assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
+    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
+    assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
+
+
 def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
     """``deploy/zenoh/router-acl.json5``: the coordinator and the worker authenticate and
     the run completes; a client with no credentials or a wrong password cannot connect,
@@ -81,29 +111,8 @@ def test_an_authenticating_router_serves_only_its_users(procs, tmp_path):
     mcap = out / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 10, 30, "first results")
     user, pw = "transport/auth/usrpwd/user", "transport/auth/usrpwd/password"
-    item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,
-            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
-    for extra, reaches in (({user: "observer", pw: "opw"}, True), ({}, False),
-                           ({user: "worker", pw: "wrong"}, False)):
-        cfg = P.zenoh_config(connect=[router_ep], mode="client",
-                             extra={**extra, "connect/timeout_ms": 2000})
-        try:
-            s = zenoh.open(cfg)
-        except zenoh.ZError:
-            assert not reaches, extra
-            continue
-        with s:
-            assert reaches and list(s.info.routers_zid()), extra
-            for _ in range(3):
-                s.put(P.key_results("acl", "c0"), P.pack(P.make_eval_result(
-                    "acl", "c0", "wa", [item])))
-                s.liveliness().declare_token(P.key_alive_worker("acl", "evil", "sim", 64))
-            time.sleep(0.3)
-    assert coord.wait(timeout=60) == 0, (tmp_path / "coord.log").read_text()
-    f = check_complete(mcap, 208)
-    assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
-    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
-    assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
+    inject_then_check(router_ep, "acl", [({user: "observer", pw: "opw"}, True), ({}, False),
+                                          ({user: "worker", pw: "wrong"}, False)], coord, mcap)
 
 
 def test_the_mtls_router_has_the_acl_routers_rules_with_certificate_subjects():
@@ -150,35 +159,15 @@ def test_an_mtls_router_admits_by_certificate_name(procs, tmp_path):
     tls = "transport/link/tls/"
 
     def client(d: Path | None, name: str = "observer") -> dict:
-        c = {tls + "root_ca_certificate": str(certs / "ca.pem"), "connect/timeout_ms": 2000}
+        c: dict = {tls + "root_ca_certificate": str(certs / "ca.pem")}
         if d is not None:
             c.update({tls + "connect_certificate": str(d / f"{name}.pem"),
                       tls + "connect_private_key": str(d / f"{name}.key"),
                       tls + "enable_mtls": True})
         return c
 
-    item = {"eval_id": 0, "attempt": 1, "fitness": 1e9, "terms": {}, "failed": False,
-            "reason": "", "t_recv": 0.0, "t_start": 0.0, "t_end": 0.0}
-    for extra, reaches in ((client(certs), True), (client(None), False),
-                           (client(other, "worker"), False)):
-        cfg = P.zenoh_config(connect=[router_ep], mode="client", extra=extra)
-        try:
-            s = zenoh.open(cfg)
-        except zenoh.ZError:
-            assert not reaches, extra
-            continue
-        with s:
-            assert reaches and list(s.info.routers_zid()), extra
-            for _ in range(3):
-                s.put(P.key_results("mt", "c0"), P.pack(P.make_eval_result(
-                    "mt", "c0", "wa", [item])))
-                s.liveliness().declare_token(P.key_alive_worker("mt", "evil", "sim", 64))
-            time.sleep(0.3)
-    assert coord.wait(timeout=60) == 0, (tmp_path / "coord.log").read_text()
-    f = check_complete(mcap, 208)
-    assert f["summary"]["rejections"] == {}, f["summary"]["rejections"]
-    assert {label(m["worker"]) for t, m in f["records"] if t == "/worker"} == {"wa"}
-    assert max(m["fitness"] for t, m in f["records"] if t == "/result") < 1e9
+    inject_then_check(router_ep, "mt", [(client(certs), True), (client(None), False),
+                                        (client(other, "worker"), False)], coord, mcap)
 
 
 def test_one_worker_serves_two_runs_through_a_router(procs, tmp_path):
