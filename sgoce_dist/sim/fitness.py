@@ -6,6 +6,7 @@ of the state *after* each cycle; derivatives are finite differences between cycl
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,14 +90,19 @@ class FitnessSpec:
                 f"FitnessSpec.distance_cap must be >= 0, got {self.distance_cap!r}")
 
     @property
+    def task(self) -> Task:
+        """The :class:`Task` this fitness names."""
+        return TASKS[self.name]
+
+    @property
     def stops_at_goal(self) -> bool:
         """Whether the evaluation ends when X reaches the goal."""
-        return self.name in ("goal", "obstacle")
+        return self.task.stops_at_goal
 
     @property
     def stops_at_collision(self) -> bool:
         """Whether the evaluation ends when the torso hits an obstacle."""
-        return self.name == "obstacle"
+        return self.task.stops_at_collision
 
 
 def as_fitness(f: str | FitnessSpec) -> FitnessSpec:
@@ -208,16 +214,46 @@ def _goal_dist(rec: Recording, source: np.ndarray) -> np.ndarray:
     return np.hypot(g[:, 0] - source[0], g[:, 1] - source[1])
 
 
+Scorer = Callable[[Recording, FitnessSpec, "np.ndarray | None"], tuple[dict[str, float], float]]
+
+
+@dataclass(frozen=True)
+class Task:
+    """What one fitness asks of a simulation: how a recording is scored and when an
+    evaluation ends before ``t_max``.
+
+    Attributes:
+        name: the ``fitness`` key of an experiment.
+        scorer: ``(recording, spec, odour source) -> (terms, total)``; None for a task that
+            is not one recording's score (``switch``: :mod:`sgoce_dist.sim.switch` runs
+            its phases and scores them).
+        stops_at_goal: the evaluation ends when X reaches the odour source.
+        stops_at_collision: the evaluation ends when the torso hits an obstacle.
+        phased: several simulations per evaluation (:mod:`sgoce_dist.sim.switch`).
+    """
+
+    name: str
+    scorer: Scorer | None
+    stops_at_goal: bool = False
+    stops_at_collision: bool = False
+    phased: bool = False
+
+
+TASKS: dict[str, Task] = {t.name: t for t in (
+    Task("locomotion", lambda rec, f, _src: locomotion(rec, f)),
+    Task("speed", lambda rec, f, _src: speed_control(rec, f)),
+    Task("goal", goal_seeking, stops_at_goal=True),
+    Task("obstacle", obstacle_avoidance, stops_at_goal=True, stops_at_collision=True),
+    Task("switch", None, phased=True),
+)}
+assert tuple(TASKS) == FITNESS_NAMES
+
+
 def score(rec: Recording, f: FitnessSpec, source: np.ndarray | None
           ) -> tuple[dict[str, float], float]:
     """Terms and total of fitness ``f`` for a trimmed recording."""
-    if f.name == "locomotion":
-        return locomotion(rec, f)
-    if f.name == "speed":
-        return speed_control(rec, f)
-    if f.name == "goal":
-        return goal_seeking(rec, f, source)
-    if f.name == "switch":
-        raise ValueError("the switch fitness is a three-phase evaluation "
+    scorer = f.task.scorer
+    if scorer is None:
+        raise ValueError(f"the {f.name} fitness is a phased evaluation "
                          "(sgoce_dist.sim.switch.evaluate_switch), not one recording's score")
-    return obstacle_avoidance(rec, f, source)
+    return scorer(rec, f, source)

@@ -198,7 +198,7 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
     k = plan.repeats
     nets = [spec.develop(g).network for g in genomes for _ in range(k)]
     run_seeds = [s for seed in seeds for s in repeat_seeds(seed, k)]
-    if plan.fitness.name == "switch":
+    if plan.fitness.task.phased:
         per_env = [evaluate_switch(nets, env, plan.duration, run_seeds, plan.config,
                                    plan.fitness, observer) for env in plan.envs]
     else:

@@ -211,3 +211,17 @@ def test_locomotion_distance_cap_pays_at_most_the_cap(tripod_result):
     assert paper.total == pytest.approx(0.5 + eps * paper.terms["motion"])
     with pytest.raises(ValueError, match="distance_cap"):
         FitnessSpec(distance_cap=-1.0)
+
+
+def test_each_fitness_is_a_task_with_its_stopping_rules():
+    from sgoce_dist.sim.fitness import FITNESS_NAMES, TASKS, score
+
+    assert tuple(TASKS) == FITNESS_NAMES
+    stops = {n: (FitnessSpec(name=n).stops_at_goal, FitnessSpec(name=n).stops_at_collision)
+             for n in FITNESS_NAMES}
+    assert stops == {"locomotion": (False, False), "speed": (False, False),
+                     "goal": (True, False), "obstacle": (True, True),
+                     "switch": (False, False)}
+    assert [n for n, t in TASKS.items() if t.phased] == ["switch"]
+    with pytest.raises(ValueError, match="phased evaluation"):
+        score(None, FitnessSpec(name="switch"), None)  # never reaches the recording
