@@ -227,7 +227,7 @@ def _terminate(signum: int, frame: Any) -> None:  # noqa: ARG001
 
 
 def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int, mode: str,
-           window: int, out: Path, run: str, replay: Any = None,
+           window: int, out: Path, run: str, replay: Any = None, snapshot: Any = None,
            header_extra: dict | None = None, log_name: str = "run.mcap") -> int:
     """Start local workers + coordinator; shared by ``evolve`` and ``resume``."""
     # A process started in the background by a non-interactive shell inherits SIGINT
@@ -293,7 +293,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     summary: dict = {}
     t_started = time.monotonic()
     try:
-        summary = coord.serve(replay=replay)
+        summary = coord.serve(replay=replay, snapshot=snapshot)
     except KeyboardInterrupt:
         interrupted = True
     finally:

@@ -21,7 +21,7 @@ from ..clihelp import parser
 from .cli_evolve import add_runtime_args, launch
 from .log import LogProblem, read_log
 
-REPLAYED = ("/request", "/result", "/failure", "/migration")
+REPLAYED = ("/request", "/result", "/failure", "/migration", "/event")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -33,29 +33,36 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict, int]]]:
-    """The header and the replayed records, each with its original log time (ns): the
-    continued log and its live view keep the run's own clock."""
+def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict, int]],
+                                         tuple[int, dict] | None]:
+    """The header, the replayed records (each with its original log time in ns: the
+    continued log and its live view keep the run's own clock) and the log's last
+    restorable snapshot as ``(k, record)``, written after ``records[:k]`` (None if none)."""
+    from ..core.evolver import SNAPSHOT_FORMAT
+
     header = None
     records = []
+    snapshot = None
     problems: list[LogProblem] = []
     for topic, m, t in read_log(path, problems):
         if topic == "/run" and header is None:
             header = m
         elif topic in REPLAYED:
             records.append((topic, m, t))
+        elif topic == "/snapshot" and (m.get("state") or {}).get("format") == SNAPSHOT_FORMAT:
+            snapshot = (len(records), m)
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
     for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
         print(f"sgoce resume: note: {p.describe(path)}", file=sys.stderr)
-    return header, records
+    return header, records, snapshot
 
 
 def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
                name: str | None) -> int:
     """Continue the run logged in ``src`` into ``out / name`` (defaults: the log's folder,
     ``<stem>.r<k>.mcap``)."""
-    header, records = load_for_resume(str(src))
+    header, records, snapshot = load_for_resume(str(src))
     out = out or src.parent
     if name is None:
         stem = src.stem.split(".r")[0]
@@ -71,7 +78,8 @@ def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
     return launch(args, header["experiment"], seed=int(header["seed"]),
                   budget=int(header["budget"]), mode=header.get("mode", "ordered"),
                   window=int(header.get("window", 0)), out=out, run=header["run"],
-                  replay=records, header_extra={"continues": str(src)}, log_name=name)
+                  replay=records, snapshot=snapshot, header_extra={"continues": str(src)},
+                  log_name=name)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -30,6 +30,11 @@ class _Pending:
     parents: tuple[int, int]  # slots of parents A and B (-1 for initial)
 
 
+SNAPSHOT_FORMAT = "sgoce-ea-snapshot/2"
+"""Version 2 adds what :meth:`Evolver.restore` needs (pending offspring, ordered buffer,
+counters) to version 1's populations and champion."""
+
+
 # ----------------------------------------------------------------------------- evolver
 class Evolver:
     """Ask/tell steady-state ring EA with islands (see :mod:`sgoce_dist.core.evolve`).
@@ -268,22 +273,81 @@ class Evolver:
         """Hex sha256 of every island's genomes (content hashes) and fitness bits."""
         return islands.digest(self.rings)
 
+    # ------------------------------------------------------------------ snapshot
     def snapshot(self) -> dict:
-        """Msgpack-ready population state (genomes in wire form) for logs/monitoring."""
+        """The complete state, msgpack-ready (genomes in wire form): the populations and
+        champion for logs and monitoring, and everything :meth:`restore` needs to continue
+        the run exactly (the same asks, events and digest as a run never stopped)."""
+        def gw(g: Genome | None) -> dict | None:
+            return None if g is None else g.to_wire()
+
         champ = None
         if self._champion is not None:
             g, f, k = self._champion
             champ = {"genome": g.to_wire(), "fitness": f, "eval_id": k}
         return {
-            "format": "sgoce-ea-snapshot/1", "seed": self.seed, "budget": self.budget,
+            "format": SNAPSHOT_FORMAT, "seed": self.seed, "budget": self.budget,
             "config": self.config.to_dict(), "integrated": self.integrated,
             "generated": self._next_gen_or_init(),
-            "islands": [{"genomes": [None if g is None else g.to_wire() for g in r.genomes],
+            "islands": [{"genomes": [gw(g) for g in r.genomes],
                          "fitness": list(r.fitness),
                          "offspring_integrated": self._offspring_done[i]}
                         for i, r in enumerate(self.rings)],
             "champion": champ, "digest": self.state_digest(),
+            "next_init": self._next_init, "next_gen": self._next_gen,
+            "init_integrated": self._init_integrated,
+            "pending": [[k, p.island, p.position, gw(p.genome), p.variation,
+                         list(p.parents)] for k, p in self._pending.items()],
+            "ready": [t.eval_id for t in self._ready],
+            "in_flight": sorted(self._in_flight),
+            "buffer": [[k, r.fitness, dict(r.terms), r.failed, r.reason]
+                       for k, r in self._buffer.items()],
+            "emigrations": list(self._emigrations),
+            "immigrations": list(self._immigrations),
         }
+
+    def restore(self, state: Mapping) -> None:
+        """Take the state a :meth:`snapshot` describes, on a fresh Evolver of the same run
+        (EvolverError if this one has started, or the snapshot is of another run: another
+        format, seed, budget or EA configuration, or a digest that does not match its
+        populations; the Evolver is then unchanged)."""
+        if self.integrated or self._next_init or self._pending:
+            raise EvolverError("restore needs a fresh Evolver (nothing asked yet)")
+        if state.get("format") != SNAPSHOT_FORMAT:
+            raise EvolverError(f"not a restorable Evolver snapshot: format "
+                               f"{state.get('format')!r} (expected {SNAPSHOT_FORMAT})")
+        if (state["seed"], state["budget"]) != (self.seed, self.budget) \
+                or EAConfig.from_dict(dict(state["config"])) != self.config:
+            raise EvolverError("the snapshot is of another run (seed, budget or EA config)")
+        ev = Evolver(self.config, self.spec, self.seed, self.budget)
+        g = Genome.from_wire
+        ev.integrated = int(state["integrated"])
+        ev._next_init, ev._next_gen = int(state["next_init"]), int(state["next_gen"])
+        ev._init_integrated = int(state["init_integrated"])
+        for ring, r in zip(ev.rings, state["islands"], strict=True):
+            ring.genomes = [None if w is None else g(w) for w in r["genomes"]]
+            ring.fitness = [float(f) for f in r["fitness"]]
+        for k, isl, pos, w, var, parents in state["pending"]:
+            ev._pending[int(k)] = _Pending(int(isl), int(pos), g(w), str(var),
+                                           (int(parents[0]), int(parents[1])))
+
+        def task(k: int) -> EvalTask:
+            p = ev._pending[k]
+            return EvalTask(k, p.island, p.genome, eval_seed(ev.seed, p.island, k))
+
+        ev._ready = deque(task(int(k)) for k in state["ready"])
+        ev._in_flight = {int(k): task(int(k)) for k in state["in_flight"]}
+        ev._buffer = {int(k): EvalResult(float(f), dict(t), bool(fl), str(why))
+                      for k, f, t, fl, why in state["buffer"]}
+        ev._offspring_done = [int(r["offspring_integrated"]) for r in state["islands"]]
+        ev._emigrations = [int(n) for n in state["emigrations"]]
+        ev._immigrations = [int(n) for n in state["immigrations"]]
+        if state["champion"] is not None:
+            c = state["champion"]
+            ev._champion = (g(c["genome"]), float(c["fitness"]), int(c["eval_id"]))
+        if ev.state_digest() != state["digest"]:
+            raise EvolverError("the snapshot's populations do not match its digest")
+        self.__dict__.update(ev.__dict__)
 
     # ---------------------------------------------------------------------- replay
     @classmethod

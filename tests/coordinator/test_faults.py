@@ -7,6 +7,7 @@ In every case: the run completes, every eval id is integrated exactly once
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 
@@ -133,7 +134,11 @@ def test_nan_and_failing_evaluations_are_recorded(procs, tmp_path):
 
 
 @pytest.mark.timeout(90)
-def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
+@pytest.mark.parametrize("snapshot_s", ["30", "0.05"])
+def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, snapshot_s):
+    """With no snapshot before the kill (30 s) the whole log is replayed; with snapshots
+    (every 0.05 s) the Evolver restores the last one and only the tail is replayed. Either
+    way the resumed run ends as the uninterrupted one, with a complete log."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
     common = ["--budget", "400", "--window", "4", "--quiet", "--flush-s", "0.1",
               "--workers", "2", "--seed", "5"]
@@ -141,8 +146,8 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
                           "--out", str(tmp_path / "ref")], env=env(), capture_output=True,
                          timeout=60)
     assert ref.returncode == 0, ref.stderr.decode()
-    run = procs.start(["evolve", str(exp), *common, "--out", str(tmp_path / "cut")],
-                      tmp_path / "cut.log")
+    run = procs.start(["evolve", str(exp), *common, "--out", str(tmp_path / "cut"),
+                       "--snapshot-s", snapshot_s], tmp_path / "cut.log")
     mcap = tmp_path / "cut" / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 100, 30, "results before kill")
     os.kill(run.pid, signal.SIGKILL)
@@ -153,8 +158,13 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path):
                                     capture_output=True).stdout.strip() == b"", 5,
              "orphaned workers to exit")
     res = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
-                          "--quiet"], env=env(), capture_output=True, timeout=60)
+                          "--quiet", "--log-level", "INFO"], env=env(), capture_output=True,
+                         timeout=60)
     assert res.returncode == 0, res.stderr.decode()
+    restored = re.search(r"(\d+) results from the log's snapshot, (\d+) replayed",
+                         res.stderr.decode())
+    assert restored, res.stderr.decode()
+    assert (int(restored[1]) > 0) == (snapshot_s == "0.05"), restored[0]
     resumed = tmp_path / "cut" / "run.r1.mcap"
     f = check_complete(resumed, 408)
     assert f["header"]["continues"] == str(mcap)
