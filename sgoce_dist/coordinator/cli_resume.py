@@ -5,9 +5,10 @@ Reads the log with a streaming reader (a killed coordinator leaves no footer), r
 the Evolver from the logged header (experiment, seed, budget, mode, window), restores its
 last logged snapshot (the Evolver's whole state) and feeds it the ask/tell sequence logged
 after it (all of it, for a log without a restorable snapshot) without re-evaluating
-anything; evaluations that were asked but have no logged result are dispatched again. The continued run writes a new, complete
-log (``<stem>.r<k>.mcap`` next to the old one unless ``--out``/``--log-name``): the replayed
-records are copied into it, so it can itself be resumed. In ordered mode the final state
+anything; evaluations that were asked but have no logged result are dispatched again.
+The continued run writes a new, complete log (``<stem>.r<k>.mcap`` next to the old one
+unless ``--out``/``--log-name``): the old records are copied into it, so it can itself be
+resumed. In ordered mode the final state
 equals that of an uninterrupted run.
 """
 
