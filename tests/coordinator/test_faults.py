@@ -134,9 +134,10 @@ def test_nan_and_failing_evaluations_are_recorded(procs, tmp_path):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize("snapshot_s", ["30", "0.05"])
+@pytest.mark.parametrize("snapshot_s", [pytest.param("30", marks=pytest.mark.slow), "0.05"])
 def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, snapshot_s):
-    """With no snapshot before the kill (30 s) the whole log is replayed; with snapshots
+    """With no snapshot before the kill (30 s; slow: the default run covers that path in
+    test_run's and test_pipeline's resumes) the whole log is replayed; with snapshots
     (every 0.05 s) the Evolver restores the last one and only the tail is replayed. Either
     way the resumed run ends as the uninterrupted one, with a complete log."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
