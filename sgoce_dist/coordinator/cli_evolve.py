@@ -264,7 +264,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     if frozen:  # what the evolved module is built on, by content (the header has the text)
         header_extra = {**(header_extra or {}), "frozen": frozen}
     log_path = out / log_name
-    runlog: Any = RunLog(log_path, flush_s=runtime.flush_s)
+    # a resumed run copies the old log first: under a temporary name until that is done
+    partial = log_path.with_name(log_path.name + ".partial") if replay is not None else None
+    runlog: Any = RunLog(partial or log_path, flush_s=runtime.flush_s, final_path=log_path)
     progress = None if args.quiet else progress_printer()
     if getattr(args, "rerun", None) and args.rerun != "off":
         # the monitor sees every log record (docs/monitoring.md); never imports the sim
@@ -302,7 +304,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     if not args.quiet:
         sys.stderr.write("\n")
     if interrupted:
-        print(f"interrupted; log in {log_path} (continue with: sgoce resume {log_path})",
+        kept = log_path if log_path.exists() else (header_extra or {}).get("continues",
+                                                                            log_path)
+        print(f"interrupted; log in {kept} (continue with: sgoce resume {kept})",
               file=sys.stderr)
         return 130
     try:

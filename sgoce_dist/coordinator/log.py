@@ -107,10 +107,15 @@ class RunLog:
     """Append-only MCAP writer with periodic flushing (crash safety)."""
 
     def __init__(self, path: str | os.PathLike, flush_s: float = 1.0,
-                 chunk_size: int = 1024 * 1024, compression: str = "zstd"):
+                 chunk_size: int = 1024 * 1024, compression: str = "zstd",
+                 final_path: str | os.PathLike | None = None):
+        """``final_path``: the name the log takes at :meth:`publish` (a resumed run writes
+        under a temporary name until its copy of the old log is complete, so that an
+        interrupted copy is never taken for the latest log)."""
         from mcap.writer import CompressionType, Writer
 
         self.path = os.fspath(path)
+        self.final_path = None if final_path is None else os.fspath(final_path)
         kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                  "none": CompressionType.NONE}
         if compression not in kinds:
@@ -140,6 +145,13 @@ class RunLog:
     def maybe_flush(self) -> None:
         if time.monotonic() - self._last_flush >= self.flush_s:
             self.flush()
+
+    def publish(self) -> None:
+        """Give the log its ``final_path`` (writing goes on into the same file)."""
+        if self.final_path is not None and self.final_path != self.path:
+            self.flush()
+            os.replace(self.path, self.final_path)
+            self.path = self.final_path
 
     def flush(self) -> None:
         """Close the current chunk and push it to the OS (survives a SIGKILL)."""

@@ -469,6 +469,8 @@ class Coordinator:
         self._write_header()
         if replay is not None:
             self.replay(replay, snapshot)
+        if self.log is not None and hasattr(self.log, "publish"):
+            self.log.publish()  # a resumed log is complete from here on
         # listening nowhere, connected to a router: a client of it, so that the router
         # routes between it and everyone else (it does not between peers)
         mode = "client" if self.connect and not self.listen else "peer"

@@ -102,3 +102,15 @@ def test_rerun_reads_the_compressed_log(tmp_path):
                        timeout=120)
     assert r.returncode == 0, r.stderr
     assert "zstd" in (r.stdout + r.stderr).lower()
+
+
+def test_a_log_written_under_a_temporary_name_takes_its_final_name_and_goes_on(tmp_path):
+    final = tmp_path / "run.r1.mcap"
+    log = RunLog(tmp_path / "run.r1.mcap.partial", final_path=final)
+    log.write("/failure", {"eval_id": 1, "attempts": 3, "reason": "copied"})
+    assert not final.exists()                 # an interrupted copy is never the latest log
+    log.publish()
+    log.write("/failure", {"eval_id": 2, "attempts": 3, "reason": "new"})
+    log.close()
+    assert not (tmp_path / "run.r1.mcap.partial").exists()
+    assert [m["eval_id"] for _t, m, _ns in read_log(final)] == [1, 2]
