@@ -177,16 +177,11 @@ class Coordinator:
             log.warning("coordinator %s: the log's last snapshot does not restore (%s): "
                         "replaying the whole log", self.cid, exc)
             return 0
-        told = self.sched.done_ids
         for rec in records[:k]:
             topic, m = rec[0], rec[1]
-            if topic in ("/result", "/failure") and m["eval_id"] not in told:
-                told.add(m["eval_id"])
-                self.stats.integrated += 1
-                if topic == "/failure" or m["failed"]:
-                    self.stats.failures += 1
-                elif m["fitness"] > self.best:
-                    self.best = m["fitness"]
+            if topic in ("/result", "/failure") and m["eval_id"] not in self.sched.done_ids:
+                failed = topic == "/failure" or m["failed"]
+                self._count_told(m["eval_id"], failed, -math.inf if failed else m["fitness"])
             if self.log:
                 self.log.write(topic, m, t_ns=rec[2] if len(rec) > 2 else None)
         return k
@@ -235,17 +230,21 @@ class Coordinator:
 
     def _tell(self, eid: int, result: Any, replaying: bool = False) -> list:
         events = self.evolver.tell(eid, result)
-        self.sched.done_ids.add(eid)
-        self.stats.integrated += 1
-        if result.failed:
-            self.stats.failures += 1
-        elif result.fitness > self.best:
-            self.best = result.fitness
+        self._count_told(eid, result.failed, result.fitness)
         if not replaying:
             if events:
                 self._handle_events(eid, events)
             self._maybe_emigrate()
         return events
+
+    def _count_told(self, eid: int, failed: bool, fitness: float) -> None:
+        """An evaluation the Evolver has been told (now, or in a restored snapshot)."""
+        self.sched.done_ids.add(eid)
+        self.stats.integrated += 1
+        if failed:
+            self.stats.failures += 1
+        elif fitness > self.best:
+            self.best = fitness
 
     def _handle_events(self, eid: int, events: list) -> None:
         if self.log and events:
