@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sgoce_dist.sim import gait
+from sgoce_dist.sim.model import LEGS
 from sgoce_dist.sim.trace import Recording
 
 FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle", "switch")
@@ -40,7 +42,14 @@ class FitnessSpec:
             lift_min)``, ``u_p`` the fraction of the cycles foot p is higher than
             ``lift_height``, so feet that never clear the ground (a shuffle) lose the
             distance (0 = no factor).
-        lift_height: foot slide above which a foot counts as lifted for ``lift_min``, m.
+        lift_height: foot slide above which a foot counts as lifted for ``lift_min`` and
+            ``tripod``, m.
+        tripod: a coordination factor on ``locomotion``'s distance: when True, ``x`` is
+            further multiplied by :func:`sgoce_dist.sim.gait.tripod_factor` of the
+            lifted-feet raster (1 for a tripod within ``tripod_tol``, falling to 0 per leg
+            at twice ``tripod_tol`` off its tripod phase or not stepping; False = no
+            factor).
+        tripod_tol: phase tolerance of ``tripod``, in cycles of L1.
         distance_cap: a ceiling on the distance ``locomotion``'s share pays: with
             ``distance_cap`` > 0 the share counts ``min(x, distance_cap)``, so once a walker
             is that fast only stability and stepping raise its fitness (0 = no cap), m.
@@ -61,6 +70,8 @@ class FitnessSpec:
     stable_power: float = 2.0
     lift_min: float = 0.0
     lift_height: float = 0.01
+    tripod: bool = False
+    tripod_tol: float = 0.1
     distance_cap: float = 0.0
     walk_min: float = 0.3
     pass_score: float = 0.8
@@ -85,6 +96,11 @@ class FitnessSpec:
             raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
         if not 0.0 <= self.lift_min <= 1.0:
             raise ValueError(f"FitnessSpec.lift_min must be in [0, 1], got {self.lift_min!r}")
+        if not isinstance(self.tripod, bool):
+            raise ValueError(f"FitnessSpec.tripod must be true or false, got {self.tripod!r}")
+        if not 0.0 < self.tripod_tol <= 0.25:
+            raise ValueError(
+                f"FitnessSpec.tripod_tol must be in (0, 0.25], got {self.tripod_tol!r}")
         if not self.distance_cap >= 0.0:
             raise ValueError(
                 f"FitnessSpec.distance_cap must be >= 0, got {self.distance_cap!r}")
@@ -125,9 +141,11 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
     the cycles, ``g`` the stability gate ``min(1, s_bar / f.stable_min) ** f.stable_power``
     (1 when ``stable_min`` = 0, the default) and ``l`` the stepping factor: the mean over legs of
     ``min(1, u_p / f.lift_min)``, ``u_p`` the fraction of cycles foot p is above
-    ``f.lift_height`` (1 when ``lift_min`` = 0, the default). Terms: ``x``, ``motion``,
-    ``stable`` (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``) and ``lift``
-    (``l``) when they are on.
+    ``f.lift_height`` (1 when ``lift_min`` = 0, the default); with ``f.tripod`` the share is
+    also multiplied by the tripod factor ``c`` of the lifted-feet raster
+    (:func:`sgoce_dist.sim.gait.tripod_factor`). Terms: ``x``, ``motion``, ``stable``
+    (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``), ``lift`` (``l``) and
+    ``tripod`` (``c``) when they are on.
     """
     th = np.vstack([rec.theta0, rec.theta])
     h = np.vstack([rec.h0, rec.h])
@@ -135,7 +153,7 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
     x = _forward(rec)
     terms = {"x": x, "motion": motion}
     x_paid = min(x, f.distance_cap) if f.distance_cap > 0.0 else x
-    if f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0:
+    if f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0 and not f.tripod:
         return terms, x_paid + f.epsilon * motion
     share = x_paid
     if f.stability > 0.0 or f.stable_min > 0.0:
@@ -149,6 +167,10 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
         up = (rec.h > f.lift_height).mean(axis=0) if rec.cycles else np.zeros(rec.h.shape[1])
         terms["lift"] = float(np.minimum(1.0, up / f.lift_min).mean())
         share *= terms["lift"]
+    if f.tripod:
+        g = gait.raster_phases((rec.h > f.lift_height).T, LEGS, rec.dt)
+        terms["tripod"] = gait.tripod_factor(g, f.tripod_tol)
+        share *= terms["tripod"]
     return terms, share + f.epsilon * motion
 
 

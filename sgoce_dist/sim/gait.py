@@ -139,30 +139,42 @@ def classify(trace: Trace, skip: int = 0, debounce_s: float = 0.05, tol: float =
              min_steps: int = 3, min_locking: float = 0.5) -> GaitClass:
     """Classify a gait from its leg-up raster by the legs' phases relative to L1.
 
+    Phases come from :func:`raster_phases` (on ``trace.leg_up`` from cycle ``skip``).
+    Labels, first match wins: ``standing`` (fewer than 3 legs step); ``irregular`` (a
+    stepping leg locked below ``min_locking``); ``tripod`` (all six step; L1, R2, L3
+    within ``tol`` of one phase, R1, L2, R3 within ``tol`` of the opposite one);
+    ``bound`` (every left/right pair either both idle or in phase within ``tol``, at
+    least two pairs stepping: bounds, pronks and leaps with the front legs held up);
+    ``wave`` (all six step, each side's three legs at phases >= ``tol`` apart, in the
+    same order on both sides); else ``irregular``.
+    """
+    g = raster_phases(trace.leg_up[:, skip:], trace.legs, trace.dt, debounce_s, min_steps)
+    stepping = {leg for leg, k in g.steps.items() if k >= min_steps}
+    label = _label(g.phases, g.locking, stepping, min_locking, tol)
+    return GaitClass(label, g.period, g.phases, g.locking, g.steps)
+
+
+def raster_phases(up: np.ndarray, legs: tuple[str, ...], dt: float,
+                  debounce_s: float = 0.05, min_steps: int = 3) -> GaitClass:
+    """Period and per-leg phases of a (legs, T) raised/down raster (label left empty).
+
     Swing onsets per leg come from the debounced raster (raised runs and gaps shorter
     than ``debounce_s`` ignored); a leg *steps* if it has ``min_steps`` onsets. The
     reference leg is L1, or the first stepping leg of L1 R1 L2 R2 L3 R3 when L1 does not
     step; an onset at cycle t inside its cycle [o_k, o_k+1) has phase
     (t - o_k) / (o_k+1 - o_k), and a leg's phase is the circular mean of its onsets'
-    phases (``locking`` = the mean's length). Labels, first match wins: ``standing``
-    (fewer than 3 legs step); ``irregular`` (a stepping leg locked below
-    ``min_locking``); ``tripod`` (all six step; L1, R2, L3 within ``tol`` of one phase,
-    R1, L2, R3 within ``tol`` of the opposite one); ``bound`` (every left/right pair
-    either both idle or in phase within ``tol``, at least two pairs stepping: bounds,
-    pronks and leaps with the front legs held up); ``wave`` (all six step, each side's
-    three legs at phases >= ``tol`` apart, in the same order on both sides); else
-    ``irregular``.
+    phases (``locking`` = the mean's length); a leg that does not step has phase nan
+    and locking 0.
     """
-    legs = list(trace.legs)
-    up = trace.leg_up[:, skip:]
-    n = max(1, int(round(debounce_s / trace.dt)))
+    legs = list(legs)
+    n = max(1, int(round(debounce_s / dt)))
     onsets = {leg: swing_onsets(up[i], n) for i, leg in enumerate(legs)}
     steps = {leg: int(o.size) for leg, o in onsets.items()}
     stepping = {leg for leg, k in steps.items() if k >= min_steps}
     ref_leg = next((leg for leg in ("L1", "R1", "L2", "R2", "L3", "R3") if leg in stepping),
                    "L1")
     ref = onsets[ref_leg]
-    period = float(np.median(np.diff(ref)) * trace.dt) if ref.size >= 2 else float("nan")
+    period = float(np.median(np.diff(ref)) * dt) if ref.size >= 2 else float("nan")
     phases, locking = {}, {}
     for leg, o in onsets.items():
         o = o[(o >= ref[0]) & (o < ref[-1])] if ref.size >= 2 else o[:0]
@@ -171,8 +183,34 @@ def classify(trace: Trace, skip: int = 0, debounce_s: float = 0.05, tol: float =
             continue
         k = np.searchsorted(ref, o, side="right") - 1
         phases[leg], locking[leg] = _circ_mean((o - ref[k]) / (ref[k + 1] - ref[k]))
-    label = _label(phases, locking, stepping, min_locking, tol)
-    return GaitClass(label, period, phases, locking, steps)
+    return GaitClass("", period, phases, locking, steps)
+
+
+def tripod_factor(g: GaitClass, tol: float, min_locking: float = 0.5) -> float:
+    """How close a gait's phases are to a tripod's, in [0, 1] (1 = a tripod within ``tol``).
+
+    Tripod A's phase ``a`` is the circular mean of L1, R2 and L3's phases; each leg's
+    target is ``a`` (tripod A) or ``a + 0.5`` (tripod B). Leg p scores
+    ``clip(2 - d_p / tol, 0, 1) * min(1, locking_p / min_locking)``, d_p the circular
+    distance of its phase from its target: 1 within ``tol``, 0 at twice ``tol`` or
+    further; a leg that does not step scores 0. The factor is the mean over the legs, so
+    a walker on four legs keeps at most 4/6 and a metachronal wave (legs a sixth of a
+    cycle from a tripod's phases) 5/9 with ``tol`` = 0.1.
+    """
+    if not 0.0 < tol <= 0.25:
+        raise ValueError(f"tripod tolerance must be in (0, 0.25], got {tol!r}")
+    group_a = [g.phases[leg] for leg in ("L1", "R2", "L3") if np.isfinite(g.phases[leg])]
+    if not group_a:
+        return 0.0
+    a = _circ_mean(np.array(group_a))[0]
+    total = 0.0
+    for leg, ph in g.phases.items():
+        if not np.isfinite(ph):
+            continue
+        d = _circ_dist(ph, a + (0.0 if TRIPOD_SIGN[leg] > 0 else 0.5))
+        total += (min(1.0, max(0.0, 2.0 - d / tol))
+                  * min(1.0, g.locking[leg] / min_locking))
+    return total / len(g.phases)
 
 
 def _label(p: dict[str, float], locking: dict[str, float], stepping: set[str],

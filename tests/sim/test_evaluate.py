@@ -168,6 +168,27 @@ def test_locomotion_lift_factor_pays_distance_only_for_lifted_feet(tripod_result
         FitnessSpec(lift_min=2.0)
 
 
+def test_locomotion_tripod_factor_pays_distance_for_tripod_phases(tripod_result):
+    """tripod = true: the distance share is multiplied by the tripod factor of the
+    lifted-feet raster (the trace's, at the same 1 cm height); the reference tripod keeps
+    nearly all of it, and without the factor the term is absent."""
+    from sgoce_dist.sim import gait
+
+    eps = FitnessSpec().epsilon
+    tr = tripod_result.trace
+    want = gait.tripod_factor(gait.raster_phases(tr.leg_up, tr.legs, tr.dt), 0.1)
+    assert want > 0.9
+    r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                 fitness=FitnessSpec(stability=1.0, tripod=True))
+    assert r.terms["tripod"] == pytest.approx(want)
+    assert r.total == pytest.approx(r.terms["x"] * r.terms["stable"] * want
+                                    + eps * r.terms["motion"])
+    assert "tripod" not in tripod_result.terms
+    for bad in ({"tripod_tol": 0.0}, {"tripod_tol": 0.3}, {"tripod": "yes"}):
+        with pytest.raises(ValueError, match="tripod"):
+            FitnessSpec(**bad)
+
+
 def test_speed_control_rewards_standing():
     sched = InputSchedule.boolean((100, 200))
     stand = evaluate(constant_net({"PS.L1": 0.0}), FLAT, sched, 250, 0, fitness="speed")

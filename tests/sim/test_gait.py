@@ -114,3 +114,41 @@ def test_hand_written_tripod_is_a_tripod():
     g = gait.classify(r.trace)
     assert g.label == "tripod" and min(g.steps.values()) >= 6
     assert g.period == pytest.approx(1.3, abs=0.15)
+
+
+def _factor(phases: dict[str, float], tol: float = 0.1) -> float:
+    t = raster(phases)
+    return gait.tripod_factor(gait.raster_phases(t.leg_up, t.legs, t.dt), tol)
+
+
+def test_tripod_factor_on_constructed_gaits():
+    """1 for a tripod; per leg 1 within tol of its tripod phase, 0 at twice tol or
+    idle; the mean over six legs."""
+    assert _factor(TRIPOD) == pytest.approx(1.0)
+    # hind pair a quarter cycle late: tripod A's mean phase moves to
+    # atan2(1, 2) / 2pi = 0.07379 (L1, R2 at 0, L3 at 0.25), so L1, R2, R1, L2 are
+    # 0.0738 < tol from their targets (score 1) and L3, R3 are 0.25 - 0.0738 = 0.1762
+    # away: 2 - 0.1762 / 0.1 = 0.238 each
+    drift = {**TRIPOD, "L3": 0.25, "R3": 0.75}
+    a = np.arctan2(1.0, 2.0) / (2 * np.pi)
+    assert _factor(drift) == pytest.approx((4 + 2 * (2 - (0.25 - a) / 0.1)) / 6, abs=0.01)
+    # a pronk: tripod B half a cycle off its target
+    assert _factor(PRONK) == pytest.approx(0.5, abs=0.01)
+    # the wave: relative to L1, tripod A sits at 0, 1/6, 1/3 (mean 1/6) and B at 1/2,
+    # 2/3, 5/6 (target 2/3): two legs on target, four a sixth off (2 - 1/0.6 = 1/3 each)
+    assert _factor(WAVE) == pytest.approx((2 + 4 / 3) / 6, abs=0.02)
+    t = raster(TRIPOD)
+    t.leg_up[LEGS.index("R3")] = False   # five legs stepping in a tripod: 5/6
+    assert gait.tripod_factor(gait.raster_phases(t.leg_up, t.legs, t.dt), 0.1) \
+        == pytest.approx(5 / 6)
+    still = np.zeros((6, 1000), bool)
+    assert gait.tripod_factor(gait.raster_phases(still, LEGS, 0.01), 0.1) == 0.0
+    with pytest.raises(ValueError, match="tripod tolerance"):
+        gait.tripod_factor(gait.raster_phases(still, LEGS, 0.01), 0.3)
+
+
+def test_tripod_factor_is_graded_between_tol_and_twice_tol():
+    for shift, want in ((0.05, 1.0), (0.1, 1.0), (0.15, 0.5), (0.2, 0.0), (0.4, 0.0)):
+        # R3 alone moved: tripod A's phase stays 0, R3's target 0.5
+        got = _factor({**TRIPOD, "R3": 0.5 + shift})
+        assert got == pytest.approx((5 + want) / 6, abs=0.01), shift
