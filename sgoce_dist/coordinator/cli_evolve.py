@@ -113,6 +113,9 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="json5 Zenoh config for the local workers")
     p.add_argument("--snapshot-s", type=float, default=RT.snapshot_s,
                    help="population snapshot period")
+    p.add_argument("--snapshot-every", type=int, default=RT.snapshot_every,
+                   help="results between two snapshots at most (a resume replays at most "
+                        "this many)")
     p.add_argument("--flush-s", type=float, default=RT.flush_s,
                    help="log flush period: at most this much of the log is lost to a crash")
     p.add_argument("--island-base", type=int, default=0,
@@ -132,7 +135,8 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
 
 _FLAGS = {"deadline": "--deadline", "max_attempts": "--max-attempts", "depth": "--depth",
           "batch_max": "--batch", "min_workers": "--min-workers", "lease_ms": "--lease-ms",
-          "snapshot_s": "--snapshot-s", "flush_s": "--flush-s"}
+          "snapshot_s": "--snapshot-s", "snapshot_every": "--snapshot-every",
+          "flush_s": "--flush-s"}
 
 
 def runtime_config(args: argparse.Namespace) -> RuntimeConfig:
@@ -142,7 +146,8 @@ def runtime_config(args: argparse.Namespace) -> RuntimeConfig:
         return RuntimeConfig(deadline_s=args.deadline, max_attempts=args.max_attempts,
                              depth=args.depth, batch_max=args.batch,
                              min_workers=args.min_workers, lease_ms=args.lease_ms,
-                             snapshot_s=args.snapshot_s, flush_s=args.flush_s)
+                             snapshot_s=args.snapshot_s,
+                             snapshot_every=args.snapshot_every, flush_s=args.flush_s)
     except ValueError as exc:
         field, _, rest = str(exc).partition(" ")
         raise ValueError(f"{_FLAGS.get(field, field)} {rest}") from None

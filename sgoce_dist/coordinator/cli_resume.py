@@ -18,10 +18,11 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..clihelp import parser
 from .cli_evolve import add_runtime_args, launch
-from .log import LogProblem, read_log
+from .log import LogProblem, read_log, unpack
 
 REPLAYED = ("/request", "/result", "/failure", "/migration", "/event")
 
@@ -35,28 +36,41 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def load_for_resume(path: str) -> tuple[dict, list[tuple[str, dict, int]],
+def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
                                          tuple[int, dict] | None]:
     """The header, the replayed records (each with its original log time in ns: the
     continued log and its live view keep the run's own clock) and the log's last
-    restorable snapshot as ``(k, record)``, written after ``records[:k]`` (None if none)."""
+    restorable snapshot as ``(k, record)``, written after ``records[:k]`` (None if none).
+
+    The ``/request`` and ``/event`` records before that snapshot stay msgpack bytes
+    (:func:`~sgoce_dist.coordinator.log.unpack` decodes them): the Evolver restored from
+    the snapshot does not need them, the continued log copies them as they are. Every
+    other record is decoded."""
     from ..core.evolver import SNAPSHOT_FORMAT
 
     header = None
-    records = []
-    snapshot = None
+    records: list[tuple[str, Any, int]] = []
+    snapshots: list[tuple[int, bytes]] = []
     problems: list[LogProblem] = []
-    for topic, m, t in read_log(path, problems):
+    for topic, m, t in read_log(path, problems, raw=("/request", "/event", "/snapshot")):
         if topic == "/run" and header is None:
             header = m
         elif topic in REPLAYED:
             records.append((topic, m, t))
-        elif topic == "/snapshot" and (m.get("state") or {}).get("format") == SNAPSHOT_FORMAT:
-            snapshot = (len(records), m)
+        elif topic == "/snapshot":
+            snapshots.append((len(records), m))
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
     for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
         print(f"sgoce resume: note: {p.describe(path)}", file=sys.stderr)
+    snapshot = None
+    for k, data in reversed(snapshots):
+        m = unpack(data)
+        if (m.get("state") or {}).get("format") == SNAPSHOT_FORMAT:
+            snapshot = (k, m)
+            break
+    start = snapshot[0] if snapshot else 0
+    records[start:] = [(topic, unpack(m), t) for topic, m, t in records[start:]]
     return header, records, snapshot
 
 

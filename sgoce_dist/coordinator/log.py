@@ -38,12 +38,15 @@ from __future__ import annotations
 
 import json
 import os
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, BinaryIO
 
 import msgpack
+
+from . import mcapchunk
 
 _NUM = {"type": "number"}
 _INT = {"type": "integer"}
@@ -132,40 +135,105 @@ class RunLog:
             self._channels[topic] = self._w.register_channel(
                 topic=topic, message_encoding="msgpack", schema_id=sid)
         self._seq = 0
+        self._lock = threading.Lock()
+        self._queued: list[tuple[str, bytes, int]] | None = None  # writes behind a copy
+        self._copier: threading.Thread | None = None
+        self._copy_error: Exception | None = None
+        self._publish_wanted = False
         self.flush_s = flush_s
         self._last_flush = time.monotonic()
         self.closed = False
 
-    def write(self, topic: str, obj: dict, t_ns: int | None = None) -> None:
+    def write(self, topic: str, obj: dict | bytes, t_ns: int | None = None) -> None:
+        """Append one record; ``obj`` may be its msgpack bytes already (a copied record).
+        While :meth:`copy` runs, the record is queued behind the copied ones."""
         t = time.time_ns() if t_ns is None else t_ns
+        data = obj if isinstance(obj, bytes) else _pack(obj)
+        with self._lock:
+            if self._queued is not None:
+                self._queued.append((topic, data, t))
+            else:
+                self._append(topic, data, t)
+
+    def _append(self, topic: str, data: bytes, t: int) -> None:
         self._seq += 1
         self._w.add_message(channel_id=self._channels[topic], log_time=t, publish_time=t,
-                            data=_pack(obj), sequence=self._seq & 0xFFFFFFFF)
+                            data=data, sequence=self._seq & 0xFFFFFFFF)
+
+    def copy(self, records: Iterable[tuple[str, Any, int | None]]) -> None:
+        """Append ``records`` (topic, message or its msgpack bytes, log time in ns), in a
+        background thread started by :meth:`publish`: a resumed run copies its old log's
+        prefix this way, so it replays its tail and starts integrating without waiting
+        for the copy (nor sharing the CPU with it while it replays). Records written
+        meanwhile are queued behind the copy, so the file order is the call order;
+        :meth:`close` waits for it."""
+        if self._copier is not None:
+            raise RuntimeError("RunLog.copy: a copy is already pending")
+        self._queued = []
+        self._copier = threading.Thread(target=self._copy, args=(list(records),),
+                                        name="log-copy", daemon=True)
+
+    def _copy(self, recs: list[tuple[str, Any, int]]) -> None:
+        try:
+            for topic, m, t in recs:
+                data = m if isinstance(m, bytes) else _pack(m)
+                with self._lock:
+                    self._append(topic, data, time.time_ns() if t is None else t)
+        except Exception as exc:  # noqa: BLE001 (reported by publish/close)
+            self._copy_error = exc
+        finally:
+            with self._lock:
+                for rec in self._queued or ():
+                    self._append(*rec)
+                self._queued = None
+                if self._publish_wanted and self._copy_error is None:
+                    self._publish()
 
     def maybe_flush(self) -> None:
         if time.monotonic() - self._last_flush >= self.flush_s:
             self.flush()
 
     def publish(self) -> None:
-        """Give the log its ``final_path`` (writing goes on into the same file)."""
+        """Give the log its ``final_path`` (writing goes on into the same file); with a
+        pending :meth:`copy`, start it: the log is renamed when it is complete."""
+        with self._lock:
+            if self._queued is None:
+                self._publish()
+                return
+            self._publish_wanted = True
+        if not self._copier.is_alive() and self._copier.ident is None:
+            self._copier.start()
+
+    def _publish(self) -> None:
         if self.final_path is not None and self.final_path != self.path:
-            self.flush()
+            self._flush()
             os.replace(self.path, self.final_path)
             self.path = self.final_path
 
     def flush(self) -> None:
         """Close the current chunk and push it to the OS (survives a SIGKILL)."""
+        with self._lock:
+            self._flush()
+
+    def _flush(self) -> None:
         self._w.flush()
         self._last_flush = time.monotonic()
 
     def close(self) -> None:
+        """Finish the file (after a running :meth:`copy`); raises what a copy raised."""
         if self.closed:
             return
+        if self._copier is not None:
+            if self._copier.ident is None:  # never published: copy now, keep the name
+                self._copier.start()
+            self._copier.join()
         self.closed = True
         self._w.finish()
         self._f.flush()
         os.fsync(self._f.fileno())
         self._f.close()
+        if self._copy_error is not None:
+            raise RuntimeError(f"copying the old log failed: {self._copy_error!r}")
 
 
 @dataclass(frozen=True)
@@ -202,15 +270,23 @@ def _classify(f: BinaryIO, offset: int, size: int, exc: Exception) -> LogProblem
     return LogProblem("corrupt", offset, size, f"{type(exc).__name__}: {exc}"[:200])
 
 
-def read_log(path: str | os.PathLike,
-             problems: list[LogProblem] | None = None) -> Iterator[tuple[str, dict, int]]:
+def read_log(path: str | os.PathLike, problems: list[LogProblem] | None = None,
+             raw: Collection[str] = ()) -> Iterator[tuple[str, Any, int]]:
     """Yield ``(topic, message, log_time_ns)`` in file order, up to the footer or to the
     last complete, valid record; in the latter case a :class:`LogProblem` is appended to
-    ``problems`` (when given)."""
+    ``problems`` (when given). Messages of the topics in ``raw`` are yielded as their
+    msgpack bytes, undecoded (:func:`unpack` decodes them): a reader that only counts or
+    copies them skips most of the decoding."""
     from mcap.records import Channel, Chunk, Message
     from mcap.stream_reader import StreamReader
 
     channels: dict[int, str] = {}
+    keep = frozenset(raw)
+
+    def decoded(cid: int, data: bytes, t: int) -> tuple[str, Any, int]:
+        topic = channels[cid]
+        return topic, (bytes(data) if topic in keep else unpack(data)), t
+
     with open(path, "rb") as f:
         size = os.fstat(f.fileno()).st_size
         reader = StreamReader(f, skip_magic=False, emit_chunks=True, validate_crcs=True)
@@ -219,15 +295,17 @@ def read_log(path: str | os.PathLike,
         while True:
             try:
                 rec = next(it)
-                inner = _chunk_records(rec) if isinstance(rec, Chunk) else [rec]
                 batch = []
-                for r in inner:
-                    if isinstance(r, Channel):
-                        channels[r.id] = r.topic
-                    elif isinstance(r, Message) and r.channel_id in channels:
-                        batch.append((channels[r.channel_id],
-                                      msgpack.unpackb(r.data, raw=False, strict_map_key=False),
-                                      r.log_time))
+                if isinstance(rec, Chunk):
+                    for op, cid, payload, t in mcapchunk.records(mcapchunk.decompress(rec)):
+                        if op == mcapchunk.OP_CHANNEL:
+                            channels[cid] = payload
+                        elif cid in channels:
+                            batch.append(decoded(cid, payload, t))
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = rec.topic
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    batch.append(decoded(rec.channel_id, rec.data, rec.log_time))
             except StopIteration:
                 return
             except Exception as exc:
@@ -238,8 +316,8 @@ def read_log(path: str | os.PathLike,
             yield from batch
 
 
-def _chunk_records(chunk: Any) -> list:
-    """The records inside a chunk (decompressed, CRC checked)."""
-    from mcap.stream_reader import breakup_chunk
-
-    return list(breakup_chunk(chunk, validate_crc=True))
+def unpack(data: bytes | Any) -> Any:
+    """A log message from its msgpack bytes (a message already decoded is returned as is)."""
+    if isinstance(data, bytes | bytearray | memoryview):
+        return msgpack.unpackb(data, raw=False, strict_map_key=False)
+    return data

@@ -25,6 +25,8 @@ class RuntimeConfig:
         min_workers: workers to wait for before dispatching the first evaluation.
         lease_ms: Zenoh transport lease (a hung peer is seen after it); None = Zenoh's.
         snapshot_s: seconds between two population snapshots in the log.
+        snapshot_every: results integrated between two snapshots at most, whatever the
+            time (a resume replays the results after the last snapshot: at most this many).
         flush_s: seconds between two log flushes (at most this much is lost to a crash).
         progress_s: seconds between two progress reports.
     """
@@ -37,13 +39,14 @@ class RuntimeConfig:
     min_workers: int = 0
     lease_ms: int | None = None
     snapshot_s: float = 10.0
+    snapshot_every: int = 2000
     flush_s: float = 1.0
     progress_s: float = 1.0
 
     def __post_init__(self) -> None:
         if not self.deadline_s > 0:
             raise ValueError(f"deadline must be > 0 s, got {self.deadline_s!r}")
-        for name in ("max_attempts", "depth", "max_depth", "batch_max"):
+        for name in ("max_attempts", "depth", "max_depth", "batch_max", "snapshot_every"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")

@@ -447,8 +447,9 @@ class Worker:
                         "yet; waiting", self.wid)
 
     def _open(self, cfg: Any) -> Any:
-        """The Zenoh session, retried with backoff (1, 2, 4 ... 10 s) while nothing is
-        reachable; None if the worker is stopped meanwhile."""
+        """The Zenoh session, retried with backoff (1, 2, 4 ... 10 s; every second for a
+        worker started by a coordinator, which listens as soon as it has read or replayed
+        its log) while nothing is reachable; None if the worker is stopped meanwhile."""
         import zenoh
 
         delay = 1.0
@@ -468,7 +469,7 @@ class Worker:
                             delay)
                 if self.stop_event.wait(delay):
                     return None
-                delay = min(10.0, 2 * delay)
+                delay = min(1.0 if self.parent_pid else 10.0, 2 * delay)
 
     # -------------------------------------------------------------- main loop
     def serve(self) -> int:

@@ -134,11 +134,15 @@ def test_nan_and_failing_evaluations_are_recorded(procs, tmp_path):
 
 
 @pytest.mark.timeout(90)
-@pytest.mark.parametrize("snapshot_s", [pytest.param("30", marks=pytest.mark.slow), "0.05"])
-def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, snapshot_s):
-    """With no snapshot before the kill (30 s; slow: the default run covers that path in
-    test_run's and test_pipeline's resumes) the whole log is replayed; with snapshots
-    (every 0.05 s) the Evolver restores the last one and only the tail is replayed. Either
+@pytest.mark.parametrize("snapshots", [
+    pytest.param(("--snapshot-s", "30"), marks=pytest.mark.slow, id="none"),
+    pytest.param(("--snapshot-s", "0.05"), marks=pytest.mark.slow, id="timed"),
+    pytest.param(("--snapshot-s", "30", "--snapshot-every", "40"), id="counted")])
+def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, snapshots):
+    """With no snapshot before the kill (30 s and the default 2 000 results; slow: the
+    default run covers that path in test_run's and test_pipeline's resumes) the whole log
+    is replayed; with snapshots (every 0.05 s, or every 40 results) the Evolver restores
+    the last one and only the tail is replayed (at most 40 results when counted). Either
     way the resumed run ends as the uninterrupted one, with a complete log."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.01)
     common = ["--budget", "400", "--window", "4", "--quiet", "--flush-s", "0.1",
@@ -148,7 +152,7 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, sn
                          timeout=60)
     assert ref.returncode == 0, ref.stderr.decode()
     run = procs.start(["evolve", str(exp), *common, "--out", str(tmp_path / "cut"),
-                       "--snapshot-s", snapshot_s], tmp_path / "cut.log")
+                       *snapshots], tmp_path / "cut.log")
     mcap = tmp_path / "cut" / "run.mcap"
     wait_for(lambda: mcap.exists() and count_results(mcap) > 100, 30, "results before kill")
     os.kill(run.pid, signal.SIGKILL)
@@ -165,7 +169,10 @@ def test_coordinator_sigkill_and_resume_equals_uninterrupted(procs, tmp_path, sn
     restored = re.search(r"(\d+) results from the log's snapshot, (\d+) replayed",
                          res.stderr.decode())
     assert restored, res.stderr.decode()
-    assert (int(restored[1]) > 0) == (snapshot_s == "0.05"), restored[0]
+    assert (int(restored[1]) > 0) == (snapshots[1] == "0.05" or len(snapshots) > 2), \
+        restored[0]
+    if len(snapshots) > 2:
+        assert int(restored[2]) <= 40, restored[0]
     resumed = tmp_path / "cut" / "run.r1.mcap"
     f = check_complete(resumed, 408)
     assert f["header"]["continues"] == str(mcap)

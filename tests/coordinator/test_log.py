@@ -114,3 +114,79 @@ def test_a_log_written_under_a_temporary_name_takes_its_final_name_and_goes_on(t
     log.close()
     assert not (tmp_path / "run.r1.mcap.partial").exists()
     assert [m["eval_id"] for _t, m, _ns in read_log(final)] == [1, 2]
+
+
+def test_chunk_parser_agrees_with_mcaps_own(tmp_path):
+    """mcapchunk.records against mcap's breakup_chunk (the reference) on every chunk of
+    a compressed and an uncompressed log; a record running past its chunk is refused."""
+    from mcap.records import Channel, Chunk, Message
+    from mcap.stream_reader import StreamReader, breakup_chunk
+
+    from sgoce_dist.coordinator import mcapchunk
+
+    for comp in ("zstd", "none"):
+        path = tmp_path / f"{comp}.mcap"
+        write(path, 200, flush_every=30, compression=comp)
+        n = 0
+        with open(path, "rb") as f:
+            for rec in StreamReader(f, emit_chunks=True).records:
+                if not isinstance(rec, Chunk):
+                    continue
+                last = rec
+                want = [(mcapchunk.OP_CHANNEL, r.id, r.topic, 0) if isinstance(r, Channel)
+                        else (mcapchunk.OP_MESSAGE, r.channel_id, bytes(r.data), r.log_time)
+                        for r in breakup_chunk(rec) if isinstance(r, Channel | Message)]
+                got = [(op, c, bytes(p) if isinstance(p, bytes) else p, t)
+                       for op, c, p, t in mcapchunk.records(mcapchunk.decompress(rec))]
+                assert got == want
+                n += sum(op == mcapchunk.OP_MESSAGE for op, *_ in got)
+        assert n == 200
+    data = mcapchunk.decompress(last)
+    with pytest.raises(ValueError, match="past"):
+        list(mcapchunk.records(data[:-3]))
+
+
+def test_raw_topics_come_undecoded(tmp_path):
+    import msgpack
+
+    from sgoce_dist.coordinator.log import unpack
+
+    recs = write(tmp_path / "r.mcap", 20)
+    got = list(read_log(tmp_path / "r.mcap", raw=("/request",)))
+    assert all(isinstance(m, bytes) for _t, m, _ in got)
+    assert [unpack(m) for _t, m, _ in got] == [m for _t, m in recs]
+    assert msgpack.unpackb(got[0][1]) == recs[0][1] and unpack(recs[0][1]) == recs[0][1]
+
+
+def test_a_background_copy_comes_first_and_the_log_is_renamed_when_it_is_done(tmp_path):
+    """copy() queues what is written after it until publish() has copied the old
+    records: the file order is the call order; the name changes only then."""
+    import msgpack
+
+    final = tmp_path / "run.r1.mcap"
+    log = RunLog(tmp_path / "run.r1.mcap.partial", final_path=final)
+    log.write("/run", {"run": "x"})
+    old = [("/result", msgpack.packb({"eval_id": i}), 1000 + i) for i in range(3000)]
+    old.append(("/event", {"events": [["replace", 1]]}, 5000))   # a decoded one too
+    log.copy(old)
+    log.write("/result", {"eval_id": "tail"})                    # the replayed tail
+    with pytest.raises(RuntimeError, match="pending"):
+        log.copy([])
+    log.publish()
+    log.write("/result", {"eval_id": "new"})
+    log.close()
+    assert final.exists() and not (tmp_path / "run.r1.mcap.partial").exists()
+    got = list(read_log(final))
+    assert [m.get("eval_id") for _t, m, _ in got[1:3001]] == list(range(3000))
+    assert [t for _t, _m, t in got[1:3002]] == [1000 + i for i in range(3000)] + [5000]
+    assert [m.get("eval_id") for _t, m, _ in got[3002:]] == ["tail", "new"]
+
+
+def test_a_copy_never_published_is_written_at_close_under_the_temporary_name(tmp_path):
+    partial = tmp_path / "run.r1.mcap.partial"
+    log = RunLog(partial, final_path=tmp_path / "run.r1.mcap")
+    log.copy([("/result", {"eval_id": 1}, 7)])
+    log.write("/result", {"eval_id": 2})
+    log.close()                    # e.g. Ctrl-C during the replay
+    assert not (tmp_path / "run.r1.mcap").exists()
+    assert [m["eval_id"] for _t, m, _ in read_log(partial)] == [1, 2]

@@ -420,7 +420,7 @@ def test_the_coordinator_says_where_it_listens_and_how_to_join(tmp_path):
 
 @pytest.mark.parametrize(("flag", "value", "says"), [
     ("--depth", "0", "--depth must be an integer >= 1, got 0"),
-    ("--batch", "0", "--batch must be an integer >= 1, got 0")])
+    ("--snapshot-every", "0", "--snapshot-every must be an integer >= 1, got 0")])
 def test_a_bad_runtime_setting_is_one_line_and_starts_nothing(tmp_path, flag, value, says):
     exp = write_experiment(tmp_path / "e.toml", kind="null")
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "5",
