@@ -22,6 +22,7 @@ from typing import Any
 
 from ..clihelp import parser
 from .cli_evolve import add_runtime_args, launch
+from .genomes import expand
 from .log import LogProblem, read_log, unpack
 
 REPLAYED = ("/request", "/result", "/failure", "/migration", "/event")
@@ -51,6 +52,7 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
     header = None
     records: list[tuple[str, Any, int]] = []
     snapshots: list[tuple[int, bytes]] = []
+    genomes: dict[str, Any] = {}
     problems: list[LogProblem] = []
     for topic, m, t in read_log(path, problems, raw=("/request", "/event", "/snapshot")):
         if topic == "/run" and header is None:
@@ -59,6 +61,8 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
             records.append((topic, m, t))
         elif topic == "/snapshot":
             snapshots.append((len(records), m))
+        elif topic == "/genome":
+            genomes[m["key"]] = m["genome"]
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
     for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
@@ -66,9 +70,15 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
     snapshot = None
     for k, data in reversed(snapshots):
         m = unpack(data)
-        if (m.get("state") or {}).get("format") == SNAPSHOT_FORMAT:
-            snapshot = (k, m)
-            break
+        if (m.get("state") or {}).get("format") != SNAPSHOT_FORMAT:
+            continue
+        try:  # its genomes are references to the log's /genome records
+            snapshot = (k, {**m, "state": expand(m["state"], genomes)})
+        except KeyError as exc:
+            print(f"sgoce resume: note: a snapshot is incomplete ({exc}); trying the one "
+                  "before", file=sys.stderr)
+            continue
+        break
     start = snapshot[0] if snapshot else 0
     records[start:] = [(topic, unpack(m), t) for topic, m, t in records[start:]]
     return header, records, snapshot

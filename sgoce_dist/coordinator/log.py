@@ -18,7 +18,10 @@ Channels (topic → what):
 - ``/worker``     workers joining, leaving, refused, timed out.
 - ``/event``      integration events returned by ``Evolver.tell()`` (replacements...).
 - ``/migration``  migrants sent to / received from other coordinators.
-- ``/snapshot``   periodic ``Evolver.snapshot()``.
+- ``/snapshot``   periodic ``Evolver.snapshot()``, its genomes as references to
+                  ``/genome`` records (:mod:`.genomes`).
+- ``/genome``     a genome stored once by content key (``key``, ``genome``), written just
+                  before the first snapshot that refers to it.
 - ``/summary``    the end-of-run summary (counters, champion).
 
 The order of ``/request`` (new) and ``/result``/``/failure``/``/migration`` (in) messages in
@@ -90,6 +93,7 @@ SCHEMAS: dict[str, dict] = {
     "/snapshot": _obj({"integrated": _INT, "state": {}}),
     "/summary": _obj({"integrated": _INT, "failures": _INT, "rejections": {"type": "object"},
                       "dropped": _INT, "champion_fitness": _NUM}),
+    "/genome": _obj({"key": _STR, "genome": {"type": "object"}}, ["key", "genome"]),
 }
 
 

@@ -22,6 +22,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from .. import protocol as P
+from ..core.evolver import SNAPSHOT_FORMAT
+from .genomes import GenomeTable
 from .log import RunLog, unpack
 from .robots import RobotDesk, RobotPlan
 from .scheduler import Outcome, Scheduler
@@ -91,6 +93,7 @@ class Coordinator:
         self._first_failure = ""
         self.all_failed: str | None = None
         plan = RobotPlan.of(experiment)
+        self._genomes = GenomeTable()   # the genomes this log holds (snapshots refer)
         self.robots = RobotDesk(plan, self.run, self.cid, runlog.write if runlog else None) \
             if plan else None
 
@@ -457,8 +460,11 @@ class Coordinator:
     def snapshot(self) -> None:
         if self.log and hasattr(self.evolver, "snapshot"):
             try:
+                state = self.evolver.snapshot()
+                if state.get("format") == SNAPSHOT_FORMAT:  # genomes stored once
+                    state = self._genomes.compact(state, self.log.write)
                 self.log.write("/snapshot", {"integrated": self.stats.integrated,
-                                             "state": self.evolver.snapshot()})
+                                             "state": state})
             except Exception as e:
                 log.warning("snapshot failed: %s", e)
 
