@@ -46,6 +46,7 @@ import numpy as np
 from . import viz_champion as C
 from . import viz_rerun as V
 from . import viz_run as R
+from .log import unpack
 from .runstate import RunState
 
 log = logging.getLogger("sgoce.monitor")
@@ -488,6 +489,15 @@ class TeeLog:
         if self.runlog is not None:
             self.runlog.write(topic, obj, t_ns=t)
         self.monitor.write(topic, obj, t)
+
+    def copy(self, records: list) -> None:
+        """A resumed run's copied prefix: the monitor sees it (decoded) as it would have
+        live, the log copies it in the background (:meth:`.log.RunLog.copy`)."""
+        records = list(records)
+        for topic, m, t in records:
+            self.monitor.write(topic, unpack(m), time.time_ns() if t is None else t)
+        if self.runlog is not None:
+            self.runlog.copy(records)
 
     def maybe_flush(self) -> None:
         if self.runlog is not None:

@@ -176,6 +176,27 @@ def test_post_hoc_view_equals_live_mirror(tmp_path):
     assert later.champion["eval_id"] == live.champion["eval_id"]
 
 
+def test_a_copied_prefix_reaches_the_monitor_decoded_and_the_log_as_is(tmp_path):
+    """A resumed run copies its old log's records (some still msgpack bytes) through the
+    tee: the monitor ends as one fed the old log, the new log holds the same records."""
+    log = RunLog(tmp_path / "run.mcap")
+    live = Monitor("memory", interval_s=0.0)
+    drive(TeeLog(log, live), NULL_EXP, budget=30)
+    log.close()
+    live.close()
+    records = list(read_log(tmp_path / "run.mcap", raw=("/request", "/event")))
+    assert any(isinstance(m, bytes) for _t, m, _ in records)
+    copied = Monitor("memory", interval_s=0.0)
+    tee = TeeLog(RunLog(tmp_path / "copy.mcap"), copied)
+    tee.copy(records)
+    tee.publish()
+    tee.close()
+    assert copied.integrated == live.integrated
+    assert all(np.array_equal(a, b) for a, b in zip(copied.rings, live.rings, strict=True))
+    assert copied.champion["eval_id"] == live.champion["eval_id"]
+    assert list(read_log(tmp_path / "copy.mcap")) == list(read_log(tmp_path / "run.mcap"))
+
+
 def test_monitor_errors_never_reach_the_coordinator(tmp_path):
     log = RunLog(tmp_path / "run.mcap")
     mon = Monitor("memory", interval_s=0.0)
