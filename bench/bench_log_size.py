@@ -24,9 +24,12 @@ from sgoce_dist.coordinator.log import RunLog, read_log
 
 
 def compacted(records: list) -> list:
-    """The records with full-genome snapshots as the coordinator writes them now."""
+    """The records as the coordinator writes them now: requests with their genome's key,
+    snapshots referring to the genomes."""
     table, out = GenomeTable(), []
     for topic, m, t in records:
+        if topic == "/request" and "genome" in m and "key" not in m:
+            m = {"key": table.stored(m["genome"]), **m}
         state = m.get("state") if topic == "/snapshot" else None
         if state and state.get("islands") and not any(
                 isinstance(w, dict) and REF in w for r in state["islands"] for w in r["genomes"]):
@@ -37,10 +40,15 @@ def compacted(records: list) -> list:
 
 
 def expanded(records: list) -> list:
-    """Inverse of :func:`compacted` (the /genome records dropped)."""
-    store = {m["key"]: m["genome"] for t, m, _ in records if t == "/genome"}
-    return [(t, {**m, "state": expand(m["state"], store)} if t == "/snapshot" else m, ns)
-            for t, m, ns in records if t != "/genome"]
+    """Inverse of :func:`compacted` (the /genome records and the request keys dropped)."""
+    store = {m["key"]: m["genome"] for t, m, _ in records if t in ("/genome", "/request")}
+
+    def back(t: str, m: dict) -> dict:
+        if t == "/snapshot":
+            return {**m, "state": expand(m["state"], store)}
+        return {k: v for k, v in m.items() if k != "key"} if t == "/request" else m
+
+    return [(t, back(t, m), ns) for t, m, ns in records if t != "/genome"]
 
 
 def rewrite(records: list, path: str, flush_s: float, compression: str) -> float:

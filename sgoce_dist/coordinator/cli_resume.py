@@ -22,7 +22,7 @@ from typing import Any
 
 from ..clihelp import parser
 from .cli_evolve import add_runtime_args, launch
-from .genomes import expand
+from .genomes import expand, referred, request_key
 from .log import LogProblem, read_log, unpack
 
 REPLAYED = ("/request", "/result", "/failure", "/migration", "/event")
@@ -72,7 +72,12 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
         m = unpack(data)
         if (m.get("state") or {}).get("format") != SNAPSHOT_FORMAT:
             continue
-        try:  # its genomes are references to the log's /genome records
+        try:  # its genomes are references to the log's requests and /genome records
+            want = referred(m["state"]) - genomes.keys()
+            for topic, req, _t in records[:k] if want else ():
+                if topic == "/request" and request_key(req) in want:
+                    full = unpack(req)
+                    genomes[full["key"]] = full["genome"]
             snapshot = (k, {**m, "state": expand(m["state"], genomes)})
         except KeyError as exc:
             print(f"sgoce resume: note: a snapshot is incomplete ({exc}); trying the one "

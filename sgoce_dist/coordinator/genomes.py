@@ -2,12 +2,14 @@
 
 Every snapshot holds the whole population, so logging it as is repeats each genome in
 every snapshot it survives (in a 10 000-evaluation walk stage, 71 % of the log's bytes
-were snapshots). The coordinator logs a snapshot with each genome replaced by a reference
-``{"$genome": KEY}``, and a ``/genome`` record ``{"key": KEY, "genome": WIRE}`` the first
-time this log needs KEY, just before the snapshot that refers to it. KEY is the first 32
-hex digits of the BLAKE2b hash of the genome's msgpack wire form. Readers resolve the
-references with :func:`expand` (``sgoce resume``); a log is self-contained (a resumed
-log writes the genomes its own snapshots need).
+were snapshots). The coordinator logs each ``/request`` with its genome's KEY (its first
+field) and a snapshot with each genome replaced by a reference ``{"$genome": KEY}``; a
+genome no request of this log carried (an offspring not asked yet, an immigrant) gets a
+``/genome`` record ``{"key": KEY, "genome": WIRE}`` just before the first snapshot that
+refers to it. KEY is the 128-bit BLAKE2b hash (32 hex digits) of the genome's msgpack wire
+form. Readers resolve the references with :func:`expand` (``sgoce resume``, which finds
+the requests it needs by :func:`request_key` without decoding the others); a log is
+self-contained (a resumed log stores again what its own snapshots refer to).
 """
 
 from __future__ import annotations
@@ -42,11 +44,33 @@ def _map_genomes(state: Mapping, f: Callable[[Any], Any]) -> dict:
     return out
 
 
+def request_key(data: bytes) -> str | None:
+    """The ``key`` of a msgpack-encoded ``/request`` record, read without decoding its
+    genome (None for a record without one: a log written before keys)."""
+    u = msgpack.Unpacker(raw=False, strict_map_key=False)
+    u.feed(data)
+    try:
+        for _ in range(u.read_map_header()):
+            if u.unpack() == "key":
+                key = u.unpack()
+                return key if isinstance(key, str) else None
+            u.skip()
+    except (ValueError, msgpack.UnpackException):
+        return None
+    return None
+
+
 class GenomeTable:
     """What one log has stored: compacts the snapshots written to it."""
 
     def __init__(self) -> None:
         self.written: set[str] = set()
+
+    def stored(self, wire: Mapping) -> str:
+        """The key of a genome a record of this log is about to carry in full."""
+        key = genome_key(wire)
+        self.written.add(key)
+        return key
 
     def compact(self, state: Mapping, write: Callable[[str, dict], None]) -> dict:
         """``state`` with its genomes as references; ``write("/genome", ...)`` is called
@@ -74,3 +98,15 @@ def expand(state: Mapping, table: Mapping[str, Any]) -> dict:
 
     return _map_genomes(state, full)
 
+
+def referred(state: Mapping) -> set[str]:
+    """The keys a compacted snapshot refers to."""
+    keys: set[str] = set()
+
+    def note(w: Any) -> Any:
+        if isinstance(w, Mapping) and REF in w:
+            keys.add(str(w[REF]))
+        return w
+
+    _map_genomes(state, note)
+    return keys

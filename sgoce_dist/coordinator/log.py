@@ -6,7 +6,8 @@ Channels (topic → what):
                   coordinator id, protocol version, command line (first message; a resumed
                   run writes a new file whose header names the log it continues).
 - ``/request``    every evaluation the Evolver asked for (one record at ``Evolver.ask()``,
-                  ``new=True``): eval id, island, seed, genome (wire form).
+                  ``new=True``): the genome's content key (:mod:`.genomes`), eval id,
+                  island, seed, genome (wire form).
 - ``/dispatch``   every request message sent: worker, deadline and its ``[eval id,
                   attempt]`` items (first attempts and re-issues alike).
 - ``/result``     every *accepted* result (the one ``Evolver.tell()`` got): fitness, terms,
@@ -66,7 +67,7 @@ SCHEMAS: dict[str, dict] = {
                   "config_hash": _STR, "seed": _INT, "budget": _INT, "mode": _STR,
                   "window": _INT, "protocol": {"type": "array"}, "continues": _STR},
                  ["run", "experiment", "config_hash", "seed", "budget"]),
-    "/request": _obj({"eval_id": _INT, "attempt": _INT, "island": _INT, "seed": _INT,
+    "/request": _obj({"key": _STR, "eval_id": _INT, "attempt": _INT, "island": _INT, "seed": _INT,
                       "worker": _STR, "genome": {}, "deadline": _NUM, "new": {"type": "boolean"}},
                      ["eval_id", "attempt", "worker", "new"]),
     "/dispatch": _obj({"worker": _STR, "deadline": _NUM, "items": {"type": "array"}},

@@ -404,10 +404,11 @@ class Coordinator:
                 break
             sched.add(t)
             if self.log:
-                self.log.write("/request", {"eval_id": t.eval_id, "attempt": 0,
+                wire = sched.open[t.eval_id].wire
+                self.log.write("/request", {"key": self._genomes.stored(wire),
+                                            "eval_id": t.eval_id, "attempt": 0,
                                             "island": int(t.island), "seed": int(t.seed),
-                                            "worker": "", "genome": sched.open[t.eval_id].wire,
-                                            "new": True})
+                                            "worker": "", "genome": wire, "new": True})
         for wid, items in sched.assign(now).items():
             msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
             # BLOCK, not Zenoh's default DROP for puts: a request is never silently lost

@@ -54,3 +54,41 @@ def test_snapshots_refer_to_genomes_written_once_and_expand_back_exactly():
     gone = next(w[REF] for r in small2["islands"] for w in r["genomes"] if w)
     with pytest.raises(KeyError, match="not in the log"):
         expand(small2, {k: v for k, v in store.items() if k != gone})
+
+
+def test_genomes_a_request_carried_are_not_stored_again_and_are_found_by_key():
+    from sgoce_dist.coordinator.genomes import referred, request_key
+
+    cfg = EAConfig(pop_size=8, window=4)
+    ev = Evolver(cfg, SPEC3, 3, 60)
+    table, requests, written = GenomeTable(), [], []
+    held: list[EvalTask] = []
+    for _ in range(6):      # every asked genome goes out in a /request with its key
+        while (t := ev.ask()) is not None:
+            w = t.genome.to_wire()
+            requests.append(msgpack.packb({"key": table.stored(w), "eval_id": t.eval_id,
+                                           "genome": w, "new": True}))
+            held.append(t)
+        for t in held[: len(held) // 2 + 1]:
+            ev.tell(t.eval_id, flaky_result(t))
+        held = held[len(held) // 2 + 1:]
+    state = ev.snapshot()
+    small = table.compact(state, lambda topic, rec: written.append(rec))
+    want = referred(small)
+    by_request = {request_key(r) for r in requests}
+    # only the genomes no request carried (offspring generated, not asked) are written
+    assert {rec["key"] for rec in written} == want - by_request
+    store = {rec["key"]: rec["genome"] for rec in written}
+    for r in requests:
+        if request_key(r) in want:
+            m = msgpack.unpackb(r)
+            store[m["key"]] = m["genome"]
+    assert expand(small, store) == state
+    assert request_key(msgpack.packb({"eval_id": 1, "genome": {}})) is None   # older logs
+    assert request_key(b"\xc1garbage") is None
+
+
+def flaky_result(t: EvalTask):
+    from sgoce_dist.core.evolve import EvalResult
+
+    return EvalResult(float(t.eval_id % 7))
