@@ -25,7 +25,7 @@ from sgoce_dist.coordinator.log import RunLog, read_log
 
 def compacted(records: list) -> list:
     """The records as the coordinator writes them now: requests with their genome's key,
-    snapshots referring to the genomes."""
+    snapshots referring to the genomes requests carried."""
     table, out = GenomeTable(), []
     for topic, m, t in records:
         if topic == "/request" and "genome" in m and "key" not in m:
@@ -33,22 +33,21 @@ def compacted(records: list) -> list:
         state = m.get("state") if topic == "/snapshot" else None
         if state and state.get("islands") and not any(
                 isinstance(w, dict) and REF in w for r in state["islands"] for w in r["genomes"]):
-            state = table.compact(state, lambda tp, rec, t=t: out.append((tp, rec, t)))
-            m = {**m, "state": state}
+            m = {**m, "state": table.compact(state)}
         out.append((topic, m, t))
     return out
 
 
 def expanded(records: list) -> list:
-    """Inverse of :func:`compacted` (the /genome records and the request keys dropped)."""
-    store = {m["key"]: m["genome"] for t, m, _ in records if t in ("/genome", "/request")}
+    """Inverse of :func:`compacted` (the request keys dropped)."""
+    store = {m["key"]: m["genome"] for t, m, _ in records if t == "/request" and "key" in m}
 
     def back(t: str, m: dict) -> dict:
         if t == "/snapshot":
             return {**m, "state": expand(m["state"], store)}
         return {k: v for k, v in m.items() if k != "key"} if t == "/request" else m
 
-    return [(t, back(t, m), ns) for t, m, ns in records if t != "/genome"]
+    return [(t, back(t, m), ns) for t, m, ns in records]
 
 
 def rewrite(records: list, path: str, flush_s: float, compression: str) -> float:

@@ -33,13 +33,15 @@ from __future__ import annotations
 import hashlib
 import logging
 import math
-import re
 import threading
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import msgpack
+
+from .schema import ID_RE, MAX_STR, Bad, Field, check, check_float, markdown  # noqa: F401 (MAX_STR: a protocol limit too)
 
 log = logging.getLogger("sgoce.protocol")
 
@@ -54,9 +56,7 @@ MAX_CONFIG_BYTES = 4 * 1024 * 1024
 MAX_MIGRANTS_BYTES = 8 * 1024 * 1024
 MAX_ITEMS = 4096            # evaluations per request/result message
 MAX_TERMS = 64              # fitness terms per result
-MAX_STR = 4096              # reason strings etc.
 MAX_GENOME_DEPTH = 16       # nesting depth of a genome wire form
-MAX_INT = 2**63 - 1
 MAX_TRACE_BYTES = 2 * 1024 * 1024  # a result's optional trace (a robot's own record)
 MAX_INFO = 16                       # entries of a result's optional info map
 
@@ -71,8 +71,7 @@ MSG_LIMITS = {
 }
 MAX_ANY_BYTES = max(MSG_LIMITS.values())
 
-_ID_RE = re.compile(r"^[A-Za-z0-9_.\-]{1,64}$")
-_HASH_RE = re.compile(r"^[0-9a-f]{16,128}$")
+_ID_RE = ID_RE
 
 
 # ---------------------------------------------------------------- key expressions
@@ -279,51 +278,46 @@ def make_migrants(run: str, coord: str, src_island: int, dst_island: int,
 
 
 # ---------------------------------------------------------------- validation
-class _Bad(Exception):
-    def __init__(self, reason: str, detail: str):
-        super().__init__(detail)
-        self.reason = reason
-        self.detail = detail
+_Bad = Bad
 
 
-def _need(d: dict, k: str, types: type | tuple, where: str) -> Any:
-    if k not in d:
-        raise _Bad("missing_field", f"{where}: missing field {k!r}")
-    v = d[k]
-    if isinstance(v, bool) and bool not in (types if isinstance(types, tuple) else (types,)):
-        raise _Bad("wrong_type", f"{where}.{k}: expected {types}, got bool")
-    if not isinstance(v, types):
-        raise _Bad("wrong_type", f"{where}.{k}: expected {types}, got {type(v).__name__}")
-    return v
+def _items_of(spec: dict[str, Field] | None, what: str, empty_ok: bool = False
+              ) -> Callable[[Any, str, bool], None]:
+    """The check of an ``items`` list: 1..MAX_ITEMS maps (each checked against ``spec``;
+    None: the receiver checks them one by one)."""
+    def check_items(items: Any, where: str, _failed: bool) -> None:
+        if not isinstance(items, list):
+            raise _Bad("wrong_type", f"{where}: expected a list, got {type(items).__name__}")
+        if not items and not empty_ok:
+            raise _Bad("empty", f"{where.rsplit('.', 1)[0]}: no {what}")
+        if len(items) > MAX_ITEMS:
+            raise _Bad("too_many", f"{where}: {len(items)} {what} > {MAX_ITEMS}")
+        for i, it in enumerate(items):
+            if not isinstance(it, dict):
+                raise _Bad("wrong_type", f"{where}[{i}] is not a map")
+            if spec is not None:
+                check(it, spec, f"{where}[{i}]")
+    return check_items
 
 
-def _int(d: dict, k: str, where: str, lo: int = 0, hi: int = MAX_INT) -> int:
-    v = _need(d, k, int, where)
-    if not lo <= v <= hi:
-        raise _Bad("out_of_range", f"{where}.{k}={v} outside [{lo}, {hi}]")
-    return v
+def _genome(g: Any, where: str, _failed: bool) -> None:
+    if not isinstance(g, dict | list):
+        raise _Bad("wrong_type", f"{where}: expected a map or list, got {type(g).__name__}")
+    if not _depth_ok(g, 0):
+        raise _Bad("bad_genome", f"{where} nested too deep or has odd types")
 
 
-def _float(d: dict, k: str, where: str, allow_neg_inf: bool = False) -> float:
-    v = _need(d, k, (int, float), where)
-    v = float(v)
-    if not math.isfinite(v) and not (allow_neg_inf and v == -math.inf):
-        raise _Bad("non_finite", f"{where}.{k}={v} is not finite")
-    return v
-
-
-def _str(d: dict, k: str, where: str, maxlen: int = MAX_STR) -> str:
-    v = _need(d, k, str, where)
-    if len(v) > maxlen:
-        raise _Bad("too_long", f"{where}.{k}: string of {len(v)} chars > {maxlen}")
-    return v
-
-
-def _ident(d: dict, k: str, where: str) -> str:
-    v = _need(d, k, str, where)
-    if not _ID_RE.match(v):
-        raise _Bad("bad_id", f"{where}.{k}={v[:80]!r} is not a valid id")
-    return v
+def _terms(terms: Any, where: str, failed: bool) -> None:
+    if not isinstance(terms, dict):
+        raise _Bad("wrong_type", f"{where}: expected a map, got {type(terms).__name__}")
+    if len(terms) > MAX_TERMS:
+        raise _Bad("too_many", f"{where}: {len(terms)} > {MAX_TERMS}")
+    for name, v in terms.items():
+        if not isinstance(name, str) or len(name) > 128:
+            raise _Bad("wrong_type", f"{where} has a bad name")
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise _Bad("wrong_type", f"{where}.{name}: expected a number")
+        check_float(v, f"{where}.{name}", failed)
 
 
 def _depth_ok(o: Any, depth: int) -> bool:
@@ -350,75 +344,7 @@ def _no_ext(code: int, data: bytes) -> Any:
     raise ValueError(f"msgpack extension type {code} not allowed")
 
 
-def _items(msg: dict, where: str) -> list:
-    items = _need(msg, "items", list, where)
-    if not items:
-        raise _Bad("empty", f"{where}: no items")
-    if len(items) > MAX_ITEMS:
-        raise _Bad("too_many", f"{where}: {len(items)} items > {MAX_ITEMS}")
-    for i, it in enumerate(items):
-        if not isinstance(it, dict):
-            raise _Bad("wrong_type", f"{where}.items[{i}] is not a map")
-    return items
-
-
-def _check_req(msg: dict) -> None:
-    w = "eval_req"
-    for k in ("run", "coord", "worker"):
-        _ident(msg, k, w)
-    h = _need(msg, "config", str, w)
-    if not _HASH_RE.match(h):
-        raise _Bad("bad_id", f"{w}.config is not a hex hash")
-    for i, it in enumerate(_items(msg, w)):
-        wi = f"{w}.items[{i}]"
-        _int(it, "eval_id", wi)
-        _int(it, "attempt", wi, 1, 1000)
-        _int(it, "seed", wi, 0, 2**64 - 1)
-        _float(it, "deadline", wi)
-        g = _need(it, "genome", (dict, list), wi)
-        if not _depth_ok(g, 0):
-            raise _Bad("bad_genome", f"{wi}.genome nested too deep or has odd types")
-
-
-def _check_res(msg: dict) -> None:
-    # items are validated one by one by the receiver (check_result_item), so that one bad
-    # item neither poisons the others nor hides which evaluation it claimed to be
-    w = "eval_res"
-    for k in ("run", "coord", "worker"):
-        _ident(msg, k, w)
-    _items(msg, w)
-
-
-def check_result_item(it: dict) -> Rejection | None:
-    """Validate one item of an ``eval_res`` message; None if it is valid."""
-    wi = "eval_res.item"
-    try:
-        _int(it, "eval_id", wi)
-        _int(it, "attempt", wi, 1, 1000)
-        failed = _need(it, "failed", bool, wi)
-        _float(it, "fitness", wi, allow_neg_inf=failed)
-        terms = _need(it, "terms", dict, wi)
-        if len(terms) > MAX_TERMS:
-            raise _Bad("too_many", f"{wi}.terms: {len(terms)} > {MAX_TERMS}")
-        for name in terms:
-            if not isinstance(name, str) or len(name) > 128:
-                raise _Bad("wrong_type", f"{wi}.terms has a bad name")
-            _float(terms, name, f"{wi}.terms", allow_neg_inf=failed)
-        _str(it, "reason", wi)
-        for k in ("t_recv", "t_start", "t_end"):
-            _float(it, k, wi)
-        if "trace" in it:
-            _check_trace(it["trace"], f"{wi}.trace")
-        if "info" in it:
-            _check_info(it["info"], f"{wi}.info")
-    except _Bad as e:
-        return Rejection(e.reason, e.detail)
-    except Exception as e:
-        return Rejection("invalid", f"{type(e).__name__}: {e}"[:300])
-    return None
-
-
-def _check_trace(tr: Any, where: str) -> None:
+def _check_trace(tr: Any, where: str, _failed: bool = False) -> None:
     """A flat map of named scalars, strings, byte strings and lists of strings."""
     if not isinstance(tr, dict) or len(tr) > MAX_TERMS:
         raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_TERMS} fields")
@@ -439,7 +365,7 @@ def _check_trace(tr: Any, where: str) -> None:
         raise _Bad("oversized", f"{where}: {size} bytes > {MAX_TRACE_BYTES}")
 
 
-def _check_info(info: Any, where: str) -> None:
+def _check_info(info: Any, where: str, _failed: bool = False) -> None:
     if not isinstance(info, dict) or len(info) > MAX_INFO:
         raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_INFO} entries")
     for k, v in info.items():
@@ -452,63 +378,107 @@ def _check_info(info: Any, where: str) -> None:
             raise _Bad("wrong_type", f"{where}.{k}: a short string or a finite number")
 
 
-def _check_estop(msg: dict) -> None:
-    for k in ("run", "robot"):
-        _ident(msg, k, msg["t"])
-    _str(msg, "by", msg["t"], 128)
-    if msg["t"] == "estop":
-        _str(msg, "reason", "estop", 512)
+_OBJ = {"type": "object"}
+GENOME = Field("custom", check=_genome, json={"type": ["object", "array"]},
+               doc=f"a genome in wire form (core.tree.Genome; nesting ≤ {MAX_GENOME_DEPTH})")
+EVAL_ID = Field("int", doc="the coordinator's evaluation id")
+ATTEMPT = Field("int", 1, 1000, doc="attempt number (re-issues count up)")
 
-
-def _check_nack(msg: dict) -> None:
-    w = "eval_nack"
-    for k in ("run", "coord", "worker"):
-        _ident(msg, k, w)
-    if msg.get("leaving") is True and msg.get("items") == []:
-        return  # "I am leaving", with nothing to hand back
-    for i, it in enumerate(_items(msg, w)):
-        wi = f"{w}.items[{i}]"
-        _int(it, "eval_id", wi)
-        _int(it, "attempt", wi, 1, 1000)
-        _str(it, "reason", wi)
-    if "leaving" in msg and not isinstance(msg["leaving"], bool):
-        raise _Bad("wrong_type", f"{w}.leaving is not a bool")
-
-
-def _check_config(msg: dict) -> None:
-    h = _need(msg, "hash", str, "config")
-    exp = _need(msg, "experiment", dict, "config")
-    if config_hash(exp) != h:
-        raise _Bad("hash_mismatch", "config: content does not match its hash")
-
-
-def _check_migrants(msg: dict) -> None:
-    w = "migrants"
-    _ident(msg, "run", w)
-    _ident(msg, "coord", w)
-    _int(msg, "src_island", w, 0, 1_000_000)
-    _int(msg, "dst_island", w, 0, 1_000_000)
-    ms = _need(msg, "migrants", list, w)
-    if len(ms) > MAX_ITEMS:
-        raise _Bad("too_many", f"{w}: {len(ms)} migrants")
-    for i, m in enumerate(ms):
-        if not isinstance(m, dict):
-            raise _Bad("wrong_type", f"{w}.migrants[{i}] is not a map")
-        _float(m, "fitness", f"{w}.migrants[{i}]", allow_neg_inf=True)
-        g = _need(m, "genome", (dict, list), f"{w}.migrants[{i}]")
-        if not _depth_ok(g, 0):
-            raise _Bad("bad_genome", f"{w}.migrants[{i}].genome nested too deep")
-
-
-_CHECKERS = {
-    "eval_req": _check_req,
-    "eval_res": _check_res,
-    "eval_nack": _check_nack,
-    "config": _check_config,
-    "migrants": _check_migrants,
-    "estop": _check_estop,
-    "gate": _check_estop,
+REQUEST_ITEM: dict[str, Field] = {
+    "eval_id": EVAL_ID, "attempt": ATTEMPT,
+    "seed": Field("int", 0, 2**64 - 1, doc="simulation (bias-noise) seed"),
+    "deadline": Field("float", doc="unix time after which the result is no longer wanted"),
+    "genome": GENOME,
 }
+"""One evaluation of an ``eval_req`` message."""
+
+RESULT_ITEM: dict[str, Field] = {
+    "eval_id": EVAL_ID, "attempt": ATTEMPT,
+    "failed": Field("bool", doc="the evaluation failed (fitness -inf)"),
+    "fitness": Field("float", neg_inf="if_failed", doc="larger is better"),
+    "terms": Field("custom", check=_terms, json=_OBJ,
+                   doc=f"named fitness terms (at most {MAX_TERMS}, finite)"),
+    "reason": Field("str", doc="why it failed, or why it stopped early"),
+    "t_recv": Field("float", doc="worker's unix time at receipt"),
+    "t_start": Field("float", doc="worker's unix time at start"),
+    "t_end": Field("float", doc="worker's unix time at end"),
+    "trace": Field("custom", optional=True, check=_check_trace, json=_OBJ,
+                   doc="a robot's own record of the trial (flat map)"),
+    "info": Field("custom", optional=True, check=_check_info, json=_OBJ,
+                  doc=f"up to {MAX_INFO} short strings or numbers"),
+}
+"""One item of an ``eval_res`` message (checked by the receiver: :func:`check_result_item`)."""
+
+NACK_ITEM: dict[str, Field] = {"eval_id": EVAL_ID, "attempt": ATTEMPT,
+                               "reason": Field("str", doc="why it could not evaluate")}
+"""One item of an ``eval_nack`` message: an evaluation handed back, with why."""
+
+MIGRANT: dict[str, Field] = {"fitness": Field("float", neg_inf="always"), "genome": GENOME}
+"""One migrant of a ``migrants`` message."""
+
+_PEERS = {"run": Field("id", doc="the run"), "coord": Field("id", doc="the coordinator"),
+          "worker": Field("id", doc="the worker (one process)")}
+
+MESSAGES: dict[str, dict[str, Field]] = {
+    "eval_req": {**_PEERS, "config": Field("hash", doc="the experiment's config hash"),
+                 "items": Field("custom", check=_items_of(REQUEST_ITEM, "items"),
+                                json={"type": "array"},
+                                doc=f"1 to {MAX_ITEMS} evaluations (below)")},
+    "eval_res": {**_PEERS, "items": Field("custom", check=_items_of(None, "items"),
+                                          json={"type": "array"},
+                                          doc=f"1 to {MAX_ITEMS} results, each checked "
+                                              "on its own (below)")},
+    "eval_nack": {**_PEERS, "leaving": Field("bool", optional=True,
+                                             doc="the worker is shutting down (1.1): send "
+                                                 "it nothing more; items may be empty"),
+                  "items": Field("custom", check=_items_of(NACK_ITEM, "items"),
+                                 json={"type": "array"},
+                                 doc=f"1 to {MAX_ITEMS} evaluations handed back")},
+    "config": {"hash": Field("str", doc="checked: the content must hash to it"),
+               "experiment": Field("map", doc="the experiment dict")},
+    "migrants": {"run": Field("id"), "coord": Field("id", doc="the sending coordinator"),
+                 "src_island": Field("int", 0, 1_000_000, doc="global island sent from"),
+                 "dst_island": Field("int", 0, 1_000_000, doc="global island sent to"),
+                 "migrants": Field("custom", check=_items_of(MIGRANT, "migrants",
+                                                             empty_ok=True),
+                                   json={"type": "array"}, doc="the migrants (below)")},
+    "estop": {"run": Field("id"), "robot": Field("id"),
+              "by": Field("str", maxlen=128, doc="who tripped or cleared it"),
+              "reason": Field("str", maxlen=512)},
+    "gate": {"run": Field("id"), "robot": Field("id"),
+             "by": Field("str", maxlen=128, doc="the operator")},
+}
+"""The fields of each message type (besides ``v`` and ``t``)."""
+
+FIELD_TABLES: dict[str, dict[str, Field]] = {
+    "eval_req": MESSAGES["eval_req"], "eval_req.items[]": REQUEST_ITEM,
+    "eval_res": MESSAGES["eval_res"], "eval_res.items[]": RESULT_ITEM,
+    "eval_nack": MESSAGES["eval_nack"], "eval_nack.items[]": NACK_ITEM,
+    "config": MESSAGES["config"], "migrants": MESSAGES["migrants"],
+    "migrants.migrants[]": MIGRANT, "estop": MESSAGES["estop"], "gate": MESSAGES["gate"],
+}
+"""Every field of every message, for the generated table of docs/runtime.md
+(``python -m sgoce_dist.protocol`` prints it)."""
+
+
+def check_result_item(it: dict) -> Rejection | None:
+    """Validate one item of an ``eval_res`` message; None if it is valid."""
+    try:
+        check(it, RESULT_ITEM, "eval_res.item")
+    except _Bad as e:
+        return Rejection(e.reason, e.detail)
+    except Exception as e:
+        return Rejection("invalid", f"{type(e).__name__}: {e}"[:300])
+    return None
+
+
+def _check_message(msg: dict) -> None:
+    t = msg["t"]
+    if t == "eval_nack" and msg.get("leaving") is True and msg.get("items") == []:
+        return  # "I am leaving", with nothing to hand back
+    check(msg, MESSAGES[t], t)
+    if t == "config" and config_hash(msg["experiment"]) != msg["hash"]:
+        raise _Bad("hash_mismatch", "config: content does not match its hash")
 
 
 def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
@@ -542,7 +512,7 @@ def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
         if t not in expected:
             raise _Bad("wrong_type", f"message type {str(t)[:40]!r} not expected here "
                        f"(expected {'/'.join(expected)})")
-        _CHECKERS[t](msg)
+        _check_message(msg)
         if run is not None and "run" in msg and msg["run"] != run:
             raise _Bad("wrong_run", f"message for run {msg['run']!r}, this is run {run!r}")
         return msg
@@ -618,3 +588,7 @@ def zenoh_config(*, listen: list[str] | None = None, connect: list[str] | None =
     for k, val in (extra or {}).items():
         cfg.insert_json5(k, json.dumps(val))
     return cfg
+
+
+if __name__ == "__main__":  # the field table of docs/runtime.md
+    print(markdown(FIELD_TABLES), end="")

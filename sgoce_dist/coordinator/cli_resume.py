@@ -52,7 +52,6 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
     header = None
     records: list[tuple[str, Any, int]] = []
     snapshots: list[tuple[int, bytes]] = []
-    genomes: dict[str, Any] = {}
     problems: list[LogProblem] = []
     for topic, m, t in read_log(path, problems, raw=("/request", "/event", "/snapshot")):
         if topic == "/run" and header is None:
@@ -61,8 +60,6 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
             records.append((topic, m, t))
         elif topic == "/snapshot":
             snapshots.append((len(records), m))
-        elif topic == "/genome":
-            genomes[m["key"]] = m["genome"]
     if header is None:
         raise SystemExit(f"{path}: no /run header: not an sgoce run log (or empty)")
     for p in problems:  # a killed coordinator leaves a cut tail: say so, then continue
@@ -72,8 +69,8 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
         m = unpack(data)
         if (m.get("state") or {}).get("format") != SNAPSHOT_FORMAT:
             continue
-        try:  # its genomes are references to the log's requests and /genome records
-            want = referred(m["state"]) - genomes.keys()
+        try:  # its genomes are references to the genomes of the log's requests
+            want, genomes = referred(m["state"]), {}
             for topic, req, _t in records[:k] if want else ():
                 if topic == "/request" and request_key(req) in want:
                     full = unpack(req)

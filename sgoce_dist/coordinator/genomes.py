@@ -1,15 +1,15 @@
-"""Genomes in the run log stored once, by content hash.
+"""Genomes in the run log stored once, by content key.
 
 Every snapshot holds the whole population, so logging it as is repeats each genome in
 every snapshot it survives (in a 10 000-evaluation walk stage, 71 % of the log's bytes
-were snapshots). The coordinator logs each ``/request`` with its genome's KEY (its first
-field) and a snapshot with each genome replaced by a reference ``{"$genome": KEY}``; a
-genome no request of this log carried (an offspring not asked yet, an immigrant) gets a
-``/genome`` record ``{"key": KEY, "genome": WIRE}`` just before the first snapshot that
-refers to it. KEY is the 128-bit BLAKE2b hash (32 hex digits) of the genome's msgpack wire
-form. Readers resolve the references with :func:`expand` (``sgoce resume``, which finds
-the requests it needs by :func:`request_key` without decoding the others); a log is
-self-contained (a resumed log stores again what its own snapshots refer to).
+were snapshots). So each ``/request`` record carries its genome's KEY (its first field),
+and a snapshot refers to every genome a request of the same log carried as
+``{"$genome": KEY}``; the others (offspring generated but not yet asked, immigrants) stay
+in full. KEY is the 64-bit BLAKE2b hash (16 hex digits) of the genome's msgpack wire
+form: a collision within one log is unlikely (about 3e-8 for a million genomes) and
+harmless, since a restored Evolver checks its populations against the snapshot's digest.
+Readers resolve the references with :func:`expand` (``sgoce resume``, which reads each
+request's key with :func:`request_key` and decodes only the requests it needs).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ REF = "$genome"
 def genome_key(wire: Mapping) -> str:
     """The content key of a genome's wire form."""
     data = msgpack.packb(wire, use_bin_type=True)
-    return hashlib.blake2b(data, digest_size=16).hexdigest()
+    return hashlib.blake2b(data, digest_size=8).hexdigest()
 
 
 def _map_genomes(state: Mapping, f: Callable[[Any], Any]) -> dict:
@@ -61,7 +61,7 @@ def request_key(data: bytes) -> str | None:
 
 
 class GenomeTable:
-    """What one log has stored: compacts the snapshots written to it."""
+    """The genomes one log holds (in its requests): compacts its snapshots."""
 
     def __init__(self) -> None:
         self.written: set[str] = set()
@@ -72,15 +72,11 @@ class GenomeTable:
         self.written.add(key)
         return key
 
-    def compact(self, state: Mapping, write: Callable[[str, dict], None]) -> dict:
-        """``state`` with its genomes as references; ``write("/genome", ...)`` is called
-        first for each genome this log does not hold yet."""
-        def ref(w: Mapping) -> dict:
+    def compact(self, state: Mapping) -> dict:
+        """``state`` with the genomes this log holds as references."""
+        def ref(w: Mapping) -> Any:
             key = genome_key(w)
-            if key not in self.written:
-                write("/genome", {"key": key, "genome": w})
-                self.written.add(key)
-            return {REF: key}
+            return {REF: key} if key in self.written else w
 
         return _map_genomes(state, ref)
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from .. import protocol as P
 from ..core.evolver import SNAPSHOT_FORMAT
-from .genomes import GenomeTable
+from .genomes import GenomeTable, request_key
 from .log import RunLog, unpack
 from .robots import RobotDesk, RobotPlan
 from .scheduler import Outcome, Scheduler
@@ -136,6 +136,8 @@ class Coordinator:
                 asked[t.eval_id] = t
                 if self.log:
                     self.log.write("/request", m, t_ns=t_ns)
+                    if m.get("key"):
+                        self._genomes.written.add(m["key"])
             elif topic in ("/result", "/failure"):
                 eid = m["eval_id"]
                 if eid not in asked or eid in self.sched.done_ids:
@@ -187,6 +189,10 @@ class Coordinator:
             if topic in ("/result", "/failure") and m["eval_id"] not in self.sched.done_ids:
                 failed = topic == "/failure" or m["failed"]
                 self._count_told(m["eval_id"], failed, -math.inf if failed else m["fitness"])
+            elif topic == "/request" and self.log:  # copied: this log holds its genome
+                key = request_key(m) if isinstance(m, bytes) else m.get("key")
+                if key:
+                    self._genomes.written.add(key)
         if self.log:  # in the background where the log can: the run goes on meanwhile
             copies = [(rec[0], rec[1], rec[2] if len(rec) > 2 else None) for rec in records[:k]]
             if hasattr(self.log, "copy"):
@@ -463,7 +469,7 @@ class Coordinator:
             try:
                 state = self.evolver.snapshot()
                 if state.get("format") == SNAPSHOT_FORMAT:  # genomes stored once
-                    state = self._genomes.compact(state, self.log.write)
+                    state = self._genomes.compact(state)
                 self.log.write("/snapshot", {"integrated": self.stats.integrated,
                                              "state": state})
             except Exception as e:

@@ -51,16 +51,21 @@ def test_embedded_evolve_writes_log_and_champion(tmp_path):
             "/event"} <= set(f["topics"])
     res = next(m for t, m in f["records"] if t == "/result")
     assert {"worker", "attempt", "terms", "t_start", "t_end", "latency"} <= set(res)
-    # every record has its channel schema's required fields, with the declared types
-    from sgoce_dist.coordinator.log import SCHEMAS
+    # every record validates against its channel's fields (the specs its schema comes
+    # from), and has the schema's required fields with the declared types
+    from sgoce_dist.coordinator.log import SCHEMAS, check_record
     types = {"integer": int, "number": (int, float), "string": str, "object": dict,
-             "array": list, "boolean": bool}
+             "array": list, "boolean": bool, "null": type(None)}
     for topic, m in f["records"]:
+        check_record(topic, m)
         sch = SCHEMAS[topic]
         assert set(sch["required"]) <= set(m), (topic, m)
         for k, prop in sch["properties"].items():
-            if k in m and m[k] is not None and "type" in prop:
-                assert isinstance(m[k], types[prop["type"]]), (topic, k, m[k])
+            if k in m and "type" in prop:
+                want = prop["type"] if isinstance(prop["type"], list) else [prop["type"]]
+                assert isinstance(m[k], tuple(t for w in want for t in
+                                              (types[w] if isinstance(types[w], tuple)
+                                               else (types[w],)))), (topic, k, m[k])
     champ = json.loads((out / "champion.json").read_text())
     assert math.isfinite(champ["fitness"]) and champ["genome"]["subprograms"]
     migr = [e for t, m in f["records"] if t == "/event" for e in m["events"]
