@@ -58,7 +58,7 @@ def test_the_log_records_of_wire_items_share_their_fields():
     ("protocol", P.FIELD_TABLES), ("log", None)])
 def test_the_docs_field_tables_are_the_specs(marker, tables):
     """docs/runtime.md's field tables are generated from the specs (regenerate with
-    ``python -m sgoce_dist.protocol`` / ``python -m sgoce_dist.coordinator.log``)."""
+    ``python -m sgoce_dist.protocol`` / ``python -m sgoce_dist.coordinator.records``)."""
     from pathlib import Path
 
     from sgoce_dist.coordinator.log import RECORDS
