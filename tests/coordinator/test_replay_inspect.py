@@ -106,6 +106,20 @@ def test_replay_reports_a_different_fitness(run_log, tmp_path):
     assert r.returncode == 2 and "no /request" in r.stderr
 
 
+def cut_inside_last_results(log: Path) -> int:
+    """A byte in the middle of the last chunk holding results: a log cut there keeps the
+    results of the chunks before and loses the rest, the /summary with them."""
+    from mcap.reader import make_reader
+
+    with open(log, "rb") as f:
+        summary = make_reader(f).get_summary()
+    res = next(c.id for c in summary.channels.values() if c.topic == "/result")
+    chunks = sorted((c for c in summary.chunk_indexes if res in c.message_index_offsets),
+                    key=lambda c: c.chunk_start_offset)
+    assert len(chunks) >= 2, "the tiny run's results fit in one chunk"
+    return chunks[-1].chunk_start_offset + chunks[-1].chunk_length // 2
+
+
 def test_inspect_full_and_truncated(run_log, tmp_path):
     r = sgoce("inspect", str(run_log))
     assert r.returncode == 0, r.stderr
@@ -116,7 +130,7 @@ def test_inspect_full_and_truncated(run_log, tmp_path):
     assert full["islands"]["0"]["results"] == 18
     data = run_log.read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: len(data) * 6 // 10])
+    cut.write_bytes(data[:cut_inside_last_results(run_log)])
     r = sgoce("inspect", str(cut))
     assert r.returncode == 0, r.stderr
     assert "NOTE: no /summary" in r.stdout
