@@ -35,7 +35,8 @@ class FitnessSpec:
         stable_min: a stability gate on ``locomotion``'s distance: with ``stable_min`` > 0,
             ``x`` is further multiplied by ``min(1, s_bar / stable_min) ** stable_power``, so
             a walker stable less than ``stable_min`` of the time loses distance steeply
-            (0 = no gate).
+            (0 = no gate); on ``goal``'s cost, which is divided by it (see
+            :func:`goal_seeking`).
         stable_power: exponent of the stability gate (see ``stable_min``).
         lift_min: a stepping factor on ``locomotion``'s distance: with ``lift_min`` > 0,
             ``x`` is further multiplied by the mean over the legs of ``min(1, u_p /
@@ -190,10 +191,14 @@ def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], flo
 
 def goal_seeking(rec: Recording, f: FitnessSpec, source: np.ndarray | None
                  ) -> tuple[dict[str, float], float]:
-    """f = t_end * min_t d(X(t), S), minimised; total = -f.
+    """f = t_end * min_t d(X(t), S), minimised; total = -f (the paper's).
 
-    ``t_end`` is the time the evaluation stopped (goal reached or t_max). Terms:
-    ``t_end``, ``d_min``, ``reached`` (0/1), ``cost`` (= f).
+    ``t_end`` is the time the evaluation stopped (goal reached or t_max). With the
+    stability gate on (``f.stable_min`` > 0, off by default) the cost is divided by
+    ``g = max(GATE_FLOOR, min(1, s_bar / f.stable_min) ** f.stable_power)``, s_bar the
+    stable fraction of the cycles: a seeker that reaches the goal by falling towards it
+    pays for it. Terms: ``t_end``, ``d_min``, ``reached`` (0/1), ``cost`` (the paper's
+    f), and ``stable``, ``gate`` with the gate on.
     """
     if source is None:
         raise ValueError("goal-seeking fitness needs an environment with an odour source")
@@ -201,8 +206,19 @@ def goal_seeking(rec: Recording, f: FitnessSpec, source: np.ndarray | None
     d_min = float(d.min())
     t_end = rec.cycles * rec.dt
     cost = t_end * d_min
-    return {"t_end": t_end, "d_min": d_min, "reached": float(d_min <= f.goal_radius),
-            "cost": cost}, -cost
+    terms = {"t_end": t_end, "d_min": d_min, "reached": float(d_min <= f.goal_radius),
+             "cost": cost}
+    if f.stable_min == 0.0:
+        return terms, -cost
+    terms["stable"] = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
+    terms["gate"] = max(GATE_FLOOR,
+                        min(1.0, terms["stable"] / f.stable_min) ** f.stable_power)
+    return terms, -cost / terms["gate"]
+
+
+GATE_FLOOR = 0.01
+"""The smallest stability gate of the goal fitness (a seeker never stable costs 100 times
+the paper's cost, not infinitely much)."""
 
 
 def obstacle_avoidance(rec: Recording, f: FitnessSpec, source: np.ndarray | None

@@ -209,6 +209,25 @@ def test_goal_and_obstacle_fitness():
     assert r.reason == "collision" and r.terms["collided"] == 1.0
 
 
+def test_goal_stability_gate_divides_the_cost():
+    """stable_min = m: cost / max(0.01, min(1, s_bar / m) ** p); off, the paper's -cost.
+    The reference tripod is stable ~99 % of the time: under m = 0.5 the gate is 1, above
+    s_bar it is (s_bar / m) ** p < 1."""
+    goal = Environment(sources=(OdourSource(0.8, 0.0),))
+    paper = evaluate(tripod_cpg(), goal, NONE, 1000, 0, fitness=FitnessSpec("goal"))
+    assert "gate" not in paper.terms
+    loose = evaluate(tripod_cpg(), goal, NONE, 1000, 0,
+                     fitness=FitnessSpec("goal", stable_min=0.5))
+    assert loose.terms["gate"] == 1.0 and loose.total == pytest.approx(paper.total)
+    s_bar = loose.terms["stable"]
+    assert 0.5 < s_bar < 1.0
+    strict = evaluate(tripod_cpg(), goal, NONE, 1000, 0,
+                      fitness=FitnessSpec("goal", stable_min=1.0, stable_power=3.0))
+    assert strict.terms["gate"] == pytest.approx(s_bar ** 3)
+    assert strict.total == pytest.approx(-paper.terms["cost"] / s_bar ** 3)
+    assert strict.terms["cost"] == paper.terms["cost"]
+
+
 def test_rough_terrain_runs():
     env = Environment(terrain=RoughTerrain(3, amplitude=0.02))
     r = evaluate(tripod_cpg(), env, NONE, 300, 0)
