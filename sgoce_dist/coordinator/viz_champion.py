@@ -13,13 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .viz_data import (
-    decode_poses,
-    decode_trace,
-    network_drawing,
-    quat_rotate,
-    raster_segments,
-)
+from ..wireforms import decode_poses, decode_trace
+from .viz_data import network_drawing, quat_rotate, raster_segments
 
 KIND_COLOURS = {0: (150, 150, 150), 1: (255, 140, 0), 2: (34, 160, 60)}
 EXC, INH = (220, 50, 40), (40, 90, 220)

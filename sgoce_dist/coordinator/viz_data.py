@@ -1,4 +1,5 @@
-"""Decoding and drawing geometry for the monitor, replay and export (numpy only).
+"""Drawing geometry for the monitor, replay and export (numpy only; the trace and pose
+wire forms are :mod:`sgoce_dist.wireforms`).
 
 Never imports ``sgoce_dist.sim`` or MuJoCo: the coordinator draws what the re-simulation
 child (:mod:`sgoce_dist.sim.resim`) sends back as plain msgpack data, and what it can
@@ -16,58 +17,6 @@ import msgpack
 import numpy as np
 
 KIND_NAMES = {0: "interneuron", 1: "motoneuron", 2: "sensor"}
-
-
-def f8(b: bytes, shape: tuple[int, ...]) -> np.ndarray:
-    """Little-endian float64 bytes as an array of ``shape``."""
-    return np.frombuffer(b, "<f8").reshape(shape).copy()
-
-
-@dataclass(frozen=True)
-class TraceData:
-    """The fields of ``sim.trace.Trace.to_wire()`` decoded (no sim import)."""
-
-    dt: float
-    legs: tuple[str, ...]
-    leg_up: np.ndarray   # (6, T) bool
-    com: np.ndarray      # (T, 3)
-    stable: np.ndarray   # (T,) bool
-    speed: float
-    distance: float
-
-    @property
-    def cycles(self) -> int:
-        return int(self.stable.size)
-
-
-def decode_trace(d: Mapping) -> TraceData:
-    n, legs = int(d["T"]), tuple(d["legs"])
-    up = np.unpackbits(np.frombuffer(d["leg_up"], np.uint8))[: len(legs) * n]
-    return TraceData(float(d["dt"]), legs, up.reshape(len(legs), n).astype(bool),
-                     f8(d["com"], (n, 3)),
-                     np.unpackbits(np.frombuffer(d["stable"], np.uint8))[:n].astype(bool),
-                     float(d["speed"]), float(d["distance"]))
-
-
-@dataclass(frozen=True)
-class Poses:
-    """Per-frame world poses (frame 0 = start, frame t = after cycle t)."""
-
-    torso_pos: np.ndarray   # (n, 3)
-    torso_quat: np.ndarray  # (n, 4) w x y z (MuJoCo order)
-    hips: np.ndarray        # (n, 6, 3)
-    feet: np.ndarray        # (n, 6, 3)
-    tips: np.ndarray        # (n, 2, 3) antenna tips (left, right)
-
-    @property
-    def n(self) -> int:
-        return int(self.torso_pos.shape[0])
-
-
-def decode_poses(d: Mapping) -> Poses:
-    n = int(d["n"])
-    return Poses(f8(d["torso_pos"], (n, 3)), f8(d["torso_quat"], (n, 4)),
-                 f8(d["hips"], (n, 6, 3)), f8(d["feet"], (n, 6, 3)), f8(d["tips"], (n, 2, 3)))
 
 
 def quat_rotate(q_wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:

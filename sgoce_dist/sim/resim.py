@@ -33,12 +33,9 @@ from sgoce_dist.core.tree import Genome
 from sgoce_dist.sim.environment import Circle, Environment
 from sgoce_dist.sim.model import LEGS
 from sgoce_dist.sim.runner import aggregate, sim_plan, simulate_genomes
+from sgoce_dist.wireforms import POSE_ROW, encode_poses
 
 FORMAT = "sgoce-resim/1"
-
-
-def _f8(a: np.ndarray) -> bytes:
-    return np.ascontiguousarray(a, "<f8").tobytes()
 
 
 class PoseRecorder:
@@ -67,10 +64,7 @@ class PoseRecorder:
 
 
 def _poses(frames: list[np.ndarray]) -> dict:
-    a = np.stack(frames) if frames else np.zeros((0, 3 + 4 + 36 + 6))
-    n = a.shape[0]
-    return {"n": n, "torso_pos": _f8(a[:, 0:3]), "torso_quat": _f8(a[:, 3:7]),
-            "hips": _f8(a[:, 7:25]), "feet": _f8(a[:, 25:43]), "tips": _f8(a[:, 43:49])}
+    return encode_poses(np.stack(frames) if frames else np.zeros((0, POSE_ROW)))
 
 
 def _env_wire(env: Environment) -> dict:

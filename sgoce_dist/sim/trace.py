@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sgoce_dist.sim.model import LEGS
+from sgoce_dist.wireforms import decode_trace, encode_trace
 
 
 @dataclass
@@ -77,27 +78,16 @@ class Trace:
         return int(self.stable.size)
 
     def to_wire(self) -> dict:
-        """msgpack-ready dict (bit-packed booleans, float64 bytes); exact round trip."""
-        return {
-            "dt": self.dt, "T": self.cycles, "legs": list(self.legs),
-            "leg_up": np.packbits(self.leg_up.astype(bool), axis=None).tobytes(),
-            "com": np.ascontiguousarray(self.com, "<f8").tobytes(),
-            "stable": np.packbits(self.stable.astype(bool)).tobytes(),
-            "speed": self.speed, "distance": self.distance,
-        }
+        """msgpack-ready dict (:func:`sgoce_dist.wireforms.encode_trace`); exact round trip."""
+        return encode_trace(self.dt, self.legs, self.leg_up, self.com, self.stable,
+                            self.speed, self.distance)
 
     @classmethod
     def from_wire(cls, d: dict) -> Trace:
         """Inverse of :meth:`to_wire`; raises ValueError on malformed input."""
-        try:
-            n, legs = int(d["T"]), tuple(d["legs"])
-            up = np.unpackbits(np.frombuffer(d["leg_up"], np.uint8))[: len(legs) * n]
-            return cls(dt=float(d["dt"]), leg_up=up.reshape(len(legs), n).astype(bool),
-                       com=np.frombuffer(d["com"], "<f8").reshape(n, 3).copy(),
-                       stable=np.unpackbits(np.frombuffer(d["stable"], np.uint8))[:n].astype(bool),
-                       speed=float(d["speed"]), distance=float(d["distance"]), legs=legs)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ValueError(f"malformed Trace wire form: {exc!r}") from exc
+        t = decode_trace(d)
+        return cls(dt=t.dt, leg_up=t.leg_up, com=t.com, stable=t.stable, speed=t.speed,
+                   distance=t.distance, legs=t.legs)
 
 
 @dataclass(frozen=True, eq=False)
