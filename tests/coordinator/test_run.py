@@ -162,7 +162,9 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
     assert "rejected message (malformed" in (tmp_path / "wa.log").read_text()
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("sig", [
+    signal.SIGINT,   # SIGTERM takes the same path (slow: keeps the default run under 10 min)
+    pytest.param(signal.SIGTERM, marks=pytest.mark.slow)], ids=["SIGINT", "SIGTERM"])
 def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     """SIGTERM (what batch schedulers send) stops a run exactly as Ctrl-C does."""
     exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.05)

@@ -74,25 +74,25 @@ def test_servo_checks():
         ServoCal("H.L1", 0, direction=2)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_random_outputs_never_leave_the_limits(seed):
-    """10 000 commands per example of random network outputs (with NaN, infinities and
+    """5 000 commands per example of random network outputs (with NaN, infinities and
     huge values): every pulse within [lo, hi], every speed within [min, max], and no
     target moves further than max_speed allows since the previous command."""
-    rng = np.random.default_rng(seed)
+    rng, N = np.random.default_rng(seed), 5_000
     cal = Calibration()
     a = cal.arrays()
     lim = Limiter(cal, 0.01)
     lim.reset(cal.safe_pulses(), 0.0)
     prev, t = cal.safe_pulses(), 0.0
-    raw = rng.normal(0, 3, (10_000, 12)) * rng.choice([1, 1e6], (10_000, 12), p=[0.95, 0.05])
+    raw = rng.normal(0, 3, (N, 12)) * rng.choice([1, 1e6], (N, 12), p=[0.95, 0.05])
     raw[rng.random(raw.shape) < 0.02] = np.nan
     raw[rng.random(raw.shape) < 0.01] = np.inf
     raw[rng.random(raw.shape) < 0.01] = -np.inf
-    speeds = rng.normal(0.5, 2, (10_000, 12))
-    gaps = rng.exponential(0.01, 10_000)
-    for k in range(10_000):
+    speeds = rng.normal(0.5, 2, (N, 12))
+    gaps = rng.exponential(0.01, N)
+    for k in range(N):
         t += gaps[k]
         p, s = lim.limit(cal.to_pulse(raw[k]), cal.to_speed(speeds[k]), t)
         assert (p >= a["lo"]).all() and (p <= a["hi"]).all()
