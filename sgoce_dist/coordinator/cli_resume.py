@@ -67,7 +67,8 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
     snapshot = None
     for k, data in reversed(snapshots):
         m = unpack(data)
-        if (m.get("state") or {}).get("format") != SNAPSHOT_FORMAT:
+        if not isinstance(m, dict) or not isinstance(m.get("state"), dict) \
+                or m["state"].get("format") != SNAPSHOT_FORMAT:
             continue
         try:  # its genomes are references to the genomes of the log's requests
             want, genomes = referred(m["state"]), {}
@@ -76,7 +77,7 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
                     full = unpack(req)
                     genomes[full["key"]] = full["genome"]
             snapshot = (k, {**m, "state": expand(m["state"], genomes)})
-        except KeyError as exc:
+        except (KeyError, TypeError, ValueError) as exc:
             print(f"sgoce resume: note: a snapshot is incomplete ({exc}); trying the one "
                   "before", file=sys.stderr)
             continue
