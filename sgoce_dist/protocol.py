@@ -41,7 +41,7 @@ from typing import Any
 
 import msgpack
 
-from .schema import ID_RE, MAX_STR, Bad, Field, check, check_float, markdown  # noqa: F401 (MAX_STR: a protocol limit too)
+from .schema import ID_RE, Bad, Field, check, check_float, markdown
 
 log = logging.getLogger("sgoce.protocol")
 
@@ -71,13 +71,11 @@ MSG_LIMITS = {
 }
 MAX_ANY_BYTES = max(MSG_LIMITS.values())
 
-_ID_RE = ID_RE
-
 
 # ---------------------------------------------------------------- key expressions
 def check_id(name: str, what: str = "id") -> str:
     """Validate a run / worker / coordinator id (it becomes a key-expression chunk)."""
-    if not isinstance(name, str) or not _ID_RE.match(name):
+    if not isinstance(name, str) or not ID_RE.match(name):
         raise ValueError(f"invalid {what} {name!r}: use 1-64 characters of [A-Za-z0-9_.-]")
     return name
 
@@ -278,23 +276,20 @@ def make_migrants(run: str, coord: str, src_island: int, dst_island: int,
 
 
 # ---------------------------------------------------------------- validation
-_Bad = Bad
-
-
 def _items_of(spec: dict[str, Field] | None, what: str, empty_ok: bool = False
               ) -> Callable[[Any, str, bool], None]:
     """The check of an ``items`` list: 1..MAX_ITEMS maps (each checked against ``spec``;
     None: the receiver checks them one by one)."""
     def check_items(items: Any, where: str, _failed: bool) -> None:
         if not isinstance(items, list):
-            raise _Bad("wrong_type", f"{where}: expected a list, got {type(items).__name__}")
+            raise Bad("wrong_type", f"{where}: expected a list, got {type(items).__name__}")
         if not items and not empty_ok:
-            raise _Bad("empty", f"{where.rsplit('.', 1)[0]}: no {what}")
+            raise Bad("empty", f"{where.rsplit('.', 1)[0]}: no {what}")
         if len(items) > MAX_ITEMS:
-            raise _Bad("too_many", f"{where}: {len(items)} {what} > {MAX_ITEMS}")
+            raise Bad("too_many", f"{where}: {len(items)} {what} > {MAX_ITEMS}")
         for i, it in enumerate(items):
             if not isinstance(it, dict):
-                raise _Bad("wrong_type", f"{where}[{i}] is not a map")
+                raise Bad("wrong_type", f"{where}[{i}] is not a map")
             if spec is not None:
                 check(it, spec, f"{where}[{i}]")
     return check_items
@@ -302,21 +297,21 @@ def _items_of(spec: dict[str, Field] | None, what: str, empty_ok: bool = False
 
 def _genome(g: Any, where: str, _failed: bool) -> None:
     if not isinstance(g, dict | list):
-        raise _Bad("wrong_type", f"{where}: expected a map or list, got {type(g).__name__}")
+        raise Bad("wrong_type", f"{where}: expected a map or list, got {type(g).__name__}")
     if not _depth_ok(g, 0):
-        raise _Bad("bad_genome", f"{where} nested too deep or has odd types")
+        raise Bad("bad_genome", f"{where} nested too deep or has odd types")
 
 
 def _terms(terms: Any, where: str, failed: bool) -> None:
     if not isinstance(terms, dict):
-        raise _Bad("wrong_type", f"{where}: expected a map, got {type(terms).__name__}")
+        raise Bad("wrong_type", f"{where}: expected a map, got {type(terms).__name__}")
     if len(terms) > MAX_TERMS:
-        raise _Bad("too_many", f"{where}: {len(terms)} > {MAX_TERMS}")
+        raise Bad("too_many", f"{where}: {len(terms)} > {MAX_TERMS}")
     for name, v in terms.items():
         if not isinstance(name, str) or len(name) > 128:
-            raise _Bad("wrong_type", f"{where} has a bad name")
+            raise Bad("wrong_type", f"{where} has a bad name")
         if isinstance(v, bool) or not isinstance(v, int | float):
-            raise _Bad("wrong_type", f"{where}.{name}: expected a number")
+            raise Bad("wrong_type", f"{where}.{name}: expected a number")
         check_float(v, f"{where}.{name}", failed)
 
 
@@ -347,35 +342,35 @@ def _no_ext(code: int, data: bytes) -> Any:
 def _check_trace(tr: Any, where: str, _failed: bool = False) -> None:
     """A flat map of named scalars, strings, byte strings and lists of strings."""
     if not isinstance(tr, dict) or len(tr) > MAX_TERMS:
-        raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_TERMS} fields")
+        raise Bad("wrong_type", f"{where}: not a map of at most {MAX_TERMS} fields")
     size = 0
     for k, v in tr.items():
         if not isinstance(k, str) or len(k) > 64:
-            raise _Bad("wrong_type", f"{where} has a bad field name")
+            raise Bad("wrong_type", f"{where} has a bad field name")
         if isinstance(v, bytes | str):
             size += len(v)
         elif isinstance(v, list):
             if len(v) > 64 or not all(isinstance(x, str) and len(x) <= 64 for x in v):
-                raise _Bad("wrong_type", f"{where}.{k}: a list of at most 64 short strings")
+                raise Bad("wrong_type", f"{where}.{k}: a list of at most 64 short strings")
         elif isinstance(v, float) and not math.isfinite(v):
-            raise _Bad("non_finite", f"{where}.{k} is not finite")
+            raise Bad("non_finite", f"{where}.{k} is not finite")
         elif not isinstance(v, int | float | bool):
-            raise _Bad("wrong_type", f"{where}.{k}: unsupported {type(v).__name__}")
+            raise Bad("wrong_type", f"{where}.{k}: unsupported {type(v).__name__}")
     if size > MAX_TRACE_BYTES:
-        raise _Bad("oversized", f"{where}: {size} bytes > {MAX_TRACE_BYTES}")
+        raise Bad("oversized", f"{where}: {size} bytes > {MAX_TRACE_BYTES}")
 
 
 def _check_info(info: Any, where: str, _failed: bool = False) -> None:
     if not isinstance(info, dict) or len(info) > MAX_INFO:
-        raise _Bad("wrong_type", f"{where}: not a map of at most {MAX_INFO} entries")
+        raise Bad("wrong_type", f"{where}: not a map of at most {MAX_INFO} entries")
     for k, v in info.items():
         if not isinstance(k, str) or len(k) > 64:
-            raise _Bad("wrong_type", f"{where} has a bad key")
+            raise Bad("wrong_type", f"{where} has a bad key")
         if isinstance(v, str):
             if len(v) > 256:
-                raise _Bad("too_long", f"{where}.{k}: longer than 256 characters")
+                raise Bad("too_long", f"{where}.{k}: longer than 256 characters")
         elif isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise _Bad("wrong_type", f"{where}.{k}: a short string or a finite number")
+            raise Bad("wrong_type", f"{where}.{k}: a short string or a finite number")
 
 
 _OBJ = {"type": "object"}
@@ -465,7 +460,7 @@ def check_result_item(it: dict) -> Rejection | None:
     """Validate one item of an ``eval_res`` message; None if it is valid."""
     try:
         check(it, RESULT_ITEM, "eval_res.item")
-    except _Bad as e:
+    except Bad as e:
         return Rejection(e.reason, e.detail)
     except Exception as e:
         return Rejection("invalid", f"{type(e).__name__}: {e}"[:300])
@@ -478,7 +473,7 @@ def _check_message(msg: dict) -> None:
         return  # "I am leaving", with nothing to hand back
     check(msg, MESSAGES[t], t)
     if t == "config" and config_hash(msg["experiment"]) != msg["hash"]:
-        raise _Bad("hash_mismatch", "config: content does not match its hash")
+        raise Bad("hash_mismatch", "config: content does not match its hash")
 
 
 def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
@@ -500,23 +495,23 @@ def decode(data: bytes | bytearray | memoryview, expect: str | tuple[str, ...],
         return Rejection("malformed", f"not a msgpack message: {type(e).__name__}: {e}"[:300])
     try:
         if not isinstance(msg, dict):
-            raise _Bad("malformed", f"message is a {type(msg).__name__}, not a map")
+            raise Bad("malformed", f"message is a {type(msg).__name__}, not a map")
         v = msg.get("v")
         if (not isinstance(v, list) or len(v) != 2
                 or not all(isinstance(x, int) and not isinstance(x, bool) for x in v)):
-            raise _Bad("malformed", "message has no protocol version 'v': [major, minor]")
+            raise Bad("malformed", "message has no protocol version 'v': [major, minor]")
         if v[0] != PROTOCOL_MAJOR:
-            raise _Bad("version", f"peer speaks protocol {v[0]}.{v[1]}, we speak "
+            raise Bad("version", f"peer speaks protocol {v[0]}.{v[1]}, we speak "
                        f"{PROTOCOL_MAJOR}.{PROTOCOL_MINOR}: message refused")
         t = msg.get("t")
         if t not in expected:
-            raise _Bad("wrong_type", f"message type {str(t)[:40]!r} not expected here "
+            raise Bad("wrong_type", f"message type {str(t)[:40]!r} not expected here "
                        f"(expected {'/'.join(expected)})")
         _check_message(msg)
         if run is not None and "run" in msg and msg["run"] != run:
-            raise _Bad("wrong_run", f"message for run {msg['run']!r}, this is run {run!r}")
+            raise Bad("wrong_run", f"message for run {msg['run']!r}, this is run {run!r}")
         return msg
-    except _Bad as e:
+    except Bad as e:
         return Rejection(e.reason, e.detail)
     except Exception as e:  # a checker bug must not crash a node either
         return Rejection("invalid", f"{type(e).__name__}: {e}"[:300])
