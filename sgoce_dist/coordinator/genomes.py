@@ -25,8 +25,11 @@ REF = "$genome"
 
 def genome_key(wire: Mapping) -> str:
     """The content key of a genome's wire form."""
-    data = msgpack.packb(wire, use_bin_type=True)
-    return hashlib.blake2b(data, digest_size=8).hexdigest()
+    return _key(msgpack.packb(wire, use_bin_type=True))
+
+
+def _key(packed: bytes) -> str:
+    return hashlib.blake2b(packed, digest_size=8).hexdigest()
 
 
 def _map_genomes(state: Mapping, f: Callable[[Any], Any]) -> dict:
@@ -71,6 +74,21 @@ class GenomeTable:
         key = genome_key(wire)
         self.written.add(key)
         return key
+
+    def request(self, fields: Mapping, wire: Mapping) -> bytes:
+        """The msgpack bytes of the ``/request`` record ``{"key": KEY, **fields,
+        "genome": wire}``, the genome packed once: its bytes give KEY and are spliced into
+        the record (the coordinator's dispatch path; hashing a separately packed copy
+        would cost more than packing the record)."""
+        packed = msgpack.packb(wire, use_bin_type=True)
+        key = _key(packed)
+        self.written.add(key)
+        pack = msgpack.Packer(use_bin_type=True).pack
+        parts = [msgpack.Packer().pack_map_header(len(fields) + 2), pack("key"), pack(key)]
+        for k, v in fields.items():
+            parts += [pack(k), pack(v)]
+        parts += [pack("genome"), packed]
+        return b"".join(parts)
 
     def compact(self, state: Mapping) -> dict:
         """``state`` with the genomes this log holds as references."""

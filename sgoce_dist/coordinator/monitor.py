@@ -484,11 +484,11 @@ class TeeLog:
     def __getattr__(self, name: str) -> Any:
         return getattr(self.runlog, name)
 
-    def write(self, topic: str, obj: dict, t_ns: int | None = None) -> None:
+    def write(self, topic: str, obj: dict | bytes, t_ns: int | None = None) -> None:
         t = time.time_ns() if t_ns is None else t_ns
         if self.runlog is not None:
             self.runlog.write(topic, obj, t_ns=t)
-        self.monitor.write(topic, obj, t)
+        self.monitor.write(topic, unpack(obj), t)   # a record may come packed already
 
     def copy(self, records: list) -> None:
         """A resumed run's copied prefix: the monitor sees it (decoded) as it would have
