@@ -164,12 +164,13 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
         if f.stable_min > 0.0:
             terms["gate"] = min(1.0, s_bar / f.stable_min) ** f.stable_power
             share *= terms["gate"]
+    lifted = rec.h > f.lift_height   # (cycles, legs): the raster both factors read
     if f.lift_min > 0.0:
-        up = (rec.h > f.lift_height).mean(axis=0) if rec.cycles else np.zeros(rec.h.shape[1])
+        up = lifted.mean(axis=0) if rec.cycles else np.zeros(rec.h.shape[1])
         terms["lift"] = float(np.minimum(1.0, up / f.lift_min).mean())
         share *= terms["lift"]
     if f.tripod:
-        g = gait.raster_phases((rec.h > f.lift_height).T, LEGS, rec.dt)
+        g = gait.raster_phases(lifted.T, LEGS, rec.dt)
         terms["tripod"] = gait.tripod_factor(g, f.tripod_tol)
         share *= terms["tripod"]
     return terms, share + f.epsilon * motion
