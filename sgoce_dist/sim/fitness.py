@@ -54,6 +54,10 @@ class FitnessSpec:
         distance_cap: a ceiling on the distance ``locomotion``'s share pays: with
             ``distance_cap`` > 0 the share counts ``min(x, distance_cap)``, so once a walker
             is that fast only stability and stepping raise its fitness (0 = no cap), m.
+        distance_min: a pace factor on ``locomotion``'s distance: with ``distance_min`` > 0,
+            the share is further multiplied by ``clip(x / distance_min, 0, 1)``, so below
+            ``distance_min`` distance pays quadratically and a slow, stable walker gains
+            more from walking faster than from standing steadier (0 = no factor), m.
         walk_min, pass_score, pulse_cycles, s1_window, s2_gap: the ``switch`` stage's
             conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
             walking (m), score that passes a phase, stimulus pulse length (cycles), range
@@ -74,6 +78,7 @@ class FitnessSpec:
     tripod: bool = False
     tripod_tol: float = 0.1
     distance_cap: float = 0.0
+    distance_min: float = 0.0
     walk_min: float = 0.3
     pass_score: float = 0.8
     pulse_cycles: int = 20
@@ -105,6 +110,9 @@ class FitnessSpec:
         if not self.distance_cap >= 0.0:
             raise ValueError(
                 f"FitnessSpec.distance_cap must be >= 0, got {self.distance_cap!r}")
+        if not self.distance_min >= 0.0:
+            raise ValueError(
+                f"FitnessSpec.distance_min must be >= 0, got {self.distance_min!r}")
 
     @property
     def task(self) -> Task:
@@ -144,9 +152,10 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
     ``min(1, u_p / f.lift_min)``, ``u_p`` the fraction of cycles foot p is above
     ``f.lift_height`` (1 when ``lift_min`` = 0, the default); with ``f.tripod`` the share is
     also multiplied by the tripod factor ``c`` of the lifted-feet raster
-    (:func:`sgoce_dist.sim.gait.tripod_factor`). Terms: ``x``, ``motion``, ``stable``
-    (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``), ``lift`` (``l``) and
-    ``tripod`` (``c``) when they are on.
+    (:func:`sgoce_dist.sim.gait.tripod_factor`) and with ``f.distance_min`` > 0 by the pace
+    factor ``p = clip(x / f.distance_min, 0, 1)``. Terms: ``x``, ``motion``, ``stable``
+    (``s_bar``) when ``a > 0`` or the gate is on, ``gate`` (``g``), ``lift`` (``l``),
+    ``tripod`` (``c``) and ``pace`` (``p``) when they are on.
     """
     th = np.vstack([rec.theta0, rec.theta])
     h = np.vstack([rec.h0, rec.h])
@@ -154,7 +163,8 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
     x = _forward(rec)
     terms = {"x": x, "motion": motion}
     x_paid = min(x, f.distance_cap) if f.distance_cap > 0.0 else x
-    if f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0 and not f.tripod:
+    if (f.stability == 0.0 and f.stable_min == 0.0 and f.lift_min == 0.0 and not f.tripod
+            and f.distance_min == 0.0):
         return terms, x_paid + f.epsilon * motion
     share = x_paid
     if f.stability > 0.0 or f.stable_min > 0.0:
@@ -173,6 +183,9 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
         g = gait.raster_phases(lifted.T, LEGS, rec.dt)
         terms["tripod"] = gait.tripod_factor(g, f.tripod_tol)
         share *= terms["tripod"]
+    if f.distance_min > 0.0:
+        terms["pace"] = min(1.0, max(0.0, x / f.distance_min))
+        share *= terms["pace"]
     return terms, share + f.epsilon * motion
 
 

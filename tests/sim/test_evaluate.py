@@ -253,6 +253,48 @@ def test_locomotion_distance_cap_pays_at_most_the_cap(tripod_result):
         FitnessSpec(distance_cap=-1.0)
 
 
+def test_locomotion_distance_min_pays_distance_quadratically_below_it(tripod_result):
+    """distance_min = d: the share is multiplied by clip(x / d, 0, 1), term `pace`."""
+    eps = FitnessSpec().epsilon
+    spec = {"stability": 1.0, "stable_min": 0.9}
+    base = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0, fitness=FitnessSpec(**spec))
+    x, share = base.terms["x"], base.total - eps * base.terms["motion"]
+    assert x > 0.5 and "pace" not in base.terms
+    for d, pace in ((2.0 * x, 0.5), (0.5 * x, 1.0)):
+        r = evaluate(tripod_cpg(), FLAT, NONE, 1000, 0,
+                     fitness=FitnessSpec(**spec, distance_min=d))
+        assert r.terms["pace"] == pytest.approx(pace)
+        assert r.total == pytest.approx(share * pace + eps * r.terms["motion"])
+    with pytest.raises(ValueError, match="distance_min"):
+        FitnessSpec(distance_min=-1.0)
+
+
+def _slide(dx: float, cycles: int = 100):
+    """A Recording of a torso sliding dx along +x at constant speed, always stable."""
+    from sgoce_dist.sim.trace import Recording
+
+    com = np.zeros((cycles, 3))
+    com[:, 0] = dx * np.arange(1, cycles + 1) / cycles
+    z6 = np.zeros((cycles, 6))
+    return Recording(dt=0.01, com0=np.zeros(3), goal_point0=np.zeros(2),
+                     heading0=np.array([1.0, 0.0]), theta0=np.zeros(6), h0=np.zeros(6),
+                     com=com, theta=z6, h=z6, stable=np.ones(cycles, bool),
+                     speed=np.full(cycles, abs(dx) / cycles / 0.01),
+                     goal_point=np.zeros((cycles, 2)), collision=np.zeros(cycles, bool),
+                     commands=np.zeros((cycles, 1)), cycles=cycles, duration=cycles)
+
+
+def test_pace_is_clipped_to_zero_and_one():
+    """x = 0.4 of d = 0.8 pays 0.4 * 0.5; backwards (x < 0) pays 0, not a positive x**2."""
+    from sgoce_dist.sim.fitness import locomotion
+
+    f = FitnessSpec(stability=1.0, distance_min=0.8)
+    for dx, pace, share in ((0.4, 0.5, 0.2), (-0.3, 0.0, 0.0), (1.6, 1.0, 1.6)):
+        terms, total = locomotion(_slide(dx), f)
+        assert terms["pace"] == pace and terms["stable"] == 1.0
+        assert total == pytest.approx(share)  # no leg motion: the epsilon term is 0
+
+
 def test_each_fitness_is_a_task_with_its_stopping_rules():
     from sgoce_dist.sim.fitness import FITNESS_NAMES, TASKS, score
 
