@@ -223,8 +223,48 @@ def config_hash(experiment: dict) -> str:
     return experiment_hash(experiment)
 
 
+@dataclass(frozen=True)
+class Packed:
+    """A value already in msgpack form (a genome's ``Genome.packed``): :func:`pack` splices
+    its bytes in as they are, so a genome sent to many workers is packed once."""
+
+    data: bytes
+
+
 def pack(msg: dict) -> bytes:
-    return msgpack.packb(msg, use_bin_type=True)
+    """The msgpack bytes of ``msg``; :class:`Packed` values inside maps and arrays are
+    spliced in, giving the bytes ``msg`` would pack to with their decoded forms."""
+    if not _holds_packed(msg):
+        return msgpack.packb(msg, use_bin_type=True)
+    out: list[bytes] = []
+    _pack_into(msg, out, msgpack.Packer(use_bin_type=True))
+    return b"".join(out)
+
+
+def _holds_packed(obj: Any) -> bool:
+    if isinstance(obj, Packed):
+        return True
+    if isinstance(obj, dict):
+        return any(_holds_packed(v) for v in obj.values())
+    if isinstance(obj, list | tuple):
+        return any(_holds_packed(v) for v in obj)
+    return False
+
+
+def _pack_into(obj: Any, out: list[bytes], p: msgpack.Packer) -> None:
+    if isinstance(obj, Packed):
+        out.append(obj.data)
+    elif isinstance(obj, dict) and _holds_packed(obj):
+        out.append(p.pack_map_header(len(obj)))
+        for k, v in obj.items():
+            out.append(p.pack(k))
+            _pack_into(v, out, p)
+    elif isinstance(obj, list | tuple) and _holds_packed(obj):
+        out.append(p.pack_array_header(len(obj)))
+        for v in obj:
+            _pack_into(v, out, p)
+    else:
+        out.append(p.pack(obj))
 
 
 def _envelope(t: str, **fields: Any) -> dict:

@@ -230,3 +230,17 @@ def test_estop_and_gate_messages():
     assert P.decode(P.pack(bad), "estop").reason == "bad_id"
     assert P.decode(P.pack(P.make_gate("r", "s", "x" * 200)), "gate").reason == "too_long"
     assert P.decode(P.pack(P.make_gate("r", "s", "op")), "estop").reason == "wrong_type"
+
+
+def test_pack_splices_packed_values_as_their_decoded_forms_would_pack():
+    """A request whose genomes are Packed bytes packs to exactly the bytes of the same
+    request with the genomes' wire dicts (what workers decode is unchanged)."""
+    g1 = {"subprograms": [{"o": ["DIE"], "a": [0], "p": [[]], "v": [None]}]}
+    g2 = {"subprograms": []}
+    items = [{"eval_id": i, "attempt": 1, "seed": 2**63 - i, "genome": g, "deadline": 1.5}
+             for i, g in enumerate([g1, g2, g1])]
+    plain = P.make_eval_request("r", "c0", "w.0", "h" * 16, items)
+    spliced = P.make_eval_request("r", "c0", "w.0", "h" * 16, [
+        {**it, "genome": P.Packed(msgpack.packb(it["genome"]))} for it in items])
+    assert P.pack(spliced) == P.pack(plain) == msgpack.packb(plain)
+    assert P.pack({"a": (1, P.Packed(b"\xc0"))}) == msgpack.packb({"a": [1, None]})

@@ -75,12 +75,10 @@ class GenomeTable:
         self.written.add(key)
         return key
 
-    def request(self, fields: Mapping, wire: Mapping) -> bytes:
+    def request(self, fields: Mapping, packed: bytes) -> bytes:
         """The msgpack bytes of the ``/request`` record ``{"key": KEY, **fields,
-        "genome": wire}``, the genome packed once: its bytes give KEY and are spliced into
-        the record (the coordinator's dispatch path; hashing a separately packed copy
-        would cost more than packing the record)."""
-        packed = msgpack.packb(wire, use_bin_type=True)
+        "genome": GENOME}``, ``packed`` being the genome's msgpack bytes
+        (``Genome.packed``): they give KEY and are spliced into the record as they are."""
         key = _key(packed)
         self.written.add(key)
         pack = msgpack.Packer(use_bin_type=True).pack

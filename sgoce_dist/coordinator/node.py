@@ -413,7 +413,7 @@ class Coordinator:
                 self.log.write("/request", self._genomes.request(
                     {"eval_id": t.eval_id, "attempt": 0, "island": int(t.island),
                      "seed": int(t.seed), "worker": "", "new": True},
-                    sched.open[t.eval_id].wire))
+                    sched.open[t.eval_id].wire.data))
         for wid, items in sched.assign(now).items():
             msg = P.make_eval_request(self.run, self.cid, wid, self.config_hash, items)
             # BLOCK, not Zenoh's default DROP for puts: a request is never silently lost

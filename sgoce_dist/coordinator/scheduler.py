@@ -49,7 +49,7 @@ class OpenEval:
     """An evaluation asked of the Evolver and not yet over."""
 
     task: Any
-    wire: Any
+    wire: P.Packed                         # the genome's msgpack form, packed once
     attempt: int = 0                       # last attempt issued
     assigned: dict[int, str] = field(default_factory=dict)   # attempt -> worker id
     sent: dict[int, float] = field(default_factory=dict)      # attempt -> monotonic send time
@@ -105,7 +105,7 @@ class Scheduler:
     # ------------------------------------------------------------ evaluations
     def add(self, task: Any) -> None:
         """A new evaluation (``task.eval_id``, ``task.genome``, ``task.seed``) to issue."""
-        self.open[task.eval_id] = OpenEval(task=task, wire=task.genome.to_wire())
+        self.open[task.eval_id] = OpenEval(task=task, wire=P.Packed(task.genome.packed))
         self.ready.append(task.eval_id)
 
     def in_flight(self) -> int:

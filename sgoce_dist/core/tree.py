@@ -135,6 +135,11 @@ class Tree:
         return {"o": list(self.ops), "a": list(self.arities),
                 "p": [list(p) for p in self.params], "v": list(self.variables)}
 
+    @cached_property
+    def packed(self) -> bytes:
+        """``msgpack.packb(self.to_wire())``, computed once (trees are immutable)."""
+        return msgpack.packb(self.to_wire(), use_bin_type=True)
+
     @classmethod
     def from_wire(cls, d: dict) -> Tree:
         """Rebuild a tree from :meth:`to_wire` output; TreeError if malformed."""
@@ -227,6 +232,9 @@ def parse_tree(text: str) -> Tree:
     return Tree(tuple(ops), tuple(arities), tuple(params), (None,) * len(ops))
 
 
+_GENOME_MAP = msgpack.packb({"subprograms": []})[:-1]   # {"subprograms": + array header
+
+
 @dataclass(frozen=True)
 class Genome:
     """A developmental program: subprograms indexed 0..n-1 (``JP k`` jumps to ``k``)."""
@@ -260,8 +268,17 @@ class Genome:
             raise TreeError(f"malformed genome wire form: {exc!r}") from exc
 
     @cached_property
+    def packed(self) -> bytes:
+        """``msgpack.packb(self.to_wire())``, assembled from the subprograms' cached
+        packed forms (an offspring shares its unchanged subprograms with its parents)."""
+        n = len(self.subprograms)
+        head = (bytes([0x90 | n]) if n < 16 else
+                b"\xdc" + n.to_bytes(2, "big") if n < 65536 else b"\xdd" + n.to_bytes(4, "big"))
+        return b"".join([_GENOME_MAP, head, *(t.packed for t in self.subprograms)])
+
+    @cached_property
     def _hash(self) -> str:
-        return hashlib.sha256(msgpack.packb(self.to_wire(), use_bin_type=True)).hexdigest()[:32]
+        return hashlib.sha256(self.packed).hexdigest()[:32]
 
     def content_hash(self) -> str:
         """Stable hex digest (sha256 of the canonical msgpack wire form, 128 bits)."""

@@ -100,7 +100,7 @@ def test_a_request_record_packs_its_genome_once_and_reads_back_whole():
     w = {"subprograms": [{"o": ["GROW", "DIE"], "a": [0, 1], "p": [[0.5], []], "v": [None] * 2}]}
     fields = {"eval_id": 7, "attempt": 0, "island": 1, "seed": 2**63, "worker": "", "new": True}
     table = GenomeTable()
-    data = table.request(fields, w)
+    data = table.request(fields, msgpack.packb(w))
     assert msgpack.unpackb(data) == {"key": genome_key(w), **fields, "genome": w}
     assert request_key(data) == genome_key(w) and table.written == {genome_key(w)}
     assert table.compact({"islands": [{"genomes": [w, None]}]}) == \

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import msgpack
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -21,8 +22,7 @@ RUN = "s"
 
 
 class _Genome:
-    def to_wire(self) -> dict:
-        return {"subprograms": []}
+    packed = msgpack.packb({"subprograms": []})
 
 
 @dataclass
@@ -80,7 +80,8 @@ def test_credits_fair_shares_and_the_request_items():
     # the freest worker first, share min(free, ceil(5 / 2)) = 2, then wb's one credit
     assert ids(b["wa"]) == [(0, 1), (1, 1)] and ids(b["wb"]) == [(2, 1)]
     assert list(d.s.ready) == [3, 4] and d.s.free_credits(5.0) == 0
-    assert b["wa"][0] == {"eval_id": 0, "attempt": 1, "seed": 100, "genome": {"subprograms": []},
+    assert b["wa"][0] == {"eval_id": 0, "attempt": 1, "seed": 100,
+                          "genome": P.Packed(_Genome.packed),
                           "deadline": 1000.0 + 7.0}     # the injected wall clock + deadline
     assert d.s.workers["wa"].outstanding == {(0, 1): 12.0, (1, 1): 12.0}
     assert d.s.stats.requests == 3 and d.s.stats.messages_out == 2

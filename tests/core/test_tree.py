@@ -82,3 +82,23 @@ def test_content_hash_is_stable_across_runs():
     assert g.content_hash() == Genome.from_wire(g.to_wire()).content_hash()
     # pinned value: the hash is part of logs and must not drift between versions
     assert g.content_hash() == "16e74d1fd412eff737c7a7a7582f53bb"
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(GRAMMARS), st.integers(1, 20))
+def test_packed_forms_are_msgpack_of_the_wire_forms(seed, grammar, n):
+    """Genome.packed, assembled from cached subprogram bytes, is packb(to_wire()) for
+    any number of subprograms (the array header changes form at 16)."""
+    rng = np.random.default_rng(seed)
+    trees = tuple(grammar.generate(rng) for _ in range(n))
+    g = Genome(trees)
+    assert all(t.packed == msgpack.packb(t.to_wire()) for t in trees)
+    assert g.packed == msgpack.packb(g.to_wire())
+    assert Genome.from_wire(msgpack.unpackb(g.packed)) == g
+
+
+def test_packed_array_header_forms():
+    t = parse_tree("DIE")
+    for n in (15, 16, 65535, 65536):
+        g = Genome((t,) * n)
+        assert g.packed == msgpack.packb(g.to_wire()), n
