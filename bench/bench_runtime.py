@@ -79,6 +79,8 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
     if prof:
         import pstats
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
+        pstats.Stats(prof).sort_stats("tottime").print_stats(25)
+        prof.dump_stats("/tmp/bench1.prof")
     n = summary["integrated"]
     busy = None
     if rl:

@@ -233,7 +233,8 @@ class Packed:
 
 def pack(msg: dict) -> bytes:
     """The msgpack bytes of ``msg``; :class:`Packed` values inside maps and arrays are
-    spliced in, giving the bytes ``msg`` would pack to with their decoded forms."""
+    spliced in as they are (a map's Packed values come after its other entries: the bytes
+    decode to ``msg`` with its Packed values decoded)."""
     if not _holds_packed(msg):
         return msgpack.packb(msg, use_bin_type=True)
     out: list[bytes] = []
@@ -254,11 +255,16 @@ def _holds_packed(obj: Any) -> bool:
 def _pack_into(obj: Any, out: list[bytes], p: msgpack.Packer) -> None:
     if isinstance(obj, Packed):
         out.append(obj.data)
-    elif isinstance(obj, dict) and _holds_packed(obj):
+    elif isinstance(obj, dict):
+        plain = {k: v for k, v in obj.items() if not _holds_packed(v)}
         out.append(p.pack_map_header(len(obj)))
+        if plain:   # one packb for the plain entries, less their map header
+            n = len(plain)
+            out.append(p.pack(plain)[1 if n < 16 else 3 if n < 65536 else 5:])
         for k, v in obj.items():
-            out.append(p.pack(k))
-            _pack_into(v, out, p)
+            if k not in plain:
+                out.append(p.pack(k))
+                _pack_into(v, out, p)
     elif isinstance(obj, list | tuple) and _holds_packed(obj):
         out.append(p.pack_array_header(len(obj)))
         for v in obj:

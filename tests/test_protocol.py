@@ -234,13 +234,18 @@ def test_estop_and_gate_messages():
 
 def test_pack_splices_packed_values_as_their_decoded_forms_would_pack():
     """A request whose genomes are Packed bytes packs to exactly the bytes of the same
-    request with the genomes' wire dicts (what workers decode is unchanged)."""
+    request with the genomes' wire dicts, a map's Packed entries last (so workers decode
+    the same request)."""
     g1 = {"subprograms": [{"o": ["DIE"], "a": [0], "p": [[]], "v": [None]}]}
     g2 = {"subprograms": []}
-    items = [{"eval_id": i, "attempt": 1, "seed": 2**63 - i, "genome": g, "deadline": 1.5}
+    items = [{"eval_id": i, "attempt": 1, "seed": 2**63 - i, "deadline": 1.5, "genome": g}
              for i, g in enumerate([g1, g2, g1])]
     plain = P.make_eval_request("r", "c0", "w.0", "h" * 16, items)
     spliced = P.make_eval_request("r", "c0", "w.0", "h" * 16, [
         {**it, "genome": P.Packed(msgpack.packb(it["genome"]))} for it in items])
     assert P.pack(spliced) == P.pack(plain) == msgpack.packb(plain)
     assert P.pack({"a": (1, P.Packed(b"\xc0"))}) == msgpack.packb({"a": [1, None]})
+    # Packed entries come after the plain ones, whatever the dict's order; wide maps
+    wide = {"g": P.Packed(b"\x01"), **{f"k{i}": i for i in range(20)}}
+    assert msgpack.unpackb(P.pack(wide)) == {"g": 1, **{f"k{i}": i for i in range(20)}}
+    assert P.pack(wide) == msgpack.packb({**{f"k{i}": i for i in range(20)}, "g": 1})

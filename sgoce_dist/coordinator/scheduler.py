@@ -334,7 +334,7 @@ class Scheduler:
                     w.outstanding[(eid, ev.attempt)] = now + self.cfg.deadline_s
                     batches.setdefault(w.wid, []).append(
                         {"eval_id": eid, "attempt": ev.attempt, "seed": int(ev.task.seed),
-                         "genome": ev.wire, "deadline": deadline_wall})
+                         "deadline": deadline_wall, "genome": ev.wire})
                     progressed = True
         for items in batches.values():
             self.stats.requests += len(items)

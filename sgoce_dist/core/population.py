@@ -25,6 +25,7 @@ therefore never chosen as the better of a pair unless both failed.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,6 +69,17 @@ class Neighbourhood:
         cdf = np.cumsum(self.probs)
         cdf[-1] = 1.0
         object.__setattr__(self, "_cdf", tuple(float(c) for c in cdf))
+        # per first offset, the running sums the second draw compares with (summed in the
+        # same order as a linear scan would, so a bisection gives the same index)
+        rest = []
+        for first in range(len(offs)):
+            acc, sums = 0.0, []
+            for k, pk in enumerate(self.probs):
+                if k != first:
+                    acc += pk
+                    sums.append(acc)
+            rest.append(tuple(sums))
+        object.__setattr__(self, "_rest", tuple(rest))
 
     def prob(self, d: int) -> float:
         """Probability of the individual at ring offset ``d`` from the centre."""
@@ -81,12 +93,8 @@ class Neighbourhood:
 
     def draw(self, centre: int, rng: np.random.Generator) -> int:
         """One individual's index drawn from the law around ``centre``."""
-        u = rng.random()
-        cdf: tuple[float, ...] = self._cdf  # type: ignore[attr-defined]
-        for k, c in enumerate(cdf):
-            if u < c:
-                return (centre + self.offsets[k]) % self.size
-        return (centre + self.offsets[-1]) % self.size
+        k = min(bisect_right(self._cdf, rng.random()), len(self.offsets) - 1)  # type: ignore[attr-defined]
+        return (centre + self.offsets[k]) % self.size
 
     def draw_pair(self, centre: int, rng: np.random.Generator) -> tuple[int, int]:
         """Two distinct individuals (see module docstring); 2 uniform draws."""
@@ -97,23 +105,11 @@ class Neighbourhood:
             rng.random()
             return centre % self.size, centre % self.size
         u = rng.random()
-        cdf: tuple[float, ...] = self._cdf  # type: ignore[attr-defined]
-        first = n - 1
-        for k, c in enumerate(cdf):
-            if u < c:
-                first = k
-                break
-        # second: from the law restricted to offsets != first
+        first = min(bisect_right(self._cdf, u), n - 1)  # type: ignore[attr-defined]
+        # second: from the law restricted to offsets != first (k-th of the others)
         v = rng.random() * (1.0 - probs[first])
-        acc = 0.0
-        second = n - 1 if first != n - 1 else n - 2
-        for k in range(n):
-            if k == first:
-                continue
-            acc += probs[k]
-            if v < acc:
-                second = k
-                break
+        j = min(bisect_right(self._rest[first], v), n - 2)  # type: ignore[attr-defined]
+        second = j if j < first else j + 1
         return (centre + offs[first]) % self.size, (centre + offs[second]) % self.size
 
 

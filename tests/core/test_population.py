@@ -7,6 +7,8 @@ from collections import Counter
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sgoce_dist.core.population import (
     Neighbourhood,
@@ -154,3 +156,34 @@ def test_ring_replace_best_median() -> None:
         ring.replace(i, None, f)  # type: ignore[arg-type]
     assert ring.best() == 2
     assert ring.median() == 3.0
+
+
+def _scan_pair(h, centre, rng):
+    """The definition by linear scans: first k with u < cdf[k]; the second from the
+    running sums of the other offsets' probabilities."""
+    offs, probs, n = h.offsets, h.probs, len(h.offsets)
+    if n == 1:
+        rng.random()
+        rng.random()
+        return centre % h.size, centre % h.size
+    u = rng.random()
+    first = next((k for k, c in enumerate(h._cdf) if u < c), n - 1)
+    v = rng.random() * (1.0 - probs[first])
+    acc, second = 0.0, (n - 1 if first != n - 1 else n - 2)
+    for k in range(n):
+        if k == first:
+            continue
+        acc += probs[k]
+        if v < acc:
+            second = k
+            break
+    return (centre + offs[first]) % h.size, (centre + offs[second]) % h.size
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 80), st.floats(0.3, 30.0), st.integers(0, 2**32 - 1))
+def test_draw_pair_bisection_equals_the_linear_scans(size, radius, seed):
+    h = Neighbourhood(size, radius)
+    a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+    for c in range(40):
+        assert h.draw_pair(c, a) == _scan_pair(h, c, b)
