@@ -14,6 +14,7 @@ drawn uniformly in their ranges.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -119,9 +120,8 @@ class Grammar:
         vs: list[str] = []
 
         def grow(v: str, b: int) -> int:
-            options = [p for p in self.rules[v] if 1 + sum(mins[c] for c in p.children) <= b]
-            w = np.array([p.weight for p in options], dtype=float)
-            prod = options[int(rng.choice(len(options), p=w / w.sum()))]
+            prods, cdf = self._choices(v, b)
+            prod = prods[bisect_right(cdf, rng.random())]
             ops.append(prod.op)
             ars.append(len(prod.children))
             pars.append(self.random_params(prod.op, rng))
@@ -135,6 +135,22 @@ class Grammar:
 
         grow(var, budget)
         return Tree(tuple(ops), tuple(ars), tuple(pars), tuple(vs))
+
+    def _choices(self, v: str, budget: int) -> tuple[tuple[Production, ...], tuple[float, ...]]:
+        """The productions of ``v`` whose smallest tree fits in ``budget`` nodes and the
+        cdf ``rng.choice(n, p=w / w.sum())`` draws from (its cumsum, divided by its last
+        value, searched right of one ``rng.random()``: the same index and draw)."""
+        cache = self.__dict__.setdefault("_choice_cache", {})
+        mins = self.min_sizes
+        fits = tuple(1 + sum(mins[c] for c in p.children) <= budget for p in self.rules[v])
+        hit = cache.get((v, fits))
+        if hit is None:
+            prods = tuple(p for p, ok in zip(self.rules[v], fits, strict=True) if ok)
+            w = np.array([p.weight for p in prods], dtype=float)
+            c = (w / w.sum()).cumsum()
+            c /= c[-1]
+            hit = cache[(v, fits)] = (prods, tuple(float(x) for x in c))
+        return hit
 
     def random_params(self, op: str, rng: np.random.Generator) -> tuple[float, ...]:
         """Uniform parameter values for ``op`` within this grammar's ranges."""

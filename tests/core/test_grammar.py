@@ -128,3 +128,40 @@ def test_generation_is_deterministic():
     a = GRAMP.generate(np.random.default_rng(9))
     b = GRAMP.generate(np.random.default_rng(9))
     assert a == b and Genome((a,)).content_hash() == Genome((b,)).content_hash()
+
+
+def _reference_generate(g, rng, var=None, budget=None):
+    """Grammar.generate as defined: each node's production by
+    ``rng.choice(n, p=w / w.sum())`` over those whose smallest tree fits."""
+    var = g.start if var is None else var
+    budget = (g.max_nodes if g.max_nodes is not None else 1 << 30) if budget is None else budget
+    mins, ops, ars, pars, vs = g.min_sizes, [], [], [], []
+
+    def grow(v, b):
+        options = [p for p in g.rules[v] if 1 + sum(mins[c] for c in p.children) <= b]
+        w = np.array([p.weight for p in options], dtype=float)
+        prod = options[int(rng.choice(len(options), p=w / w.sum()))]
+        ops.append(prod.op)
+        ars.append(len(prod.children))
+        pars.append(g.random_params(prod.op, rng))
+        vs.append(v)
+        used, rest = 1, sum(mins[c] for c in prod.children)
+        for c in prod.children:
+            rest -= mins[c]
+            used += grow(c, int(b - used - rest))
+        return used
+
+    grow(var, budget)
+    return Tree(tuple(ops), tuple(ars), tuple(pars), tuple(vs))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.05, 20.0), st.integers(8, 200))
+def test_generate_draws_as_rng_choice_with_weights(seed, weight, budget):
+    """The cached cdfs pick the production rng.choice(p=...) picks, with the same draws
+    (the stream after the tree agrees too), for weighted and budget-bound grammars."""
+    for g in (GRAM1, GRAMT, unconstrained(256, continuation_weight=weight)):
+        a, b = np.random.default_rng(seed), np.random.default_rng(seed)
+        bud = budget if g.max_nodes is not None else None
+        assert g.generate(a, budget=bud) == _reference_generate(g, b, budget=bud)
+        assert a.random() == b.random()
