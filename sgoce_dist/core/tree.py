@@ -137,8 +137,10 @@ class Tree:
 
     @cached_property
     def packed(self) -> bytes:
-        """``msgpack.packb(self.to_wire())``, computed once (trees are immutable)."""
-        return msgpack.packb(self.to_wire(), use_bin_type=True)
+        """``msgpack.packb(self.to_wire())``, computed once (trees are immutable); msgpack
+        packs tuples as arrays, so the tuples need no copying into lists."""
+        return msgpack.packb({"o": self.ops, "a": self.arities, "p": self.params,
+                              "v": self.variables}, use_bin_type=True)
 
     @classmethod
     def from_wire(cls, d: dict) -> Tree:

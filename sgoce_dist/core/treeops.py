@@ -107,6 +107,18 @@ class CrossoverInfo:
     variable: str | None
 
 
+def _nodes_by_variable(t: Tree) -> dict[str | None, list[int]]:
+    """Variable -> the nodes derived from it, ascending (cached on the tree: a parent
+    donates to many offspring)."""
+    hit = t.__dict__.get("_by_var")
+    if hit is None:
+        hit = {}
+        for j, v in enumerate(t.variables):
+            hit.setdefault(v, []).append(j)
+        t.__dict__["_by_var"] = hit
+    return hit
+
+
 def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
                    max_nodes: int | None = None, max_tries: int = 8
                    ) -> tuple[Tree, CrossoverInfo]:
@@ -121,10 +133,7 @@ def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
     """
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1, got {max_tries}")
-    b_vars = b.variables
-    by_var: dict[str | None, list[int]] = {}
-    for j, v in enumerate(b_vars):
-        by_var.setdefault(v, []).append(j)
+    by_var = _nodes_by_variable(b)
     cand_a = [i for i, v in enumerate(a.variables) if v is not None and v in by_var]
     if not cand_a:
         return a, CrossoverInfo(None, None, None)
