@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import signal
 import socket
 import subprocess
@@ -54,6 +55,12 @@ def rate(mcap: Path) -> tuple[float, int]:
     return (len(ts) - 1) / ((ts[-1] - ts[0]) / 1e9), len(ts)
 
 
+def cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a live process (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def one(n: int, seconds: float, slots: int, budget: int, d: Path) -> float:
     exp = d / "e.toml"
     exp.write_text(f"""[experiment]
@@ -75,6 +82,9 @@ seconds = {seconds}
                                 str(slots), "--id", f"w{k}", "--log-level", "WARNING"],
                                d / f"w{k}.log"))
         out = d / f"out{n}"
+        time.sleep(5.0)   # the workers' start-up (imports, sessions) is not counted
+        idle = [cpu_s(p.pid) for p in procs]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget",
                             str(budget), "--workers", "0", "--min-workers", str(n),
                             "--connect", router, "--run", f"rb{n}", "--out", str(out),
@@ -82,7 +92,15 @@ seconds = {seconds}
                             "--unordered"], capture_output=True, text=True, timeout=1800)
         if r.returncode != 0:
             raise SystemExit(f"N = {n}: the run failed: {r.stderr[-500:]}")
-        return rate(out / "run.mcap")[0]
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        coord = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
+        used = [cpu_s(p.pid) - c for p, c in zip(procs, idle, strict=True)]
+        router, workers = used[0], sum(used[1:])
+        ev, count = rate(out / "run.mcap")
+        print(f"  CPU per evaluation: coordinator {1e3 * coord / count:.2f} ms, router "
+              f"{1e3 * router / count:.2f} ms, workers {1e3 * workers / count:.2f} ms "
+              f"(the coordinator's start-up included)", flush=True)
+        return ev
     finally:
         stop(procs)
 
