@@ -121,9 +121,64 @@ def check_field(d: Mapping, k: str, f: Field, where: str, failed: bool = False) 
     raise ValueError(f"unknown field kind {kind!r}")
 
 
+_PLANS: dict[int, tuple[Mapping, tuple]] = {}
+_SIMPLE = {"int": 0, "float": 1, "str": 2, "bool": 3, "map": 4, "list": 5}
+
+
+def _plan(spec: Mapping[str, Field]) -> tuple:
+    hit = _PLANS.get(id(spec))
+    if hit is None or hit[0] is not spec:
+        hit = _PLANS[id(spec)] = (spec, tuple(
+            (k, f, _SIMPLE.get(f.kind, -1)) for k, f in spec.items()))
+    return hit[1]
+
+
+def _plainly_valid(d: Mapping, spec: Mapping[str, Field], where: str) -> bool:
+    """True when every field of ``d`` passes by exact type tests alone (the common case,
+    several times cheaper than :func:`check_field`); anything else (a non-finite float,
+    an int where a float goes, a bool where an int goes, a bad value) says False and
+    :func:`check` then decides, with its error. It accepts nothing :func:`check` refuses."""
+    failed = False   # as check: a custom field sees the "failed" field checked before it
+    try:
+        for k, f, code in _plan(spec):
+            if k not in d:
+                if f.optional:
+                    continue
+                return False
+            v = d[k]
+            t = type(v)
+            if code == 0:
+                if t is not int or not f.lo <= v <= f.hi:
+                    return False
+            elif code == 1:
+                if t is not float or v - v != 0.0:   # inf and nan give nan
+                    return False
+            elif code == 2:
+                if t is not str or len(v) > f.maxlen:
+                    return False
+            elif code == 3:
+                if t is not bool:
+                    return False
+                if k == "failed":
+                    failed = v
+            elif code == 4:
+                if t is not dict:
+                    return False
+            elif code == 5:
+                if t is not list:
+                    return False
+            else:
+                check_field(d, k, f, where, failed)
+    except Bad:
+        return False
+    return True
+
+
 def check(d: Mapping, spec: Mapping[str, Field], where: str) -> None:
     """Validate every field of ``spec`` in ``d`` (absent optional fields are skipped;
     fields ``spec`` does not name are left alone: minor versions add fields)."""
+    if type(d) is dict and _plainly_valid(d, spec, where):
+        return
     failed = False
     for k, f in spec.items():
         if f.optional and k not in d:

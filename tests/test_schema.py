@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sgoce_dist import protocol as P
 from sgoce_dist.schema import Bad, Field, check, json_schema
@@ -68,3 +71,47 @@ def test_the_docs_field_tables_are_the_specs(marker, tables):
     start, end = f"<!-- fields:{marker} -->\n", f"<!-- /fields:{marker} -->"
     block = doc[doc.index(start) + len(start):doc.index(end)]
     assert block == markdown(RECORDS if tables is None else tables)
+
+
+def _full(d, spec, where):
+    """check() without its fast path: every field through check_field, in order."""
+    from sgoce_dist.schema import check_field
+
+    failed = False
+    for k, f in spec.items():
+        if f.optional and k not in d:
+            continue
+        v = check_field(d, k, f, where, failed)
+        if k == "failed":
+            failed = v is True
+
+
+def _outcome(fn, d, spec):
+    try:
+        fn(d, spec, "w")
+    except Bad as e:
+        return ("bad", e.reason, e.detail)
+    except Exception as e:  # noqa: BLE001 (the same non-Bad errors, e.g. a huge int)
+        return ("error", type(e).__name__)
+    return ("ok",)
+
+
+VALUES = st.one_of(
+    st.integers(-2**70, 2**70), st.floats(allow_nan=True, allow_infinity=True),
+    st.booleans(), st.text(max_size=6), st.none(), st.just({}), st.just([]),
+    st.just({"u": math.inf}), st.just({"u": 1.0}), st.builds(np.float64, st.floats()),
+    st.just("0123456789abcdef"), st.just("w1.x"))
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.sampled_from(["items", "spec"]), st.dictionaries(
+    st.sampled_from(["eval_id", "attempt", "failed", "fitness", "terms", "reason", "t_recv",
+                     "t_start", "t_end", "id", "n", "x", "s", "h", "info"]), VALUES))
+def test_the_fast_path_decides_as_the_field_by_field_check(which, over):
+    """Whatever the values, check() accepts, and refuses with the same reason and detail,
+    exactly what the field-by-field check does (on valid items and broken ones)."""
+    item = {"eval_id": 4, "attempt": 1, "failed": False, "fitness": 0.5, "terms": {"u": 0.5},
+            "reason": "", "t_recv": 1.0, "t_start": 1.0, "t_end": 2.0}
+    spec, base = (P.RESULT_ITEM, item) if which == "items" else (SPEC, GOOD)
+    d = {**base, **over}
+    assert _outcome(check, d, spec) == _outcome(_full, d, spec)
