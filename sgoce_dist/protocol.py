@@ -35,8 +35,9 @@ import logging
 import math
 import threading
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import msgpack
@@ -341,10 +342,39 @@ def _items_of(spec: dict[str, Field] | None, what: str, empty_ok: bool = False
     return check_items
 
 
+_CONTAINERS = frozenset((list, dict))
+_LIST = frozenset((list,))
+
+
+def _flat(v: Iterable) -> bool:
+    """No list or map among ``v``'s elements (C-level iteration)."""
+    return not any(map(_CONTAINERS.__contains__, map(type, v)))
+
+
+def _wire_shaped(g: Any) -> bool:
+    """A ``Genome.to_wire`` form: ``{"subprograms": [{name: [scalars] or, for "p",
+    [[scalars]]}]}``, depth 5 with string keys; anything else is left to the generic
+    :func:`_depth_ok` walk."""
+    if type(g) is not dict or len(g) != 1 or type(subs := g.get("subprograms")) is not list:
+        return False
+    for t in subs:
+        if type(t) is not dict:
+            return False
+        for k, v in t.items():
+            if type(k) is not str or type(v) is not list:
+                return False
+            if k == "p":
+                if set(map(type, v)) - _LIST or not _flat(chain.from_iterable(v)):
+                    return False
+            elif not _flat(v):
+                return False
+    return True
+
+
 def _genome(g: Any, where: str, _failed: bool) -> None:
     if not isinstance(g, dict | list):
         raise Bad("wrong_type", f"{where}: expected a map or list, got {type(g).__name__}")
-    if not _depth_ok(g, 0):
+    if not _wire_shaped(g) and not _depth_ok(g, 0):
         raise Bad("bad_genome", f"{where} nested too deep or has odd types")
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import msgpack
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -249,3 +250,31 @@ def test_pack_splices_packed_values_as_their_decoded_forms_would_pack():
     wide = {"g": P.Packed(b"\x01"), **{f"k{i}": i for i in range(20)}}
     assert msgpack.unpackb(P.pack(wide)) == {"g": 1, **{f"k{i}": i for i in range(20)}}
     assert P.pack(wide) == msgpack.packb({**{f"k{i}": i for i in range(20)}, "g": 1})
+
+
+_LEAF = st.one_of(st.integers(), st.floats(), st.text(max_size=3), st.none(), st.booleans())
+_NESTED = st.recursive(_LEAF, lambda c: st.one_of(
+    st.lists(c, max_size=4), st.dictionaries(st.one_of(st.text(max_size=2), st.integers()),
+                                             c, max_size=3)), max_leaves=30)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(_NESTED, st.builds(lambda ts: {"subprograms": ts}, st.lists(
+    st.dictionaries(st.sampled_from(["o", "a", "p", "v", 1]), _NESTED, max_size=4),
+    max_size=3))))
+def test_the_wire_shape_fast_path_accepts_nothing_the_depth_walk_refuses(g):
+    if P._wire_shaped(g):
+        assert P._depth_ok(g, 0)
+
+
+def test_the_wire_shape_fast_path_takes_real_genomes():
+    from sgoce_dist.core.grammar import GRAM1
+    from sgoce_dist.core.tree import Genome, parse_tree
+
+    g = Genome((parse_tree("JP(k=1)"), GRAM1.generate(np.random.default_rng(0))))
+    assert P._wire_shaped(msgpack.unpackb(g.packed))
+    deep: list = []
+    for _ in range(40):
+        deep = [deep]
+    assert not P._wire_shaped({"subprograms": [{"p": deep}]})
+    assert not P._depth_ok({"subprograms": [{"p": deep}]}, 0)
