@@ -39,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--drain-s", type=float, default=10.0,
                    help="on SIGTERM/SIGINT: seconds running evaluations may take to finish "
                         "(queued ones are handed back at once; a second signal exits now)")
+    p.add_argument("--coalesce-ms", type=float, default=2.0,
+                   help="results finishing within this many ms of each other go in one "
+                        "message (0 = each at once)")
     p.add_argument("--log-level", default="INFO")
     return p
 
@@ -75,7 +78,8 @@ def main(argv: list[str] | None = None) -> int:
         w = Worker(run=args.run, connect=args.connect or None, listen=args.listen,
                    slots=args.slots, wid=args.wid, kind=args.kind, pool=args.pool,
                    lease_ms=args.lease_ms, zenoh_config_file=args.zenoh_config,
-                   zenoh_extra=extra, parent_pid=args.parent_pid, drain_s=args.drain_s)
+                   zenoh_extra=extra, parent_pid=args.parent_pid, drain_s=args.drain_s,
+                   coalesce_s=args.coalesce_ms / 1000.0)
     except ValueError as exc:
         print(f"sgoce worker: {exc}", file=sys.stderr)
         return 2

@@ -72,7 +72,7 @@ class Worker:
                  kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
                  zenoh_config_file: str | None = None, zenoh_extra: dict | None = None,
                  parent_pid: int | None = None, config_timeout_s: float = 5.0,
-                 drain_s: float = 10.0):
+                 drain_s: float = 10.0, coalesce_s: float = 0.002):
         self.run = P.check_id(run, "run") if run is not None else None  # None: every run
         self.label = P.check_id(wid or default_worker_id(), "worker id")
         if len(self.label) > LABEL_MAX:
@@ -87,6 +87,9 @@ class Worker:
         self.zcfg_file, self.zextra = zenoh_config_file, zenoh_extra
         self.parent_pid = parent_pid
         self.config_timeout_s = config_timeout_s
+        if not 0.0 <= coalesce_s <= 1.0:
+            raise ValueError(f"coalesce time must be in [0, 1] s, got {coalesce_s!r}")
+        self.coalesce_s = coalesce_s   # results wait at most this long for company
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()
         self.outbox: queue.SimpleQueue = queue.SimpleQueue()  # (coord, kind, item)
         self.rejections = P.RejectionCounter(log, f"worker {self.wid}: ")
@@ -505,11 +508,13 @@ class Worker:
             last_parent_check = time.monotonic()
             reach_check = last_parent_check + REACH_CHECK_S
             try:
+                due: float | None = None   # when the waiting results must go
                 while not self.stop_event.is_set():
                     # block until a request or a finished evaluation (None) wakes us: no
                     # polling, so hundreds of idle workers cost nothing
+                    wait = 0.25 if due is None else max(0.0, due - time.monotonic())
                     try:
-                        data = self.inbox.get(timeout=0.25)
+                        data = self.inbox.get(timeout=wait)
                     except queue.Empty:
                         data = None
                     if data is not None:
@@ -522,8 +527,14 @@ class Worker:
                             break
                         if more is not None:
                             self._handle(more)
-                    self._flush()
+                    # results finishing within coalesce_s of each other share one message
+                    # (with many slots each would otherwise go alone)
                     now = time.monotonic()
+                    if due is None and not self.outbox.empty():
+                        due = now + self.coalesce_s
+                    if due is not None and now >= due:
+                        self._flush()
+                        due = None
                     if reach_check and now >= reach_check:
                         reach_check = 0.0
                         self._say_reach(session)

@@ -49,7 +49,7 @@ def test_sleep_evaluator_takes_its_time():
 
 
 @pytest.fixture
-def harness(tmp_path):
+def harness(tmp_path, request):
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     cfg = P.zenoh_config(listen=[ep])
@@ -67,7 +67,8 @@ def harness(tmp_path):
 
         decls = coordinator_side(s, on_q, results, tokens)
         p = subprocess.Popen([sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", ep,
-                              "--run", "r", "--id", "w1", "--slots", "2"], env=env(),
+                              "--run", "r", "--id", "w1", "--slots", "2",
+                              *getattr(request, "param", [])], env=env(),
                              stdout=logf, stderr=subprocess.STDOUT, start_new_session=True)
         try:
             tok = tokens.get(timeout=15)
@@ -145,6 +146,24 @@ def test_worker_announces_fetches_config_once_and_evaluates(harness):
     ref = make_evaluator(EXP)(GENOME, 3)
     assert it["fitness"] == ref["fitness"]
     assert harness["queries"] == [P.key_config("r", h)]   # fetched once, then cached
+
+
+@pytest.mark.parametrize("harness", [["--coalesce-ms", "500"]], indirect=True)
+def test_results_finishing_together_share_a_message(harness):
+    """Six one-item requests sent at once: their results wait up to 0.5 s for each other,
+    so they come back in fewer messages than requests (each would go alone otherwise)."""
+    s, h = harness["s"], harness["hash"]
+    for i in range(6):
+        send(s, request(h, [i]))
+    msgs, ids, t_end = 0, [], time.monotonic() + 10
+    while len(ids) < 6 and time.monotonic() < t_end:
+        try:
+            m = P.decode(harness["results"].get(timeout=0.2), "eval_res")
+        except queue.Empty:
+            continue
+        msgs += 1
+        ids += [it["eval_id"] for it in m["items"]]
+    assert sorted(ids) == list(range(6)) and msgs <= 3, (msgs, ids)
 
 
 def test_items_past_their_deadline_are_dropped_unanswered(harness):
