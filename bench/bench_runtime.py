@@ -57,6 +57,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
         n = coord.stats.integrated
         if "t" not in first and n == 0:
             first["t"] = time.perf_counter()
+            first["cpu"] = time.process_time()
         if n in marks:
             first[marks[n]] = time.perf_counter()
         return orig(eid, r, replaying)
@@ -76,6 +77,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
         if rl:
             rl.close()
     t = time.perf_counter() - first["t"]
+    cpu = time.process_time() - first["cpu"]
     if prof:
         import pstats
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
@@ -92,7 +94,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
                 "busy": ev_time / (t * max(1, workers * slots))}
     steady = (int(total * 0.9) - int(total * 0.1)) / (first["t90"] - first["t10"])
     return {"evals": n, "seconds": t, "rate": (n - 1) / t, "steady": steady, "summary": summary,
-            "busy": busy}
+            "busy": busy, "cpu_us": 1e6 * cpu / max(1, n)}
 
 
 def main(argv=None) -> int:
@@ -113,9 +115,11 @@ def main(argv=None) -> int:
             r = run(experiment("null"), budget=int(20000 * q), workers=w, profile=args.profile)
             print(f"[1] coordinator, null evaluator, {w} worker(s), ordered W=256: "
                   f"{r['rate']:8.0f} offspring/s  ({r['evals']} evals in {r['seconds']:.2f}s, "
-                  f"{r['summary']['messages_out']} request messages)")
+                  f"{r['summary']['messages_out']} request messages; coordinator CPU "
+                  f"{r['cpu_us']:.0f} us per offspring, all its threads)")
         r = run(experiment("null"), budget=int(20000 * q), workers=1, log=False)
-        print(f"[1] same, 1 worker, logging off:            {r['rate']:8.0f} offspring/s")
+        print(f"[1] same, 1 worker, logging off:            {r['rate']:8.0f} offspring/s "
+              f"(coordinator CPU {r['cpu_us']:.0f} us per offspring)")
 
     if 2 in only:
         exp = experiment("cpu", pop=20, iterations=200_000)

@@ -44,11 +44,17 @@ Terms, each in ``[0, 1]``, with ``r_ij`` the Pearson correlation (0 for a consta
   ground), credited ``min(1, fraction / 0.5)`` (a tripod's feet are down at least half
   the time, so both tripods stand around the switch).
 
-``total = (hopf + oscillation + rhythm + 2 tripod F S + ps_rs) / 6`` in ``[0, 1]`` with
-``F = 1 - w + w forward``, ``w = forward_weight`` and ``S = 1 - v + v stance``, ``v =
-stance_weight``, both weights in ``[0, 1]`` (default 0: the demo's score, blind to
-direction and to how long feet are up, so a CPG may walk backwards, or with every foot
-raised, in physics): a silent network scores 0, a perfect tripod CPG 1. Direction scales
+- ``stride`` (only when ``stride_weight`` > 0): does the leg sweep far? Per leg,
+  ``min(1, p2p / stride_ref)``, ``p2p`` the peak-to-peak of the smoothed swing target
+  ``RS - PS`` (``stride_ref`` 1.2 of the possible 2): a CPG whose legs sweep little walks
+  slowly in physics whatever the walk stage does.
+
+``total = (hopf + oscillation + rhythm + 2 tripod F S L + ps_rs) / 6`` in ``[0, 1]`` with
+``F = 1 - w + w forward``, ``w = forward_weight``, ``S = 1 - v + v stance``, ``v =
+stance_weight`` and ``L = 1 - u + u stride``, ``u = stride_weight``, the weights in
+``[0, 1]`` (default 0: the demo's score, blind to direction, to how long feet are up and
+to how far legs sweep, so a CPG may walk backwards, or with every foot raised, in
+physics): a silent network scores 0, a perfect tripod CPG 1. Direction scales
 the tripod term rather than adding a term of its own: added, it paid slow drifts of UP
 with the swing target (seed 0: forward 0.99, rhythm 0.22, tripod 0.15 at 50 000 events);
 as a factor it only ranks tripods (stance likewise: added, it would pay a silent network
@@ -100,6 +106,8 @@ class OscillationConfig:
     forward_weight: float = 0.0  # share of the tripod term that needs ``forward`` (0: none)
     stance_weight: float = 0.0   # share of the tripod term that needs ``stance`` (0: none)
     stance_level: float = 0.35   # UP output below which a foot counts as down
+    stride_weight: float = 0.0   # share of the tripod term that needs ``stride`` (0: none)
+    stride_ref: float = 1.2      # swing-target peak-to-peak giving full stride credit
 
 
 DEFAULT_CONFIG = OscillationConfig()
@@ -196,14 +204,17 @@ def score_motor_traces(traces: np.ndarray, names: tuple[str, ...], dt: float,
     forward = float(np.mean(np.sqrt(amp[up_i] * amp_t) * (1.0 + np.cos(phi - np.pi / 4)) / 2))
     down = np.mean(x[:, up_i] < config.stance_level, axis=0)
     stance = float(np.mean(np.minimum(1.0, down / 0.5)))
+    stride = float(np.mean(np.minimum(1.0, np.ptp(target, axis=0) / config.stride_ref)))
     rhythm = float(rho.mean())
     hopf = 1.0 if float(np.mean(amp * rho)) >= config.hopf_rhythm else float(
         np.clip(1.0 + max(mu, MU_FLOOR) / config.hopf_span, 0.0, 1.0))
     terms = {"hopf": hopf, "oscillation": float(amp.mean()), "rhythm": rhythm,
              "in_phase": t_in, "anti_phase": t_anti, "tripod": t_in * t_anti,
              "ps_rs": t_psrs, "forward": forward, "stance": stance}
-    w, v = config.forward_weight, config.stance_weight
-    gait = (1.0 - w + w * forward) * (1.0 - v + v * stance)
+    w, v, u = config.forward_weight, config.stance_weight, config.stride_weight
+    gait = (1.0 - w + w * forward) * (1.0 - v + v * stance) * (1.0 - u + u * stride)
+    if u > 0.0:
+        terms["stride"] = stride
     total = (hopf + terms["oscillation"] + rhythm + 2.0 * terms["tripod"] * gait
              + t_psrs) / 6.0
     sc = config.success_corr
@@ -250,6 +261,8 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
                                forward_weight: float | None = None,
                                stance_weight: float | None = None,
                                stance_level: float | None = None,
+                               stride_weight: float | None = None,
+                               stride_ref: float | None = None,
                                config: OscillationConfig = DEFAULT_CONFIG) -> dict[str, float]:
     """Run ``spec`` open loop and score its tripod rhythm (see the module docstring).
 
@@ -272,6 +285,11 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
             half the time), in [0, 1] (None: ``config``'s, 0).
         stance_level: UP output below which a foot counts as down (None: ``config``'s,
             0.35).
+        stride_weight: share of the tripod term scaled by ``stride`` (the swing target
+            ``RS - PS`` sweeps at least ``stride_ref`` peak to peak), in [0, 1] (None:
+            ``config``'s, 0).
+        stride_ref: the swing target's peak-to-peak (smoothed) giving full ``stride``
+            credit, in (0, 2] (None: ``config``'s, 1.2).
         config: score constants.
 
     Returns:
@@ -288,9 +306,14 @@ def tripod_oscillation_fitness(spec: NetworkSpec, *, steps: int = 1000, dt: floa
     mu = leading_oscillatory_mode(spec, m, config.hopf_min_freq)
     over = {k: float(v) for k, v in (("forward_weight", forward_weight),
                                      ("stance_weight", stance_weight),
-                                     ("stance_level", stance_level)) if v is not None}
+                                     ("stance_level", stance_level),
+                                     ("stride_weight", stride_weight)) if v is not None}
     for k, v in over.items():
         if not 0.0 <= v <= 1.0:
             raise ValueError(f"{k} must be in [0, 1], got {v!r}")
+    if stride_ref is not None:
+        if not 0.0 < float(stride_ref) <= 2.0:
+            raise ValueError(f"stride_ref must be in (0, 2], got {stride_ref!r}")
+        over["stride_ref"] = float(stride_ref)
     config = dataclasses.replace(config, **over)
     return score_motor_traces(traces[transient:], spec.motor_names, dt, config, mu)

@@ -21,7 +21,8 @@ from .oscillation import LEGS, MOTOR_NAMES, tripod_oscillation_fitness
 from .tree import Genome
 
 _OSC_KEYS = ("steps", "dt", "noise", "transient", "input_value", "init_spread",
-             "leg_tau", "forward_weight", "stance_weight", "stance_level")
+             "leg_tau", "forward_weight", "stance_weight", "stance_level", "stride_weight",
+             "stride_ref")
 
 
 @functools.lru_cache(maxsize=16)

@@ -199,3 +199,29 @@ def test_stance_is_the_share_of_time_feet_are_down_credited_up_to_one_half():
     both = tripod_oscillation_fitness(spec, forward_weight=0.5, stance_weight=0.5)
     gait = (0.5 + 0.5 * plain["forward"]) * (0.5 + 0.5 * plain["stance"])
     assert both["total"] == pytest.approx(plain["total"] - 2 * plain["tripod"] * (1 - gait) / 6)
+
+
+def test_stride_is_the_swing_targets_peak_to_peak_over_its_reference():
+    """Target RS - PS = 0.8 sin(wt), period 2: the 0.5-unit moving average scales it by
+    sin(pi/4)/(pi/4), so its peak-to-peak is 1.6 * 0.9003 = 1.4405: full credit against
+    1.2, 0.720 against 2; the term only appears when its weight is on."""
+    traces, dt = _sine_motors(np.pi / 2)
+    p2p = 1.6 * np.sin(np.pi / 4) / (np.pi / 4)
+    assert "stride" not in score_motor_traces(traces, MOTOR_NAMES, dt)
+    on = score_motor_traces(traces, MOTOR_NAMES, dt, OscillationConfig(stride_weight=1.0))
+    assert on["stride"] == 1.0
+    wide = score_motor_traces(traces, MOTOR_NAMES, dt,
+                              OscillationConfig(stride_weight=1.0, stride_ref=2.0))
+    assert wide["stride"] == pytest.approx(p2p / 2.0, abs=1e-3)
+    spec = half_centre_cpg()
+    # against 2 (the widest possible sweep) the credit is p2p / 2 itself
+    p2p_cpg = 2.0 * tripod_oscillation_fitness(spec, stride_weight=1.0, stride_ref=2.0)["stride"]
+    assert 0.0 < p2p_cpg <= 2.0
+    r = tripod_oscillation_fitness(spec, stride_weight=0.5, stride_ref=1.5)
+    assert r["stride"] == pytest.approx(min(1.0, p2p_cpg / 1.5))
+    gait = 0.5 + 0.5 * r["stride"]
+    base = tripod_oscillation_fitness(spec)
+    assert r["total"] == pytest.approx(base["total"] - 2 * base["tripod"] * (1 - gait) / 6)
+    for bad in ({"stride_weight": 1.5}, {"stride_ref": 0.0}, {"stride_ref": 2.5}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            tripod_oscillation_fitness(spec, **bad)
