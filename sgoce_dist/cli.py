@@ -57,6 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     module = importlib.import_module(COMMANDS[name][0])
     try:
         return int(module.main(rest) or 0)
+    except KeyboardInterrupt:  # Ctrl-C or SIGINT outside a run's own handling (e.g. while a
+        # finished stage writes its report): one line, the shell's 130, no traceback
+        print(f"sgoce {name}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # e.g. `sgoce inspect RUN | head`: the reader left, stop quietly
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())  # no second error when Python flushes at exit

@@ -32,3 +32,19 @@ def test_a_reader_that_leaves_ends_the_command_quietly(monkeypatch, capfd):
                         lambda name: types.SimpleNamespace(main=main))
     assert cli.main(["fake"]) == 1
     assert "Traceback" not in capfd.readouterr().err
+
+
+def test_an_interrupt_outside_a_runs_handling_is_one_line_and_130(monkeypatch, capfd):
+    """SIGINT while, e.g., a finished pipeline stage writes its report: exit 130 with one
+    line, not a traceback."""
+    import types
+
+    def main(argv):
+        raise KeyboardInterrupt
+
+    monkeypatch.setitem(cli.COMMANDS, "fake", ("fake_module", "test"))
+    monkeypatch.setattr(cli.importlib, "import_module",
+                        lambda name: types.SimpleNamespace(main=main))
+    assert cli.main(["fake"]) == 130
+    err = capfd.readouterr().err
+    assert err == "sgoce fake: interrupted\n"
