@@ -197,6 +197,15 @@ def _param_table(grammar: Grammar) -> dict[str, tuple[tuple[int, float, float], 
     return table
 
 
+def _slots(tree: Tree, grammar: Grammar) -> tuple[tuple[int, int, float, float], ...]:
+    """:func:`param_slots`, cached on the tree (an unchanged subprogram is shared by a
+    lineage: its slots are listed once)."""
+    hit = tree.__dict__.get("_slots")
+    if hit is None or hit[0] is not grammar:
+        hit = tree.__dict__["_slots"] = (grammar, tuple(param_slots(tree, grammar)))
+    return hit[1]
+
+
 def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, float]]:
     """``(node, parameter index, lo, hi)`` of every real-valued parameter of ``tree``."""
     table = _param_table(grammar)
@@ -217,9 +226,8 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
     count = int(rng.binomial(binom_n, binom_p))
     if count == 0:
         return list(trees), 0
-    tables = [_param_table(g) for g in grammars]
-    sizes = [[len(tab[op]) for op in t.ops] for t, tab in zip(trees, tables, strict=True)]
-    m = sum(sum(sz) for sz in sizes)
+    slots = [_slots(t, g) for t, g in zip(trees, grammars, strict=True)]
+    m = sum(len(sl) for sl in slots)
     count = min(count, m)
     if count == 0:
         return list(trees), 0
@@ -227,32 +235,20 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
     noise = rng.normal(0.0, 1.0, size=count).tolist()
     out = list(trees)
     c = 0          # next chosen slot
-    base = 0       # slot number of the current node's first parameter
-    for t_idx, (tree, tab, sz) in enumerate(zip(trees, tables, sizes, strict=True)):
-        if c >= count:
-            break
-        plist: list[tuple[float, ...]] | None = None
-        for i, n_i in enumerate(sz):
-            if not n_i:
-                continue
-            if chosen[c] >= base + n_i:
-                base += n_i
-                continue
-            if plist is None:
-                plist = list(tree.params)
-            vals = list(plist[i])
-            specs = tab[tree.ops[i]]
-            while c < count and chosen[c] < base + n_i:
-                k, lo, hi = specs[chosen[c] - base]
+    base = 0       # slot number of the current tree's first parameter
+    for t_idx, (tree, sl) in enumerate(zip(trees, slots, strict=True)):
+        end = base + len(sl)
+        if c < count and chosen[c] < end:
+            plist = list(tree.params)
+            while c < count and chosen[c] < end:
+                i, k, lo, hi = sl[chosen[c] - base]
+                vals = list(plist[i])
                 vals[k] = reflect(vals[k] + noise[c] * sigma * (hi - lo), lo, hi)
+                plist[i] = tuple(vals)
                 c += 1
-            plist[i] = tuple(vals)
-            base += n_i
-            if c >= count:
-                break
-        if plist is not None:
             out[t_idx] = _make_tree(tree.ops, tree.arities, tuple(plist), tree.variables,
                                     getattr(tree, "__dict__", {}).get("ends"))
+        base = end
     return out, count
 
 

@@ -228,3 +228,46 @@ def test_vary_is_a_pure_function_of_the_generator_state() -> None:
     c1 = spec.vary(a, b, np.random.default_rng(42))
     c2 = spec.vary(a, b, np.random.default_rng(42))
     assert c1 == c2 and c1.content_hash() == c2.content_hash()
+
+
+def _reference_mutate_params(trees, grammars, rng, binom_n=6, binom_p=0.5, sigma=0.1):
+    """mutate_params as defined: slots numbered tree by tree, node by node, parameter by
+    parameter; binomial count, choice of the slots, normals applied in slot order."""
+    from sgoce_dist.core.treeops import param_slots, reflect
+
+    count = int(rng.binomial(binom_n, binom_p))
+    if count == 0:
+        return list(trees), 0
+    flat = [(t_idx, s) for t_idx, (t, g) in enumerate(zip(trees, grammars, strict=True))
+            for s in param_slots(t, g)]
+    count = min(count, len(flat))
+    if count == 0:
+        return list(trees), 0
+    chosen = sorted(rng.choice(len(flat), size=count, replace=False).tolist())
+    noise = rng.normal(0.0, 1.0, size=count).tolist()
+    params = [list(map(list, t.params)) for t in trees]
+    for c, slot in enumerate(chosen):
+        t_idx, (i, k, lo, hi) = flat[slot]
+        params[t_idx][i][k] = reflect(params[t_idx][i][k] + noise[c] * sigma * (hi - lo),
+                                      lo, hi)
+    touched = {flat[s][0] for s in chosen}
+    return [Tree(t.ops, t.arities, tuple(map(tuple, params[j])), t.variables)
+            if j in touched else t
+            for j, t in enumerate(trees)], count
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 4), st.floats(0.05, 1.0))
+def test_mutate_params_equals_its_definition_over_several_trees(seed, n, p):
+    from sgoce_dist.core.grammar import GRAM1, GRAMP, GRAMT
+
+    gens = np.random.default_rng(seed)
+    grams = [(GRAM1, GRAMT, GRAMP)[k % 3] for k in range(n)]
+    trees = [g.generate(gens) for g in grams]
+    a, b = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    got, nc = mutate_params(trees, grams, a, binom_p=p)
+    want, nw = _reference_mutate_params(trees, grams, b, binom_p=p)
+    assert nc == nw and [t.params for t in got] == [t.params for t in want]
+    # untouched trees are the same objects
+    assert all(g is t for g, t, w in zip(got, trees, want, strict=True) if w is t)
+    assert a.random() == b.random()
