@@ -344,6 +344,7 @@ def _items_of(spec: dict[str, Field] | None, what: str, empty_ok: bool = False
 
 _CONTAINERS = frozenset((list, dict))
 _LIST = frozenset((list,))
+_TREE_KEYS = frozenset(("o", "a", "p", "v"))
 
 
 def _flat(v: Iterable) -> bool:
@@ -352,22 +353,19 @@ def _flat(v: Iterable) -> bool:
 
 
 def _wire_shaped(g: Any) -> bool:
-    """A ``Genome.to_wire`` form: ``{"subprograms": [{name: [scalars] or, for "p",
-    [[scalars]]}]}``, depth 5 with string keys; anything else is left to the generic
-    :func:`_depth_ok` walk."""
+    """A ``Genome.to_wire`` form: ``{"subprograms": [{"o": [scalars], "a": [scalars],
+    "p": [[scalars]], "v": [scalars]}]}``, depth 5 with string keys; anything else is
+    left to the generic :func:`_depth_ok` walk."""
     if type(g) is not dict or len(g) != 1 or type(subs := g.get("subprograms")) is not list:
         return False
     for t in subs:
-        if type(t) is not dict:
+        if type(t) is not dict or t.keys() != _TREE_KEYS:
             return False
-        for k, v in t.items():
-            if type(k) is not str or type(v) is not list:
-                return False
-            if k == "p":
-                if set(map(type, v)) - _LIST or not _flat(chain.from_iterable(v)):
-                    return False
-            elif not _flat(v):
-                return False
+        o, a, p, v = t["o"], t["a"], t["p"], t["v"]
+        if not (type(o) is list and type(a) is list and type(p) is list and type(v) is list):
+            return False
+        if set(map(type, p)) - _LIST or not _flat(chain(o, a, v, chain.from_iterable(p))):
+            return False
     return True
 
 
