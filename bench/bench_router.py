@@ -48,11 +48,15 @@ def stop(procs: list[subprocess.Popen]) -> None:
             p.wait()
 
 
-def rate(mcap: Path) -> tuple[float, int]:
+def rate(mcap: Path) -> tuple[float, int, float]:
+    """Results per second from first to last result, their count, and the sustained rate
+    over the middle 80 % of the results (start-up and the last stragglers left out)."""
     from sgoce_dist.coordinator.log import read_log
 
     ts = [t for topic, _m, t in read_log(mcap) if topic == "/result"]
-    return (len(ts) - 1) / ((ts[-1] - ts[0]) / 1e9), len(ts)
+    a, b = len(ts) // 10, len(ts) * 9 // 10
+    steady = (b - a) / ((ts[b] - ts[a]) / 1e9) if b > a and ts[b] > ts[a] else float("nan")
+    return (len(ts) - 1) / ((ts[-1] - ts[0]) / 1e9), len(ts), steady
 
 
 def cpu_s(pid: int) -> float:
@@ -96,10 +100,11 @@ seconds = {seconds}
         coord = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
         used = [cpu_s(p.pid) - c for p, c in zip(procs, idle, strict=True)]
         router, workers = used[0], sum(used[1:])
-        ev, count = rate(out / "run.mcap")
+        ev, count, steady = rate(out / "run.mcap")
         print(f"  CPU per evaluation: coordinator {1e3 * coord / count:.2f} ms, router "
               f"{1e3 * router / count:.2f} ms, workers {1e3 * workers / count:.2f} ms "
-              f"(the coordinator's start-up included)", flush=True)
+              f"(the coordinator's start-up included); sustained over the middle 80 % of "
+              f"the results: {steady:.1f} evaluations/s", flush=True)
         return ev
     finally:
         stop(procs)
