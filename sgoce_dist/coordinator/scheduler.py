@@ -105,7 +105,9 @@ class Scheduler:
     # ------------------------------------------------------------ evaluations
     def add(self, task: Any) -> None:
         """A new evaluation (``task.eval_id``, ``task.genome``, ``task.seed``) to issue."""
-        self.open[task.eval_id] = OpenEval(task=task, wire=P.Packed(task.genome.packed))
+        g = task.genome   # a Genome's bytes are cached; any other object packs its wire form
+        packed = g.packed if hasattr(g, "packed") else P.pack(g.to_wire())
+        self.open[task.eval_id] = OpenEval(task=task, wire=P.Packed(packed))
         self.ready.append(task.eval_id)
 
     def in_flight(self) -> int:
