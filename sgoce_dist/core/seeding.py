@@ -74,7 +74,7 @@ def seed_states(entropy: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(v).view(np.uint64)        # (n, 4), little-endian pairs
 
 
-@lru_cache(maxsize=64)
+@lru_cache(maxsize=512)   # 8 KiB each: three purposes for up to ~170 islands
 def _block(seed: int, island: int, block: int, purpose: int) -> np.ndarray:
     ks = np.arange(block * _BLOCK, (block + 1) * _BLOCK, dtype=np.int64)
     ent = np.empty((_BLOCK, 4), np.uint32)
