@@ -27,6 +27,9 @@ class FitnessSpec:
         epsilon: weight of the leg-motion term of ``locomotion`` (rad and m per s).
         k: weight of stability in the speed-control reward r = k s - |v|.
         command_threshold: ``command.0`` above this counts as True.
+        walk_weight: weight of the forward distance walked while ``command.0`` is False in
+            ``speed``'s reward (0 = the paper's fitness, which pays only the True
+            intervals and so lets a module stop the walker for good).
         goal_radius: X within this distance of the source = goal reached, m.
         stable_weight: weight of the time-stable integral in ``obstacle`` (1 = paper).
         stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
@@ -68,6 +71,7 @@ class FitnessSpec:
     epsilon: float = 1e-3
     k: float = 0.01
     command_threshold: float = 0.5
+    walk_weight: float = 0.0
     goal_radius: float = 0.1
     stable_weight: float = 1.0
     stability: float = 0.0
@@ -113,6 +117,9 @@ class FitnessSpec:
         if not self.distance_min >= 0.0:
             raise ValueError(
                 f"FitnessSpec.distance_min must be >= 0, got {self.distance_min!r}")
+        if not self.walk_weight >= 0.0:
+            raise ValueError(
+                f"FitnessSpec.walk_weight must be >= 0, got {self.walk_weight!r}")
 
     @property
     def task(self) -> Task:
@@ -190,17 +197,26 @@ def locomotion(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]
 
 
 def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], float]:
-    """f = integral r dt, r = k s(t) - |v(t)| while command.0 is True, else 0.
+    """f = integral r dt, r = k s(t) - |v(t)| while command.0 is True, else 0 (the paper's);
+    plus ``f.walk_weight`` times ``walk_off``, the CoM's displacement along the initial
+    heading summed over the cycles where the command is False.
 
-    Terms: ``reward`` (= total), ``stable_on`` (s-time while True), ``moved_on`` (path
-    length while True), ``x`` (forward displacement, for information).
+    Terms: ``reward`` (the paper's integral), ``stable_on`` (s-time while True),
+    ``moved_on`` (path length while True), ``x`` (forward displacement, for information),
+    and ``walk_off`` when ``walk_weight`` > 0.
     """
     on = rec.commands[:, 0] > f.command_threshold
     stable_on = float(rec.stable[on].sum() * rec.dt)
     moved_on = float(rec.speed[on].sum() * rec.dt)
     reward = f.k * stable_on - moved_on
-    return {"reward": reward, "stable_on": stable_on, "moved_on": moved_on,
-            "x": _forward(rec)}, reward
+    terms = {"reward": reward, "stable_on": stable_on, "moved_on": moved_on,
+             "x": _forward(rec)}
+    if f.walk_weight == 0.0:
+        return terms, reward
+    com = np.vstack([rec.com0[None, :2], rec.com[:, :2]])
+    step = np.diff(com, axis=0) @ rec.heading0   # forward displacement of each cycle
+    terms["walk_off"] = float(step[~on].sum())
+    return terms, reward + f.walk_weight * terms["walk_off"]
 
 
 def goal_seeking(rec: Recording, f: FitnessSpec, source: np.ndarray | None

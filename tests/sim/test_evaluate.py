@@ -295,6 +295,29 @@ def test_pace_is_clipped_to_zero_and_one():
         assert total == pytest.approx(share)  # no leg motion: the epsilon term is 0
 
 
+def test_speed_walk_weight_pays_forward_distance_while_false():
+    """A slide of 0.5 m over 100 cycles, command True on cycles 40-59: 0.1 m is walked
+    while True (|v| integral), 0.4 m while False; walk_weight w adds w * 0.4 to the
+    paper's reward k * 0.2 s - 0.1 m. Backwards, the False part subtracts."""
+    from dataclasses import replace
+
+    from sgoce_dist.sim.fitness import speed_control
+
+    for dx in (0.5, -0.5):
+        rec = _slide(dx)
+        commands = np.zeros((100, 1))
+        commands[40:60] = 1.0
+        rec = replace(rec, commands=commands)
+        paper_terms, paper = speed_control(rec, FitnessSpec("speed", k=0.01))
+        assert "walk_off" not in paper_terms
+        assert paper == pytest.approx(0.01 * 0.2 - 0.1)
+        terms, total = speed_control(rec, FitnessSpec("speed", k=0.01, walk_weight=0.25))
+        assert terms["walk_off"] == pytest.approx(0.8 * dx)
+        assert total == pytest.approx(paper + 0.25 * 0.8 * dx)
+    with pytest.raises(ValueError, match="walk_weight"):
+        FitnessSpec("speed", walk_weight=-0.1)
+
+
 def test_each_fitness_is_a_task_with_its_stopping_rules():
     from sgoce_dist.sim.fitness import FITNESS_NAMES, TASKS, score
 
