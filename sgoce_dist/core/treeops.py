@@ -26,7 +26,9 @@ grammar variable as its input (the property tests check this for every shipped g
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
+from itertools import accumulate
 
 import numpy as np
 
@@ -181,34 +183,41 @@ def subtree_mutation(tree: Tree, grammar: Grammar, rng: np.random.Generator) -> 
     return _replace(tree, i, grammar.generate(rng, var, budget), 0)
 
 
-_TABLES: dict[int, tuple[Grammar, dict[str, tuple[tuple[int, float, float], ...]]]] = {}
+_TABLES: dict[int, tuple[Grammar, dict[str, tuple[tuple[int, float, float], ...]],
+                        dict[str, int]]] = {}
 
 
-def _param_table(grammar: Grammar) -> dict[str, tuple[tuple[int, float, float], ...]]:
-    """op -> ``(parameter index, lo, hi)`` of its real-valued parameters (cached)."""
+def _param_tables(grammar: Grammar
+                  ) -> tuple[dict[str, tuple[tuple[int, float, float], ...]], dict[str, int]]:
+    """op -> ``(parameter index, lo, hi)`` of its real-valued parameters, and op -> how
+    many it has (cached per grammar)."""
     hit = _TABLES.get(id(grammar))
     if hit is not None and hit[0] is grammar:
-        return hit[1]
+        return hit[1], hit[2]
     from .instructions import INSTRUCTIONS
     table = {op: tuple((k, float(p.lo), float(p.hi))
                        for k, p in enumerate(grammar.param_specs(op)) if not p.integer)
              for op in INSTRUCTIONS}
-    _TABLES[id(grammar)] = (grammar, table)
-    return table
+    counts = {op: len(v) for op, v in table.items()}
+    _TABLES[id(grammar)] = (grammar, table, counts)
+    return table, counts
 
 
-def _slots(tree: Tree, grammar: Grammar) -> tuple[tuple[int, int, float, float], ...]:
-    """:func:`param_slots`, cached on the tree (an unchanged subprogram is shared by a
-    lineage: its slots are listed once)."""
-    hit = tree.__dict__.get("_slots")
+def _slot_ends(tree: Tree, grammar: Grammar) -> list[int]:
+    """Running count of real-valued parameters, node by node: node ``i`` holds slots
+    ``ends[i - 1]`` (0 for the root) to ``ends[i] - 1``. Cached on the tree (an unchanged
+    subprogram is shared by a lineage)."""
+    hit = tree.__dict__.get("_slot_ends")
     if hit is None or hit[0] is not grammar:
-        hit = tree.__dict__["_slots"] = (grammar, tuple(param_slots(tree, grammar)))
+        counts = _param_tables(grammar)[1]
+        hit = tree.__dict__["_slot_ends"] = (
+            grammar, list(accumulate(map(counts.__getitem__, tree.ops))))
     return hit[1]
 
 
 def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, float]]:
     """``(node, parameter index, lo, hi)`` of every real-valued parameter of ``tree``."""
-    table = _param_table(grammar)
+    table = _param_tables(grammar)[0]
     return [(i, k, lo, hi) for i, op in enumerate(tree.ops) for k, lo, hi in table[op]]
 
 
@@ -218,16 +227,17 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
     """Parameter mutation over the real-valued parameters of several trees jointly.
 
     Slots are numbered tree by tree, node by node (prefix order), parameter by
-    parameter. Returns the new trees (unchanged ones are the same objects) and the
-    number of parameters modified. Draw order: ``binomial``; if the count ``c > 0``,
-    ``choice(m, c, replace=False)`` and ``normal(size=c)`` (the normals are applied to
-    the chosen slots in increasing slot order).
+    parameter (the order of :func:`param_slots`). Returns the new trees (unchanged ones
+    are the same objects) and the number of parameters modified. Draw order:
+    ``binomial``; if the count ``c > 0``, ``choice(m, c, replace=False)`` and
+    ``normal(size=c)`` (the normals are applied to the chosen slots in increasing slot
+    order).
     """
     count = int(rng.binomial(binom_n, binom_p))
     if count == 0:
         return list(trees), 0
-    slots = [_slots(t, g) for t, g in zip(trees, grammars, strict=True)]
-    m = sum(len(sl) for sl in slots)
+    ends = [_slot_ends(t, g) for t, g in zip(trees, grammars, strict=True)]
+    m = sum(e[-1] for e in ends if e)
     count = min(count, m)
     if count == 0:
         return list(trees), 0
@@ -236,12 +246,15 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
     out = list(trees)
     c = 0          # next chosen slot
     base = 0       # slot number of the current tree's first parameter
-    for t_idx, (tree, sl) in enumerate(zip(trees, slots, strict=True)):
-        end = base + len(sl)
+    for t_idx, (tree, e, g) in enumerate(zip(trees, ends, grammars, strict=True)):
+        end = base + (e[-1] if e else 0)
         if c < count and chosen[c] < end:
+            table = _param_tables(g)[0]
             plist = list(tree.params)
             while c < count and chosen[c] < end:
-                i, k, lo, hi = sl[chosen[c] - base]
+                s = chosen[c] - base
+                i = bisect_right(e, s)               # the node holding slot s
+                k, lo, hi = table[tree.ops[i]][s - (e[i - 1] if i else 0)]
                 vals = list(plist[i])
                 vals[k] = reflect(vals[k] + noise[c] * sigma * (hi - lo), lo, hi)
                 plist[i] = tuple(vals)
