@@ -11,6 +11,7 @@ to last result) and compared with N times the one-worker rate.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import signal
@@ -65,7 +66,7 @@ def cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def one(n: int, seconds: float, slots: int, budget: int, d: Path) -> float:
+def one(n: int, seconds: float, slots: int, budget: int, d: Path, extra: list[str]) -> float:
     exp = d / "e.toml"
     exp.write_text(f"""[experiment]
 name = "routerbench"
@@ -93,7 +94,7 @@ seconds = {seconds}
                             str(budget), "--workers", "0", "--min-workers", str(n),
                             "--connect", router, "--run", f"rb{n}", "--out", str(out),
                             "--quiet", "--depth", "2", "--window", "1000000",
-                            "--unordered"], capture_output=True, text=True, timeout=1800)
+                            "--unordered", *extra], capture_output=True, text=True, timeout=1800)
         if r.returncode != 0:
             raise SystemExit(f"N = {n}: the run failed: {r.stderr[-500:]}")
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -101,6 +102,8 @@ seconds = {seconds}
         used = [cpu_s(p.pid) - c for p, c in zip(procs, idle, strict=True)]
         router, workers = used[0], sum(used[1:])
         ev, count, steady = rate(out / "run.mcap")
+        msgs = json.loads((out / "summary.json").read_text())["messages_out"]
+        print(f"  {msgs} request messages ({count / max(1, msgs):.1f} evaluations each)")
         print(f"  CPU per evaluation: coordinator {1e3 * coord / count:.2f} ms, router "
               f"{1e3 * router / count:.2f} ms, workers {1e3 * workers / count:.2f} ms "
               f"(the coordinator's start-up included); sustained over the middle 80 % of "
@@ -117,18 +120,23 @@ def main() -> None:
     p.add_argument("--slots", type=int, default=1)
     p.add_argument("--evals-per-slot", type=int, default=60,
                    help="budget = this x workers x slots (so each N runs about as long)")
+    p.add_argument("--topup", type=float, nargs="+", default=[None],
+                   help="the coordinator's --topup; several values run one after the other")
     a = p.parse_args()
     base = None
     with tempfile.TemporaryDirectory() as tmp:
-        for n in a.workers:
-            d = Path(tmp) / f"n{n}"
-            d.mkdir()
-            r = one(n, a.seconds, a.slots, a.evals_per_slot * n * a.slots, d)
-            base = r if base is None and n == a.workers[0] else base
-            ideal = base * n / a.workers[0]
-            print(f"N = {n:3d} workers x {a.slots} slots, {a.seconds} s evaluations: "
-                  f"{r:7.1f} evaluations/s = {r / ideal:.2f} x N x the {a.workers[0]}-worker "
-                  f"rate ({base:.1f}/s)", flush=True)
+        for topup in a.topup:
+            extra = [] if topup is None else ["--topup", str(topup)]
+            for n in a.workers:
+                d = Path(tmp) / f"n{n}t{topup}"
+                d.mkdir()
+                r = one(n, a.seconds, a.slots, a.evals_per_slot * n * a.slots, d, extra)
+                base = r if base is None and n == a.workers[0] else base
+                ideal = base * n / a.workers[0]
+                print(f"N = {n:3d} workers x {a.slots} slots, {a.seconds} s evaluations"
+                      f"{'' if topup is None else f', topup {topup}'}: {r:7.1f} "
+                      f"evaluations/s = {r / ideal:.2f} x N x the {a.workers[0]}-worker "
+                      f"rate ({base:.1f}/s)", flush=True)
 
 
 if __name__ == "__main__":

@@ -106,6 +106,9 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
                    help="wait for that many workers before dispatching the first evaluation")
     p.add_argument("--batch", type=int, default=RT.batch_max,
                    help="max evaluations per request message")
+    p.add_argument("--topup", type=float, default=RT.topup,
+                   help="top a busy worker up once this share of its credits is free "
+                        "(0 = at every freed credit)")
     p.add_argument("--lease-ms", type=int, default=RT.lease_ms,
                    help="Zenoh transport lease (hung peers are detected after it)")
     p.add_argument("--zenoh-config", default=None, help="json5 Zenoh config (auth, TLS, ACL)")
@@ -134,7 +137,8 @@ def add_runtime_args(p: argparse.ArgumentParser) -> None:
 
 
 _FLAGS = {"deadline": "--deadline", "max_attempts": "--max-attempts", "depth": "--depth",
-          "batch_max": "--batch", "min_workers": "--min-workers", "lease_ms": "--lease-ms",
+          "batch_max": "--batch", "topup": "--topup", "min_workers": "--min-workers",
+          "lease_ms": "--lease-ms",
           "snapshot_s": "--snapshot-s", "snapshot_every": "--snapshot-every",
           "flush_s": "--flush-s"}
 
@@ -144,7 +148,7 @@ def runtime_config(args: argparse.Namespace) -> RuntimeConfig:
     the bad flag)."""
     try:
         return RuntimeConfig(deadline_s=args.deadline, max_attempts=args.max_attempts,
-                             depth=args.depth, batch_max=args.batch,
+                             depth=args.depth, batch_max=args.batch, topup=args.topup,
                              min_workers=args.min_workers, lease_ms=args.lease_ms,
                              snapshot_s=args.snapshot_s,
                              snapshot_every=args.snapshot_every, flush_s=args.flush_s)

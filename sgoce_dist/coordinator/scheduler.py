@@ -10,7 +10,8 @@ up). The coordinator wires them to its log and its Evolver; the tests to lists
 
 - **Credits** (:mod:`.workers`): a worker holds at most ``slots * d`` attempts; each
   :meth:`Scheduler.assign` fills free credits, re-issued attempts first, in fair shares
-  per worker, at most ``batch_max`` items per worker and call.
+  per worker, at most ``batch_max`` items per worker and call. A busy worker is topped
+  up once ``topup`` of its credits are free (never so late that a slot would wait).
 - **Faults**: an attempt whose worker left, whose deadline passed, that was nacked or
   answered with an invalid result is re-issued (attempt + 1) up to ``max_attempts``;
   then the evaluation is over, failed. Deadlines, nacks and invalid results are
@@ -307,7 +308,8 @@ class Scheduler:
     def assign(self, now: float) -> dict[str, list[dict]]:
         """Hand queued attempts to workers with free credits, a fair share per worker
         per round; returns each worker's request items (its batch)."""
-        live = sorted((w for w in self.workers.values() if w.free(now) > 0),
+        topup = self.cfg.topup
+        live = sorted((w for w in self.workers.values() if w.wants(now, topup) > 0),
                       key=lambda w: -w.free(now))
         batches: dict[str, list[dict]] = {}
         if not live or not self.ready:

@@ -22,6 +22,9 @@ class RuntimeConfig:
             upwards to hide the round trip, up to ``max_depth``.
         max_depth: the most evaluations in flight per slot.
         batch_max: the most evaluations in one request message.
+        topup: a worker with attempts in flight gets more once this share of its credits
+            is free (but before any of its slots would wait): fewer, bigger requests.
+            0 = top up every freed credit at once.
         min_workers: workers to wait for before dispatching the first evaluation.
         lease_ms: Zenoh transport lease (a hung peer is seen after it); None = Zenoh's.
         snapshot_s: seconds between two population snapshots in the log.
@@ -36,6 +39,7 @@ class RuntimeConfig:
     depth: int = 8
     max_depth: int = 64
     batch_max: int = 64
+    topup: float = 0.25
     min_workers: int = 0
     lease_ms: int | None = None
     snapshot_s: float = 10.0
@@ -50,6 +54,8 @@ class RuntimeConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+        if not 0.0 <= self.topup <= 1.0:
+            raise ValueError(f"topup must be in [0, 1], got {self.topup!r}")
         if not isinstance(self.min_workers, int) or self.min_workers < 0:
             raise ValueError(f"min_workers must be an integer >= 0, got {self.min_workers!r}")
         if self.lease_ms is not None and not self.lease_ms > 0:

@@ -61,6 +61,16 @@ class WorkerState:
             return 0
         return self.credits - len(self.outstanding)
 
+    def wants(self, now: float, topup: float) -> int:
+        """Credits worth a request now: all free ones when it is idle, else none until
+        ``topup`` of its credits are free (fewer messages, bigger batches), but never so
+        late that a slot would wait: at most ``credits - slots`` may be free."""
+        free = self.free(now)
+        if free <= 0 or not self.outstanding:
+            return max(0, free)
+        need = max(1, min(int(topup * self.credits), self.credits - self.slots))
+        return free if free >= need else 0
+
 
 def new_worker(wid: str, kind: str, slots: int, token: str, policy: HealthPolicy
                ) -> WorkerState:

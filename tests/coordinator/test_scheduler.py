@@ -229,3 +229,35 @@ def test_any_fault_sequence_ends_every_evaluation_exactly_once_and_deterministic
     for _e, att, reason in over:
         assert att is not None or reason.startswith("gave up after 3 attempts")
     assert (over, records) == _drive(ops)                       # same inputs, same decisions
+
+
+def test_a_busy_worker_is_topped_up_once_a_quarter_of_its_credits_is_free():
+    """4 slots x depth 2 = 8 credits; topup 0.25: a busy worker wants min(8 // 4,
+    8 - 4) = 2 free credits before the next request, an idle one any (max_depth 2: the
+    depth does not adapt)."""
+    d = Desk(depth=2, max_depth=2, topup=0.25)
+    d.join("wa", slots=4)
+    d.add(*range(20))
+    assert ids(d.s.assign(0.0)["wa"]) == [(e, 1) for e in range(8)]
+    d.result("wa", 0, 1, now=1.0)
+    assert d.s.assign(1.0) == {}                            # 1 free of the 2 it waits for
+    d.result("wa", 1, 1, now=2.0)
+    assert ids(d.s.assign(2.0)["wa"]) == [(8, 1), (9, 1)]  # one message, two items
+    assert d.s.stats.messages_out == 2
+
+
+def test_top_up_never_lets_a_slot_wait():
+    """depth 1: credits = slots, so credits - slots = 0 free is the most it may wait
+    for: every freed credit is refilled at once, as with topup = 0."""
+    for cfg in ({"depth": 1, "max_depth": 1, "topup": 0.25},
+                {"depth": 2, "max_depth": 2, "topup": 0.0}):
+        d = Desk(**cfg)
+        d.join("wa", slots=4)
+        d.add(*range(20))
+        first = d.s.assign(0.0)["wa"]
+        d.result("wa", 0, 1, now=1.0)
+        assert ids(d.s.assign(1.0)["wa"]) == [(len(first), 1)]
+    import pytest
+
+    with pytest.raises(ValueError, match="topup"):
+        RuntimeConfig(topup=1.5)
