@@ -51,6 +51,26 @@ def logged_run(run: Path) -> tuple[dict, float]:
     return exp, (last - first) / 1e9
 
 
+def champion_file_of(text: str) -> str:
+    """The committed champion file (``experiments/champions/*.genome``) whose text a run's
+    experiment holds for a frozen module (the loader replaced the ``_file`` key by it)."""
+    for f in sorted((Path(__file__).resolve().parent / "champions").glob("*.genome")):
+        if f.read_text() == text:
+            return f"experiments/champions/{f.name}"
+    raise ValueError("the frozen module is none of experiments/champions/*.genome")
+
+
+def experiment_file_of(exp: dict) -> str:
+    """The experiment file (``experiments/*.toml``) whose ``[experiment].name`` a run logged."""
+    import tomllib
+
+    name = exp["experiment"]["name"]
+    for f in sorted(Path(__file__).resolve().parent.glob("*.toml")):
+        if tomllib.loads(f.read_text()).get("experiment", {}).get("name") == name:
+            return f"experiments/{f.name}"
+    raise ValueError(f"no experiments/*.toml is named {name!r}")
+
+
 def judge(run: Path, seeds: list[int]) -> dict:
     from sgoce_dist.core.grammar import parse_genome
     from sgoce_dist.core.runner import experiment_spec

@@ -9,7 +9,7 @@ for the whole evaluation and report the mean distance of ``--runs`` noise seeds 
 interval and > ``--walk`` m (0.10) in each False interval after the first.
 
     .venv/bin/python experiments/speed_command.py runs/speed_s0 [--out docs/figures/speed_s0]
-        [--champion 0]
+        [--champion 0 --prefix speed]
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from champion_report import logged_run  # noqa: E402
+from champion_report import champion_file_of, experiment_file_of, logged_run  # noqa: E402
 
 
 def intervals(schedule: list, duration: int) -> list[tuple[int, int, bool]]:
@@ -52,8 +52,9 @@ def main() -> int:
     p.add_argument("--still", type=float, default=0.05)
     p.add_argument("--walk", type=float, default=0.10)
     p.add_argument("--champion", type=int, default=None, metavar="S",
-                   help="commit the champion as experiments/champions/speed_seed<S>.genome "
+                   help="commit the champion as experiments/champions/<prefix>_seed<S>.genome "
                         "with its measurements in experiments/champions/index.json")
+    p.add_argument("--prefix", default="speed", help="champion file prefix (default speed)")
     a = p.parse_args()
     exp, _ = logged_run(a.folder)
     genome = parse_genome((a.folder / "champion.genome").read_text())
@@ -107,20 +108,22 @@ def main() -> int:
         _save(fig, a.out / "speed_distance_vs_command.png")
         (a.out / "speed_report.json").write_text(json.dumps(report, indent=1, default=str))
     if a.champion is not None:
-        commit_champion(a.folder, a.champion, a.seeds, report)
+        commit_champion(a.folder, exp, a.champion, a.prefix, a.seeds, report)
     return 0
 
 
-def commit_champion(folder: Path, seed: int, noise_seeds: list[int], report: dict) -> None:
-    """Write the champion genome and its index entry (stage ``speed_boolean``)."""
+def commit_champion(folder: Path, exp: dict, seed: int, prefix: str, noise_seeds: list[int],
+                    report: dict) -> None:
+    """Write the champion genome and its index entry (stage ``speed``); the experiment
+    file and the frozen walker are found from what the run logged."""
     root = Path(__file__).resolve().parent
     d = root / "champions"
-    name = f"speed_seed{seed}.genome"
+    name = f"{prefix}_seed{seed}.genome"
     (d / name).write_text((folder / "champion.genome").read_text())
-    entry = {"stage": "speed_boolean", "genome": f"experiments/champions/{name}",
-             "experiment": "experiments/speed_boolean.toml", "seed": seed,
-             "frozen": "experiments/champions/locomotion_seed3.genome",
-             "noise_seeds": noise_seeds,
+    base = champion_file_of(exp["setup"]["locomotion"])
+    entry = {"stage": "speed", "genome": f"experiments/champions/{name}",
+             "experiment": experiment_file_of(exp), "seed": seed,
+             "frozen": base, "base": base, "noise_seeds": noise_seeds,
              "moves": [[[bool(on), round(float(x), 3)] for on, x in report["seeds"][s]["moves"]]
                        for s in noise_seeds],
              "training_success": [bool(report["seeds"][s]["ok"]) for s in noise_seeds],

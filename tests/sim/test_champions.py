@@ -18,8 +18,8 @@ FIELDS = {"stage", "genome", "experiment", "seed", "noise_seeds", "distance",
           "stable_fraction", "falls", "gait", "stable_tripod"}
 
 
-STAGE_FIELDS = {"speed_boolean": {"stage", "genome", "experiment", "seed", "noise_seeds",
-                                  "frozen", "moves", "training_success", "clamped"},
+STAGE_FIELDS = {"speed": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
+                          "base", "moves", "training_success", "clamped"},
                 "goal": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
                          "base", "training_reached", "heldout", "heldout_reached"},
                 "switch": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
@@ -49,7 +49,7 @@ def test_every_stable_tripod_walks_as_recorded_on_its_first_noise_seed(entry):
     assert gait.classify(tr).label == entry["gait"][0] == "tripod"
 
 
-@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "speed_boolean"],
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "speed"],
                          ids=lambda e: e["genome"])
 def test_every_speed_champion_moves_as_recorded_on_its_first_noise_seed(entry):
     d = load_experiment(ROOT / entry["experiment"])

@@ -1,0 +1,138 @@
+"""The incremental stages' study table: one row per run folder.
+
+For each run of a stage on a frozen walker: evaluations, wall time, the new module's size
+(the champion's developed network minus its frozen walker's), and what the tests found:
+``sgoce test`` results under ``RUN/test-<envs>-<seed>/test.json`` (training and held-out
+arenas: reached without collision, per noise seed) or the boolean-command stage's
+``speed_report.json`` (``experiments/speed_command.py --out``, passed with ``--speed``).
+
+    .venv/bin/python experiments/stage_table.py runs/goalp/s0 runs/goalp/s1 ...
+        [--speed docs/figures/speed_pace_s0 ...] [--commit PREFIX --heldout FILE]
+
+``--commit PREFIX`` writes each run's champion as
+``experiments/champions/<PREFIX>_seed<S>.genome`` with an ``index.json`` entry holding what
+its tests found (goal and obstacle stages: arenas reached without collision per noise
+seed, training and held-out).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from champion_report import champion_file_of, experiment_file_of, logged_run  # noqa: E402
+
+STAGES = {"goal": "goal", "obstacle": "obstacle", "locomotion": "rough", "speed": "speed",
+          "switch": "switch"}
+
+
+def new_module(exp: dict, genome_text: str) -> tuple[int, int]:
+    """(interneurons, connections) the champion's network has beyond its frozen walker's
+    (the walker developed alone under GRAM1's setup)."""
+    from sgoce_dist.core.grammar import parse_genome
+    from sgoce_dist.core.runner import experiment_spec
+
+    full = experiment_spec(exp).develop(parse_genome(genome_text)).sizes
+    loco = {"experiment": {"name": "walker"}, "setup": {"builder": "locomotion"},
+            "evolution": {}, "development": exp.get("development", {}),
+            "evaluator": {"kind": "sim"}}
+    walker = parse_genome(exp["setup"]["locomotion"])
+    alone = experiment_spec(loco).develop(walker).sizes
+    return (full.interneurons_after - alone.interneurons_after,
+            full.connections_after - alone.connections_after)
+
+
+def tested(run: Path) -> dict[str, list[tuple[int, int, int]]]:
+    """``envs`` -> ``(noise seed, reached without collision, arenas with a goal)`` per
+    ``test-<envs>-<seed>/test.json``."""
+    out: dict[str, list[tuple[int, int, int]]] = {}
+    for f in sorted(run.glob("test-*-*/test.json")):
+        d = json.loads(f.read_text())
+        envs = f.parent.name.rsplit("-", 1)[0].removeprefix("test-")
+        goals = [a for a in d["arenas"] if a.get("goal")]
+        ok = sum(a["reached"] and not a["collided"] for a in goals)
+        out.setdefault(envs, []).append((int(d["seed"]), ok, len(goals)))
+    return out
+
+
+def run_header(run: Path) -> dict:
+    """The run's ``/run`` header (seed, budget, experiment...)."""
+    from sgoce_dist.coordinator.log import read_log
+
+    for topic, msg, _t in read_log(run / "run.mcap"):
+        if topic == "/run":
+            return msg
+    raise ValueError(f"{run}/run.mcap has no /run header")
+
+
+def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int], heldout: str | None
+           ) -> None:
+    """The champion and its index entry (see the module docstring)."""
+    root = Path(__file__).resolve().parent / "champions"
+    header = run_header(run)
+    seed = int(header["seed"])
+    name = f"{prefix}_seed{seed}.genome"
+    (root / name).write_text((run / "champion.genome").read_text())
+    base = champion_file_of(exp["setup"]["locomotion"])
+    found = tested(run)
+    entry = {"stage": STAGES[exp["evaluator"].get("fitness", "locomotion")],
+             "genome": f"experiments/champions/{name}", "experiment": experiment_file_of(exp),
+             "seed": seed, "frozen": base, "base": base,
+             "budget_events": int(header["budget"]),
+             "noise_seeds": [s for s, _, _ in found.get("training", [])],
+             "new_module": {"interneurons": size[0], "connections": size[1]}}
+    if heldout:
+        entry["heldout"] = heldout
+    if "goal_seeking" in exp["setup"]:
+        entry["frozen_goal"] = champion_file_of(exp["setup"]["goal_seeking"])
+    for envs, rows in found.items():
+        key = "training" if envs == "training" else "heldout"
+        entry[f"{key}_reached"] = [ok for _, ok, _ in rows]
+        entry[f"{key}_goals"] = rows[0][2]
+    index_path = root / "index.json"
+    index = [e for e in json.loads(index_path.read_text()) if e.get("genome") != entry["genome"]]
+    index.append(entry)
+    index.sort(key=lambda e: (e["stage"], e["genome"]))
+    index_path.write_text(json.dumps(index, indent=1) + "\n")
+    print(f"wrote {root / name} and {index_path}")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("runs", type=Path, nargs="+")
+    p.add_argument("--speed", type=Path, nargs="*", default=[],
+                   help="folders holding speed_report.json (matched to runs by the folder "
+                        "each report names)")
+    p.add_argument("--commit", metavar="PREFIX", default=None,
+                   help="commit each champion as experiments/champions/PREFIX_seed<S>.genome")
+    p.add_argument("--heldout", default=None, metavar="FILE",
+                   help="with --commit: the held-out arena file the test-heldout-* ran")
+    a = p.parse_args()
+    reports = {}
+    for d in a.speed:
+        rep = json.loads((d / "speed_report.json").read_text())
+        reports[Path(rep["folder"]).resolve()] = rep
+    print("| run | evaluations | wall | new module (interneurons, connections) | tests |")
+    print("|---|---|---|---|---|")
+    for run in a.runs:
+        exp, wall = logged_run(run)
+        summary = json.loads((run / "summary.json").read_text())
+        n, c = new_module(exp, (run / "champion.genome").read_text())
+        found = ", ".join(f"{envs} {' '.join(f'{ok}/{n}' for _, ok, n in v)}"
+                          for envs, v in tested(run).items())
+        rep = reports.get(run.resolve())
+        if rep is not None:
+            ok = [s["ok"] for s in rep["seeds"].values()]
+            found = f"training success on {sum(ok)} of {len(ok)} noise seeds"
+        print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | +{n}, +{c} | "
+              f"{found or '-'} |")
+        if a.commit:
+            commit(run, exp, a.commit, (n, c), a.heldout)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
