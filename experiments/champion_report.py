@@ -51,6 +51,17 @@ def logged_run(run: Path) -> tuple[dict, float]:
     return exp, (last - first) / 1e9
 
 
+def add_to_index(entry: dict) -> Path:
+    """Put ``entry`` into ``experiments/champions/index.json`` (replacing the entry of the
+    same genome file), sorted by stage and genome; returns the index's path."""
+    path = Path(__file__).resolve().parent / "champions" / "index.json"
+    index = [e for e in json.loads(path.read_text()) if e.get("genome") != entry["genome"]]
+    index.append(entry)
+    index.sort(key=lambda e: (e["stage"], e["genome"]))
+    path.write_text(json.dumps(index, indent=1) + "\n")
+    return path
+
+
 def champion_file_of(text: str) -> str:
     """The committed champion file (``experiments/champions/*.genome``) whose text a run's
     experiment holds for a frozen module (the loader replaced the ``_file`` key by it)."""

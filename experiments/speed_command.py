@@ -22,7 +22,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from champion_report import champion_file_of, experiment_file_of, logged_run  # noqa: E402
+from champion_report import (  # noqa: E402
+    add_to_index,
+    champion_file_of,
+    experiment_file_of,
+    logged_run,
+)
 
 
 def intervals(schedule: list, duration: int) -> list[tuple[int, int, bool]]:
@@ -128,11 +133,7 @@ def commit_champion(folder: Path, exp: dict, seed: int, prefix: str, noise_seeds
                        for s in noise_seeds],
              "training_success": [bool(report["seeds"][s]["ok"]) for s in noise_seeds],
              "clamped": {str(k): round(float(v), 3) for k, v in report["clamped"].items()}}
-    index_path = d / "index.json"
-    index = [e for e in json.loads(index_path.read_text()) if e.get("genome") != entry["genome"]]
-    index.append(entry)
-    index.sort(key=lambda e: (e["stage"], e["genome"]))
-    index_path.write_text(json.dumps(index, indent=1) + "\n")
+    index_path = add_to_index(entry)
     print(f"wrote {d / name} and {index_path}")
 
 

@@ -23,7 +23,12 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from champion_report import champion_file_of, experiment_file_of, logged_run  # noqa: E402
+from champion_report import (  # noqa: E402
+    add_to_index,
+    champion_file_of,
+    experiment_file_of,
+    logged_run,
+)
 
 STAGES = {"goal": "goal", "obstacle": "obstacle", "locomotion": "rough", "speed": "speed",
           "switch": "switch"}
@@ -92,11 +97,7 @@ def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int], heldout: st
         key = "training" if envs == "training" else "heldout"
         entry[f"{key}_reached"] = [ok for _, ok, _ in rows]
         entry[f"{key}_goals"] = rows[0][2]
-    index_path = root / "index.json"
-    index = [e for e in json.loads(index_path.read_text()) if e.get("genome") != entry["genome"]]
-    index.append(entry)
-    index.sort(key=lambda e: (e["stage"], e["genome"]))
-    index_path.write_text(json.dumps(index, indent=1) + "\n")
+    index_path = add_to_index(entry)
     print(f"wrote {root / name} and {index_path}")
 
 
