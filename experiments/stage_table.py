@@ -34,9 +34,12 @@ STAGES = {"goal": "goal", "obstacle": "obstacle", "locomotion": "rough", "speed"
           "switch": "switch"}
 
 
-def new_module(exp: dict, genome_text: str) -> tuple[int, int]:
+def new_module(exp: dict, genome_text: str) -> tuple[int, int] | None:
     """(interneurons, connections) the champion's network has beyond its frozen walker's
-    (the walker developed alone under GRAM1's setup)."""
+    (the walker developed alone under GRAM1's setup); None for a stage that evolves the
+    walker itself (rough terrain)."""
+    if "locomotion" not in exp["setup"]:
+        return None
     from sgoce_dist.core.grammar import parse_genome
     from sgoce_dist.core.runner import experiment_spec
 
@@ -73,22 +76,24 @@ def run_header(run: Path) -> dict:
     raise ValueError(f"{run}/run.mcap has no /run header")
 
 
-def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int], heldout: str | None
-           ) -> None:
+def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
+           heldout: str | None) -> None:
     """The champion and its index entry (see the module docstring)."""
     root = Path(__file__).resolve().parent / "champions"
     header = run_header(run)
     seed = int(header["seed"])
     name = f"{prefix}_seed{seed}.genome"
     (root / name).write_text((run / "champion.genome").read_text())
-    base = champion_file_of(exp["setup"]["locomotion"])
+    seeded = exp["evolution"].get("initial_genomes") or [None]
+    base = champion_file_of(exp["setup"].get("locomotion") or seeded[0])
     found = tested(run)
     entry = {"stage": STAGES[exp["evaluator"].get("fitness", "locomotion")],
              "genome": f"experiments/champions/{name}", "experiment": experiment_file_of(exp),
              "seed": seed, "frozen": base, "base": base,
              "budget_events": int(header["budget"]),
              "noise_seeds": [s for s, _, _ in found.get("training", [])],
-             "new_module": {"interneurons": size[0], "connections": size[1]}}
+             **({} if size is None else
+                {"new_module": {"interneurons": size[0], "connections": size[1]}})}
     if heldout:
         entry["heldout"] = heldout
     if "goal_seeking" in exp["setup"]:
@@ -121,17 +126,18 @@ def main() -> int:
     for run in a.runs:
         exp, wall = logged_run(run)
         summary = json.loads((run / "summary.json").read_text())
-        n, c = new_module(exp, (run / "champion.genome").read_text())
+        size = new_module(exp, (run / "champion.genome").read_text())
+        grown = "-" if size is None else f"+{size[0]}, +{size[1]}"
         found = ", ".join(f"{envs} {' '.join(f'{ok}/{n}' for _, ok, n in v)}"
                           for envs, v in tested(run).items())
         rep = reports.get(run.resolve())
         if rep is not None:
             ok = [s["ok"] for s in rep["seeds"].values()]
             found = f"training success on {sum(ok)} of {len(ok)} noise seeds"
-        print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | +{n}, +{c} | "
+        print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | {grown} | "
               f"{found or '-'} |")
         if a.commit:
-            commit(run, exp, a.commit, (n, c), a.heldout)
+            commit(run, exp, a.commit, size, a.heldout)
     return 0
 
 
