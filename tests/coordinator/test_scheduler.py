@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import msgpack
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -257,7 +258,5 @@ def test_top_up_never_lets_a_slot_wait():
         first = d.s.assign(0.0)["wa"]
         d.result("wa", 0, 1, now=1.0)
         assert ids(d.s.assign(1.0)["wa"]) == [(len(first), 1)]
-    import pytest
-
     with pytest.raises(ValueError, match="topup"):
         RuntimeConfig(topup=1.5)
