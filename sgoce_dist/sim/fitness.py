@@ -12,10 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sgoce_dist.sim import gait
+from sgoce_dist.sim.goals import goal_seeking, obstacle_avoidance
 from sgoce_dist.sim.model import LEGS
 from sgoce_dist.sim.trace import Recording
 
 FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle", "switch")
+OBSTACLE_COSTS = ("paper", "closest")
 
 
 @dataclass(frozen=True)
@@ -32,14 +34,18 @@ class FitnessSpec:
             intervals and so lets a module stop the walker for good).
         goal_radius: X within this distance of the source = goal reached, m.
         stable_weight: weight of the time-stable integral in ``obstacle`` (1 = paper).
+        obstacle_cost: ``obstacle``'s score: ``paper`` (the paper's) or ``closest``, the
+            goal stage's cost with a collision charged as if the animat had stayed where it
+            hit until ``t_max``; the stability gate applies to it as to ``goal``'s (see
+            :mod:`sgoce_dist.sim.goals`).
         stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
             ``(1 - stability + stability * s_bar)`` with ``s_bar`` the stable fraction of
             the cycles (0 = the paper's fitness; 1 = distance times stable fraction).
         stable_min: a stability gate on ``locomotion``'s distance: with ``stable_min`` > 0,
             ``x`` is further multiplied by ``min(1, s_bar / stable_min) ** stable_power``, so
             a walker stable less than ``stable_min`` of the time loses distance steeply
-            (0 = no gate); on ``goal``'s cost, which is divided by it (see
-            :func:`goal_seeking`).
+            (0 = no gate); on ``goal``'s cost and ``obstacle``'s ``closest`` cost, which are
+            divided by it (see :func:`~sgoce_dist.sim.goals.goal_seeking`).
         stable_power: exponent of the stability gate (see ``stable_min``).
         lift_min: a stepping factor on ``locomotion``'s distance: with ``lift_min`` > 0,
             ``x`` is further multiplied by the mean over the legs of ``min(1, u_p /
@@ -74,6 +80,7 @@ class FitnessSpec:
     walk_weight: float = 0.0
     goal_radius: float = 0.1
     stable_weight: float = 1.0
+    obstacle_cost: str = "paper"
     stability: float = 0.0
     stable_min: float = 0.0
     stable_power: float = 2.0
@@ -96,6 +103,9 @@ class FitnessSpec:
             lo, hi = getattr(self, name)
             if not 0 <= lo <= hi:
                 raise ValueError(f"FitnessSpec.{name} must be (lo, hi) with 0 <= lo <= hi")
+        if self.obstacle_cost not in OBSTACLE_COSTS:
+            raise ValueError(f"FitnessSpec.obstacle_cost must be one of {OBSTACLE_COSTS}, "
+                             f"got {self.obstacle_cost!r}")
         if self.name not in FITNESS_NAMES:
             raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
         if not 0.0 <= self.stability <= 1.0:
@@ -217,69 +227,6 @@ def speed_control(rec: Recording, f: FitnessSpec) -> tuple[dict[str, float], flo
     step = np.diff(com, axis=0) @ rec.heading0   # forward displacement of each cycle
     terms["walk_off"] = float(step[~on].sum())
     return terms, reward + f.walk_weight * terms["walk_off"]
-
-
-def goal_seeking(rec: Recording, f: FitnessSpec, source: np.ndarray | None
-                 ) -> tuple[dict[str, float], float]:
-    """f = t_end * min_t d(X(t), S), minimised; total = -f (the paper's).
-
-    ``t_end`` is the time the evaluation stopped (goal reached or t_max). With the
-    stability gate on (``f.stable_min`` > 0, off by default) the cost is divided by
-    ``g = max(GATE_FLOOR, min(1, s_bar / f.stable_min) ** f.stable_power)``, s_bar the
-    stable fraction of the cycles: a seeker that reaches the goal by falling towards it
-    pays for it. Terms: ``t_end``, ``d_min``, ``reached`` (0/1), ``cost`` (the paper's
-    f), and ``stable``, ``gate`` with the gate on.
-    """
-    if source is None:
-        raise ValueError("goal-seeking fitness needs an environment with an odour source")
-    d = _goal_dist(rec, source)
-    d_min = float(d.min())
-    t_end = rec.cycles * rec.dt
-    cost = t_end * d_min
-    terms = {"t_end": t_end, "d_min": d_min, "reached": float(d_min <= f.goal_radius),
-             "cost": cost}
-    if f.stable_min == 0.0:
-        return terms, -cost
-    terms["stable"] = float(np.mean(rec.stable)) if len(rec.stable) else 0.0
-    terms["gate"] = max(GATE_FLOOR,
-                        min(1.0, terms["stable"] / f.stable_min) ** f.stable_power)
-    return terms, -cost / terms["gate"]
-
-
-GATE_FLOOR = 0.01
-"""The smallest stability gate of the goal fitness (a seeker never stable costs 100 times
-the paper's cost, not infinitely much)."""
-
-
-def obstacle_avoidance(rec: Recording, f: FitnessSpec, source: np.ndarray | None
-                       ) -> tuple[dict[str, float], float]:
-    """Paper §5.5: f = (d(X0, S) - d(X_end, S) + S_int) / t_end + w_s * S_int.
-
-    ``S_int`` = integral of s(t) dt; when the goal is reached, the remaining time to
-    t_max counts as stable (reaching the goal early is not penalised); a collision ends
-    the integral. Terms: ``approach`` (distance gained), ``t_end``, ``stable_time``,
-    ``reached``, ``collided``.
-    """
-    if source is None:
-        raise ValueError("obstacle-avoidance fitness needs an environment with an odour source")
-    d = _goal_dist(rec, source)
-    d0 = float(np.hypot(*(rec.goal_point0 - source)))
-    d_end = float(d[-1]) if d.size else d0
-    reached = bool(d.size and d_end <= f.goal_radius)
-    collided = bool(rec.collision.any())
-    stable_time = float(rec.stable.sum() * rec.dt)
-    if reached:
-        stable_time += (rec.duration - rec.cycles) * rec.dt
-    t_end = max(rec.cycles * rec.dt, rec.dt)
-    approach = d0 - d_end
-    total = (approach + stable_time) / t_end + f.stable_weight * stable_time
-    return {"approach": approach, "t_end": t_end, "stable_time": stable_time,
-            "reached": float(reached), "collided": float(collided)}, total
-
-
-def _goal_dist(rec: Recording, source: np.ndarray) -> np.ndarray:
-    g = np.vstack([rec.goal_point0[None], rec.goal_point])
-    return np.hypot(g[:, 0] - source[0], g[:, 1] - source[1])
 
 
 Scorer = Callable[[Recording, FitnessSpec, "np.ndarray | None"], tuple[dict[str, float], float]]
