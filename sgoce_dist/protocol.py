@@ -243,8 +243,14 @@ def pack(msg: dict) -> bytes:
     return b"".join(out)
 
 
+_SCALARS = frozenset((int, float, str, bool, bytes, type(None)))
+
+
 def _holds_packed(obj: Any) -> bool:
-    if isinstance(obj, Packed):
+    t = type(obj)
+    if t in _SCALARS:
+        return False
+    if t is Packed or isinstance(obj, Packed):
         return True
     if isinstance(obj, dict):
         return any(_holds_packed(v) for v in obj.values())
@@ -257,15 +263,20 @@ def _pack_into(obj: Any, out: list[bytes], p: msgpack.Packer) -> None:
     if isinstance(obj, Packed):
         out.append(obj.data)
     elif isinstance(obj, dict):
-        plain = {k: v for k, v in obj.items() if not _holds_packed(v)}
+        plain: dict = {}
+        held: list[tuple[Any, Any]] = []
+        for k, v in obj.items():
+            if _holds_packed(v):
+                held.append((k, v))
+            else:
+                plain[k] = v
         out.append(p.pack_map_header(len(obj)))
         if plain:   # one packb for the plain entries, less their map header
             n = len(plain)
             out.append(p.pack(plain)[1 if n < 16 else 3 if n < 65536 else 5:])
-        for k, v in obj.items():
-            if k not in plain:
-                out.append(p.pack(k))
-                _pack_into(v, out, p)
+        for k, v in held:
+            out.append(p.pack(k))
+            _pack_into(v, out, p)
     elif isinstance(obj, list | tuple) and _holds_packed(obj):
         out.append(p.pack_array_header(len(obj)))
         for v in obj:
@@ -384,6 +395,8 @@ def _terms(terms: Any, where: str, failed: bool) -> None:
     for name, v in terms.items():
         if not isinstance(name, str) or len(name) > 128:
             raise Bad("wrong_type", f"{where} has a bad name")
+        if type(v) is float and v - v == 0.0:  # finite (inf and nan give nan)
+            continue
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise Bad("wrong_type", f"{where}.{name}: expected a number")
         check_float(v, f"{where}.{name}", failed)

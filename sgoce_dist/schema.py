@@ -167,6 +167,9 @@ def _plainly_valid(d: Mapping, spec: Mapping[str, Field], where: str) -> bool:
             elif code == 5:
                 if t is not list:
                     return False
+            elif f.kind == "custom":
+                if f.check is not None:
+                    f.check(v, f"{where}.{k}", failed)
             else:
                 check_field(d, k, f, where, failed)
     except Bad:

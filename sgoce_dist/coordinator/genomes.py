@@ -32,6 +32,18 @@ def _key(packed: bytes) -> str:
     return hashlib.blake2b(packed, digest_size=8).hexdigest()
 
 
+_KEY, _GENOME = msgpack.packb("key"), msgpack.packb("genome")
+
+
+def _map_header(n: int) -> bytes:
+    return msgpack.Packer().pack_map_header(n) if n >= 16 else bytes((0x80 | n,))
+
+
+def _header_len(n: int) -> int:
+    """Bytes of the msgpack header of a map of ``n`` entries."""
+    return 1 if n < 16 else 3 if n < 65536 else 5
+
+
 def _map_genomes(state: Mapping, f: Callable[[Any], Any]) -> dict:
     """A copy of an Evolver snapshot with ``f`` applied to each genome it holds (the
     rings' members, the pending offspring, the champion); None stays None."""
@@ -81,12 +93,18 @@ class GenomeTable:
         (``Genome.packed``): they give KEY and are spliced into the record as they are."""
         key = _key(packed)
         self.written.add(key)
-        pack = msgpack.Packer(use_bin_type=True).pack
-        parts = [msgpack.Packer().pack_map_header(len(fields) + 2), pack("key"), pack(key)]
-        for k, v in fields.items():
-            parts += [pack(k), pack(v)]
-        parts += [pack("genome"), packed]
-        return b"".join(parts)
+        n = len(fields)
+        body = msgpack.packb(fields if type(fields) is dict else dict(fields),
+                             use_bin_type=True)
+        return b"".join((_map_header(n + 2), _KEY, msgpack.packb(key), body[_header_len(n):],
+                         _GENOME, packed))
+
+    def form(self, genome: Any) -> Any:
+        """What a compacted snapshot holds for ``genome`` (a ``core.tree.Genome``): its
+        reference when this log holds it, else its wire form (as :meth:`compact`, keyed by
+        the genome's cached msgpack bytes, which are its wire form's)."""
+        key = _key(genome.packed)
+        return {REF: key} if key in self.written else genome.to_wire()
 
     def compact(self, state: Mapping) -> dict:
         """``state`` with the genomes this log holds as references."""

@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 from .. import protocol as P
-from ..core.evolver import SNAPSHOT_FORMAT
+from ..core.evolver import SNAPSHOT_FORMAT, Evolver
 from .genomes import GenomeTable, request_key
 from .log import RunLog, unpack
 from .robots import RobotDesk, RobotPlan
@@ -466,9 +466,12 @@ class Coordinator:
     def snapshot(self) -> None:
         if self.log and hasattr(self.evolver, "snapshot"):
             try:
-                state = self.evolver.snapshot()
-                if state.get("format") == SNAPSHOT_FORMAT:  # genomes stored once
-                    state = self._genomes.compact(state)
+                if type(self.evolver).snapshot is Evolver.snapshot:  # genomes stored once
+                    state = self.evolver.snapshot(genome_form=self._genomes.form)
+                else:
+                    state = self.evolver.snapshot()
+                    if state.get("format") == SNAPSHOT_FORMAT:
+                        state = self._genomes.compact(state)
                 self.log.write("/snapshot", {"integrated": self.stats.integrated,
                                              "state": state})
             except Exception as e:

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -274,17 +275,21 @@ class Evolver:
         return islands.digest(self.rings)
 
     # ------------------------------------------------------------------ snapshot
-    def snapshot(self) -> dict:
+    def snapshot(self, genome_form: Callable[[Genome], Any] | None = None) -> dict:
         """The complete state, msgpack-ready (genomes in wire form): the populations and
         champion for logs and monitoring, and everything :meth:`restore` needs to continue
-        the run exactly (the same asks, events and digest as a run never stopped)."""
-        def gw(g: Genome | None) -> dict | None:
-            return None if g is None else g.to_wire()
+        the run exactly (the same asks, events and digest as a run never stopped).
+        ``genome_form``: what stands for each genome instead of its wire form (a log's
+        reference to a genome it holds)."""
+        form = Genome.to_wire if genome_form is None else genome_form
+
+        def gw(g: Genome | None) -> Any:
+            return None if g is None else form(g)
 
         champ = None
         if self._champion is not None:
             g, f, k = self._champion
-            champ = {"genome": g.to_wire(), "fitness": f, "eval_id": k}
+            champ = {"genome": form(g), "fitness": f, "eval_id": k}
         return {
             "format": SNAPSHOT_FORMAT, "seed": self.seed, "budget": self.budget,
             "config": self.config.to_dict(), "integrated": self.integrated,

@@ -99,10 +99,8 @@ class Grammar:
 
     def match(self, var: str, op: str, arity: int) -> Production | None:
         """The production of ``var`` with this op and arity, if any."""
-        for p in self.rules.get(var, ()):
-            if p.op == op and len(p.children) == arity:
-                return p
-        return None
+        return next((p for p in self.rules.get(var, ())
+                     if p.op == op and len(p.children) == arity), None)
 
     # -- generation --------------------------------------------------------------
     def generate(self, rng: np.random.Generator, var: str | None = None,
@@ -114,10 +112,7 @@ class Grammar:
         mins = self.min_sizes
         if mins[var] > budget:
             raise GrammarError(f"{self.name}: no tree from {var} fits in {budget} nodes")
-        ops: list[str] = []
-        ars: list[int] = []
-        pars: list[tuple[float, ...]] = []
-        vs: list[str] = []
+        ops, ars, pars, vs = [], [], [], []   # the new nodes' fields, in prefix order
 
         def grow(v: str, b: int) -> int:
             prods, cdf = self._choices(v, b)
@@ -137,12 +132,14 @@ class Grammar:
         return Tree(tuple(ops), tuple(ars), tuple(pars), tuple(vs))
 
     def _choices(self, v: str, budget: int) -> tuple[tuple[Production, ...], tuple[float, ...]]:
-        """The productions of ``v`` whose smallest tree fits in ``budget`` nodes and the
-        cdf ``rng.choice(n, p=w / w.sum())`` draws from (its cumsum, divided by its last
-        value, searched right of one ``rng.random()``: the same index and draw)."""
+        """The productions of ``v`` whose smallest tree fits in ``budget`` nodes and the cdf
+        ``rng.choice(n, p=w / w.sum())`` draws from (searched right of one ``rng.random()``)."""
         cache = self.__dict__.setdefault("_choice_cache", {})
-        mins = self.min_sizes
-        fits = tuple(1 + sum(mins[c] for c in p.children) <= budget for p in self.rules[v])
+        if v not in cache:  # each production's smallest tree, the largest, all fitting
+            sizes = tuple(1 + sum(self.min_sizes[c] for c in p.children) for p in self.rules[v])
+            cache[v] = (sizes, max(sizes, default=0), (True,) * len(sizes))
+        sizes, largest, all_fit = cache[v]
+        fits = all_fit if budget >= largest else tuple(n <= budget for n in sizes)
         hit = cache.get((v, fits))
         if hit is None:
             prods = tuple(p for p, ok in zip(self.rules[v], fits, strict=True) if ok)
@@ -153,12 +150,15 @@ class Grammar:
         return hit
 
     def random_params(self, op: str, rng: np.random.Generator) -> tuple[float, ...]:
-        """Uniform parameter values for ``op`` within this grammar's ranges."""
-        out = []
-        for p in self.param_specs(op):
-            out.append(float(rng.integers(int(p.lo), int(p.hi) + 1)) if p.integer
-                       else float(rng.uniform(p.lo, p.hi)))
-        return tuple(out)
+        """Uniform values for ``op``'s parameters: ``lo + (hi - lo) * rng.random()``."""
+        if (ranges := self.__dict__.setdefault("_range_cache", {}).get(op)) is None:
+            ranges = self.__dict__["_range_cache"][op] = tuple(  # (int?, lo, hi+1 or width)
+                (True, int(p.lo), int(p.hi) + 1) if p.integer else
+                (False, float(p.lo), float(p.hi) - float(p.lo)) for p in self.param_specs(op))
+            if not all(math.isfinite(w) for _, _, w in ranges):  # as rng.uniform refuses
+                raise OverflowError(f"{op}: a parameter's range exceeds valid bounds")
+        return tuple([float(rng.integers(lo, w)) if integer else lo + w * rng.random()
+                      for integer, lo, w in ranges])
 
     # -- validation --------------------------------------------------------------
     def annotate(self, tree: Tree, var: str | None = None) -> Tree:

@@ -98,27 +98,20 @@ class _Expanded(ISeedSequence):
         return self._state.copy()
 
 
-def _fast(*words: int) -> bool:
-    return all(0 <= w <= _M32 for w in words)
-
-
-def _state(seed: int, island: int, k: int, purpose: int) -> np.ndarray:
-    return _block(seed, island, k // _BLOCK, purpose)[k % _BLOCK]
-
-
 def event_rng(seed: int, island: int, k: int, purpose: int) -> Generator:
     """``Generator(PCG64(SeedSequence([seed, island, k, purpose])))``."""
-    if not _fast(seed, island, k, purpose):
+    if not (0 <= seed <= _M32 and 0 <= island <= _M32 and 0 <= k <= _M32
+            and 0 <= purpose <= _M32):
         return Generator(PCG64(SeedSequence([seed, island, k, purpose])))
-    return Generator(PCG64(_Expanded(_state(seed, island, k, purpose))))
+    return Generator(PCG64(_Expanded(_block(seed, island, k // _BLOCK, purpose)[k % _BLOCK])))
 
 
 def eval_seed(seed: int, island: int, eval_id: int) -> int:
     """The simulation seed of an evaluation: 63 bits of ``[seed, island, id, 3]``."""
-    if not _fast(seed, island, eval_id):
+    if not (0 <= seed <= _M32 and 0 <= island <= _M32 and 0 <= eval_id <= _M32):
         lo, hi = SeedSequence([seed, island, eval_id, EVAL_SEED]).generate_state(2, np.uint32)
         return ((int(hi) << 32) | int(lo)) >> 1
-    return int(_state(seed, island, eval_id, EVAL_SEED)[0]) >> 1
+    return int(_block(seed, island, eval_id // _BLOCK, EVAL_SEED)[eval_id % _BLOCK, 0]) >> 1
 
 
 __all__ = ["EMIGRATION", "EVAL_SEED", "GENERATION", "IMMIGRATION", "INTEGRATION", "MIGRATION",

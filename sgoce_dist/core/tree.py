@@ -16,7 +16,7 @@ from __future__ import annotations
 import hashlib
 import re
 from dataclasses import dataclass
-from functools import cached_property
+from typing import Any
 
 import msgpack
 
@@ -25,6 +25,19 @@ from .instructions import spec
 
 class TreeError(ValueError):
     """A malformed tree, text or wire form."""
+
+
+class _cached:
+    """``functools.cached_property`` without the lock Python 3.11 takes on each first
+    access: the value is stored in the instance's ``__dict__``, which lookup finds first."""
+
+    def __init__(self, func: Any) -> None:
+        self.func, self.attrname, self.__doc__ = func, func.__name__, func.__doc__
+
+    def __get__(self, instance: Any, owner: type | None = None) -> Any:
+        if instance is None:
+            return self
+        return instance.__dict__.setdefault(self.attrname, self.func(instance))
 
 
 @dataclass(frozen=True)
@@ -57,7 +70,7 @@ class Tree:
     def __len__(self) -> int:
         return len(self.ops)
 
-    @cached_property
+    @_cached
     def ends(self) -> tuple[int, ...]:
         """``ends[i]`` = one past the last node of the subtree rooted at ``i``."""
         n = len(self.ops)
@@ -135,7 +148,7 @@ class Tree:
         return {"o": list(self.ops), "a": list(self.arities),
                 "p": [list(p) for p in self.params], "v": list(self.variables)}
 
-    @cached_property
+    @_cached
     def packed(self) -> bytes:
         """``msgpack.packb(self.to_wire())``, computed once (trees are immutable); msgpack
         packs tuples as arrays, so the tuples need no copying into lists."""
@@ -269,7 +282,7 @@ class Genome:
         except (KeyError, TypeError) as exc:
             raise TreeError(f"malformed genome wire form: {exc!r}") from exc
 
-    @cached_property
+    @_cached
     def packed(self) -> bytes:
         """``msgpack.packb(self.to_wire())``, assembled from the subprograms' cached
         packed forms (an offspring shares its unchanged subprograms with its parents)."""
@@ -278,7 +291,7 @@ class Genome:
                 b"\xdc" + n.to_bytes(2, "big") if n < 65536 else b"\xdd" + n.to_bytes(4, "big"))
         return b"".join([_GENOME_MAP, head, *(t.packed for t in self.subprograms)])
 
-    @cached_property
+    @_cached
     def _hash(self) -> str:
         return hashlib.sha256(self.packed).hexdigest()[:32]
 

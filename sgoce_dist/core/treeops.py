@@ -76,12 +76,10 @@ def _make_tree(ops: tuple, arities: tuple, params: tuple, variables: tuple,
     if not _FAST:
         return Tree(ops, arities, params, variables)
     t = object.__new__(Tree)
-    object.__setattr__(t, "ops", ops)
-    object.__setattr__(t, "arities", arities)
-    object.__setattr__(t, "params", params)
-    object.__setattr__(t, "variables", variables)
+    d = t.__dict__   # a frozen dataclass's fields live there
+    d["ops"], d["arities"], d["params"], d["variables"] = ops, arities, params, variables
     if ends is not None:
-        t.__dict__["ends"] = ends
+        d["ends"] = ends
     return t
 
 
@@ -121,6 +119,16 @@ def _nodes_by_variable(t: Tree) -> dict[str | None, list[int]]:
     return hit
 
 
+def _labelled(t: Tree) -> tuple[frozenset[str], list[int]]:
+    """The grammar variables of ``t`` and its nodes that have one, ascending (cached on
+    the tree)."""
+    hit = t.__dict__.get("_labelled")
+    if hit is None:
+        nodes = [i for i, v in enumerate(t.variables) if v is not None]
+        hit = t.__dict__["_labelled"] = (frozenset(t.variables[i] for i in nodes), nodes)
+    return hit
+
+
 def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
                    max_nodes: int | None = None, max_tries: int = 8
                    ) -> tuple[Tree, CrossoverInfo]:
@@ -136,7 +144,11 @@ def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1, got {max_tries}")
     by_var = _nodes_by_variable(b)
-    cand_a = [i for i, v in enumerate(a.variables) if v is not None and v in by_var]
+    labels, labelled = _labelled(a)
+    if labels <= by_var.keys():   # the usual case: every variable of a occurs in b
+        cand_a = labelled
+    else:
+        cand_a = [i for i, v in enumerate(a.variables) if v is not None and v in by_var]
     if not cand_a:
         return a, CrossoverInfo(None, None, None)
     n_a = len(a)
@@ -146,7 +158,8 @@ def crossover_info(a: Tree, b: Tree, rng: np.random.Generator,
         cand_b = by_var[var]
         if max_nodes is not None:
             room = max_nodes - (n_a - _subtree_size(a, i))
-            cand_b = [j for j in cand_b if _subtree_size(b, j) <= room]
+            ends_b = b.ends
+            cand_b = [j for j in cand_b if ends_b[j] - j <= room]
             if not cand_b:
                 continue
         j = cand_b[int(rng.integers(len(cand_b)))]
@@ -221,6 +234,10 @@ def param_slots(tree: Tree, grammar: Grammar) -> list[tuple[int, int, float, flo
     return [(i, k, lo, hi) for i, op in enumerate(tree.ops) for k, lo, hi in table[op]]
 
 
+_SHAPE_CACHES = ("_slot_ends", "_by_var", "_labelled")
+"""The per-tree caches a parameter-mutated copy shares with its original."""
+
+
 def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Generator,
                   binom_n: int = 6, binom_p: float = 0.5, sigma: float = 0.1
                   ) -> tuple[list[Tree], int]:
@@ -259,8 +276,12 @@ def mutate_params(trees: list[Tree], grammars: list[Grammar], rng: np.random.Gen
                 vals[k] = reflect(vals[k] + noise[c] * sigma * (hi - lo), lo, hi)
                 plist[i] = tuple(vals)
                 c += 1
-            out[t_idx] = _make_tree(tree.ops, tree.arities, tuple(plist), tree.variables,
-                                    getattr(tree, "__dict__", {}).get("ends"))
+            cache = getattr(tree, "__dict__", {})
+            new = out[t_idx] = _make_tree(tree.ops, tree.arities, tuple(plist),
+                                          tree.variables, cache.get("ends"))
+            for k in _SHAPE_CACHES:   # they depend on ops and variables only
+                if k in cache:
+                    new.__dict__[k] = cache[k]
         base = end
     return out, count
 

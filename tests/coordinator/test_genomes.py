@@ -105,3 +105,22 @@ def test_a_request_record_packs_its_genome_once_and_reads_back_whole():
     assert request_key(data) == genome_key(w) and table.written == {genome_key(w)}
     assert table.compact({"islands": [{"genomes": [w, None]}]}) == \
         {"islands": [{"genomes": [{REF: genome_key(w)}, None]}]}
+
+
+def test_a_snapshot_made_with_the_tables_form_is_its_compacted_snapshot():
+    for n in (4, 6):
+        ev, table, _requests = run_with_requests(n)
+        assert ev.snapshot(genome_form=table.form) == table.compact(ev.snapshot())
+        assert ev.snapshot(genome_form=GenomeTable().form) == ev.snapshot()
+
+
+def test_a_request_record_has_the_bytes_of_its_fields_packed_one_by_one():
+    w = {"subprograms": [{"o": ["GROW"], "a": [0], "p": [[0.5]], "v": [None]}]}
+    packed = msgpack.packb(w)
+    for fields in ({"eval_id": 7, "attempt": 0, "worker": "", "new": True},
+                   {f"f{i}": i for i in range(20)}):
+        pack = msgpack.Packer().pack
+        want = msgpack.Packer().pack_map_header(len(fields) + 2) + pack("key") + \
+            pack(genome_key(w)) + b"".join(pack(k) + pack(v) for k, v in fields.items()) + \
+            pack("genome") + packed
+        assert GenomeTable().request(fields, packed) == want

@@ -165,3 +165,16 @@ def test_generate_draws_as_rng_choice_with_weights(seed, weight, budget):
         bud = budget if g.max_nodes is not None else None
         assert g.generate(a, budget=bud) == _reference_generate(g, b, budget=bud)
         assert a.random() == b.random()
+
+
+def test_random_params_are_the_draws_of_uniform_and_integers():
+    from sgoce_dist.core.grammar import GRAMMARS, unconstrained
+    from sgoce_dist.core.instructions import INSTRUCTIONS
+
+    for g in (*GRAMMARS.values(), unconstrained(64)):
+        for k, op in enumerate(INSTRUCTIONS):
+            a, b = np.random.default_rng(k), np.random.default_rng(k)
+            for _ in range(50):
+                want = tuple(float(b.integers(int(p.lo), int(p.hi) + 1)) if p.integer
+                             else float(b.uniform(p.lo, p.hi)) for p in g.param_specs(op))
+                assert g.random_params(op, a) == want
