@@ -72,10 +72,29 @@ def _signed_area(v: np.ndarray) -> float:
     return 0.5 * float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1]))
 
 
+def _turn(v: np.ndarray) -> float:
+    """Twice the signed area of the triangle ``v`` (3, 2): > 0 counter-clockwise."""
+    return float((v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1])
+                 - (v[1, 1] - v[0, 1]) * (v[2, 0] - v[0, 0]))
+
+
 def _ccw(v: np.ndarray) -> bool:
     """Whether the corners of ``v`` (3, 2) turn counter-clockwise (strictly)."""
-    return bool((v[1, 0] - v[0, 0]) * (v[2, 1] - v[0, 1])
-                - (v[1, 1] - v[0, 1]) * (v[2, 0] - v[0, 0]) > 1e-12)
+    return _turn(v) > 1e-12
+
+
+def _straight(v: np.ndarray, idx: list[int]) -> list[int]:
+    """``idx`` less the vertices that lie on the segment between their neighbours (they
+    add nothing to the footprint, and a convex piece must turn at every corner)."""
+    idx = list(idx)
+    k = 0
+    while k < len(idx) and len(idx) > 3:
+        if abs(_turn(v[[idx[k - 1], idx[k], idx[(k + 1) % len(idx)]]])) <= 1e-12:
+            idx.pop(k)
+            k = max(k - 1, 0)
+        else:
+            k += 1
+    return idx
 
 
 def _crossing(p: np.ndarray, q: np.ndarray, r: np.ndarray, t: np.ndarray) -> bool:
@@ -107,6 +126,7 @@ def polygon(vertices, height: float = 0.2) -> tuple[Polygon, ...]:
     v = v[keep]
     if len(v) < 3 or abs(_signed_area(v)) < 1e-12 or not _simple(v):
         raise ValueError(f"polygon {vertices!r} is self-intersecting or degenerate")
+    v = v[_straight(v, list(range(len(v))))]
     n = len(v)
     if all(_ccw(v[[i, (i + 1) % n, (i + 2) % n]]) for i in range(n)):  # convex: keep whole
         return (Polygon(tuple(map(tuple, v.tolist())), height),)
@@ -115,18 +135,22 @@ def polygon(vertices, height: float = 0.2) -> tuple[Polygon, ...]:
         for k in range(len(idx)):
             a, b, c = idx[k - 1], idx[k], idx[(k + 1) % len(idx)]
             tri = v[[a, b, c]]
+            if abs(_turn(tri)) <= 1e-12:   # clipping made b a straight vertex: drop it
+                idx.pop(k)
+                break
             if not _ccw(tri):
                 continue
             others = v[[i for i in idx if i not in (a, b, c)]]
-            inside = [all(_ccw(np.array([tri[j], tri[(j + 1) % 3], q])) for j in range(3))
-                      for q in others]
+            inside = [all(_turn(np.array([tri[j], tri[(j + 1) % 3], q])) >= -1e-12
+                          for j in range(3)) for q in others]   # on its edge counts too
             if not any(inside):
                 tris.append(tri)
                 idx.pop(k)
                 break
         else:
             raise ValueError("polygon is self-intersecting or degenerate")
-    tris.append(v[idx])
+    if _ccw(v[idx]):
+        tris.append(v[idx])
     return tuple(Polygon(tuple(map(tuple, t.tolist())), height) for t in tris)
 
 

@@ -94,6 +94,9 @@ def _inside_simple(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
     [(0, 0), (3, 0), (3, 1), (1, 1), (1, 3), (0, 3)],                # an L, sharp inner corner
     [(0, 3), (1, 3), (1, 1), (3, 1), (3, 0), (0, 0)],                # the same L, clockwise
     [(0, 0), (1, 0), (1, 1), (0, 1)],                                # convex: kept whole
+    [(0.8, -0.45), (1.2, -0.45), (1.2, 0.45), (0.8, 0.45), (0.8, 0.15), (1.0, 0.0),
+     (0.8, -0.15)],                          # a notch with collinear vertices on its side
+    [(0, 0), (1, 0), (2, 0), (2, 2), (1, 1), (0, 2)],                # a vertex on an edge
 ])
 def test_any_simple_polygon_becomes_convex_pieces_with_the_same_footprint(verts):
     from sgoce_dist.sim.environment import _signed_area, polygon
@@ -132,3 +135,29 @@ def test_arena_tables_hold_every_shape():
     assert len(env.obstacles) == 1 + 1 + 1 + 3 + 4  # the notched pentagon in 3 triangles
     with pytest.raises(Exception, match="unknown key"):
         plan_from_evaluator({"fitness": "obstacle", "environments": [{"circle": [[0, 0, 1]]}]})
+
+
+def test_random_star_shaped_polygons_keep_their_footprint():
+    """Property: star-shaped polygons (jittered angles round the origin, random radii:
+    simple by construction, mostly concave, some with a straight run) cut into convex pieces whose
+    union is the polygon, by area and by an independent even-odd point test."""
+    from sgoce_dist.sim.environment import _signed_area, polygon
+
+    rng = np.random.Generator(np.random.PCG64(11))
+    pts = rng.uniform(-1.2, 1.2, (3000, 2))
+    for trial in range(40):
+        n = int(rng.integers(4, 12))
+        ang = (np.arange(n) + rng.uniform(0, 0.9, n)) * 2 * np.pi / n   # round the origin
+        r = rng.uniform(0.3, 1.0, n)
+        v = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+        if trial % 4 == 0:          # a straight run: one more vertex halfway along an edge
+            v = np.insert(v, 1, (v[0] + v[1]) / 2, axis=0)
+        if abs(_signed_area(v)) < 1e-3:
+            continue
+        pieces = polygon([tuple(p) for p in v])
+        assert sum(_signed_area(np.asarray(p.vertices)) for p in pieces) == pytest.approx(
+            abs(_signed_area(v)))
+        env = Environment(obstacles=pieces)
+        inside = env.inside_obstacle(pts)
+        ref = _inside_simple(v, pts)
+        assert np.mean(inside != ref) < 1e-3, trial   # only points on an edge may differ
