@@ -22,6 +22,9 @@ STAGE_FIELDS = {"speed": {"stage", "genome", "experiment", "seed", "noise_seeds"
                           "base", "moves", "training_success", "clamped"},
                 "goal": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
                          "base", "training_reached", "heldout", "heldout_reached"},
+                "obstacle": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
+                             "frozen_goal", "base", "training_reached", "heldout",
+                             "heldout_reached"},
                 "switch": {"stage", "genome", "experiment", "seed", "noise_seeds", "frozen",
                            "base", "stage_reached", "c2", "c3", "success"}}
 
@@ -63,17 +66,17 @@ def test_every_speed_champion_moves_as_recorded_on_its_first_noise_seed(entry):
     assert moved == pytest.approx([x for _on, x in entry["moves"][0]], abs=2e-3)
 
 
-@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "goal"],
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] in ("goal", "obstacle")],
                          ids=lambda e: e["genome"])
 def test_every_goal_champion_reaches_its_training_goals_as_recorded(entry):
-    """Each training source simulated alone on the first noise seed (``sgoce test
-    --envs training``): as many reached as the index says."""
+    """Each training source or arena simulated alone on the first noise seed (``sgoce
+    test --envs training``): as many reached without a collision as the index says."""
     d = load_experiment(ROOT / entry["experiment"])
     g = parse_genome((ROOT / entry["genome"]).read_text())
     ev = d["evaluator"]
     reached = 0
     for env in ev["environments"]:
         e = {**d, "evaluator": {**ev, "environments": [env]}}
-        reached += bool(resimulate(e, g, entry["noise_seeds"][0], poses=False)["terms"]
-                        ["reached"])
+        terms = resimulate(e, g, entry["noise_seeds"][0], poses=False)["terms"]
+        reached += bool(terms["reached"]) and not terms.get("collided", 0.0)
     assert reached == entry["training_reached"][0]
