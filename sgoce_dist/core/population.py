@@ -151,22 +151,12 @@ class Ring:
     def select(self, centre: int, rng: np.random.Generator) -> int:
         """Two-tournament selection around ``centre``: the fitter of two (index)."""
         a, b = self.hood.draw_pair(centre, rng)
-        fa, fb = self.fitness[a], self.fitness[b]   # as better(fa, fb, rng)
-        if fa > fb:
-            return a
-        if fa < fb:
-            return b
-        return a if rng.random() < 0.5 else b
+        return a if better(self.fitness[a], self.fitness[b], rng) else b
 
     def anti_select(self, centre: int, rng: np.random.Generator) -> int:
         """Two-tournament anti-selection around ``centre``: the less fit of two (index)."""
         a, b = self.hood.draw_pair(centre, rng)
-        fa, fb = self.fitness[a], self.fitness[b]   # as better(fa, fb, rng)
-        if fa > fb:
-            return b
-        if fa < fb:
-            return a
-        return b if rng.random() < 0.5 else a
+        return b if better(self.fitness[a], self.fitness[b], rng) else a
 
     def replace(self, slot: int, genome: Genome, fitness: float) -> None:
         """Put ``genome`` with ``fitness`` at ``slot``."""
