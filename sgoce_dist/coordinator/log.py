@@ -95,7 +95,6 @@ class RunLog:
                 topic=topic, message_encoding="msgpack", schema_id=sid)
         self._seq = 0
         self._lock = threading.Lock()
-        self._packer = msgpack.Packer(use_bin_type=True, default=_default)
         self._queued: list[tuple[str, bytes, int]] | None = None  # writes behind a copy
         self._copier: threading.Thread | None = None
         self._copy_error: Exception | None = None
@@ -108,8 +107,8 @@ class RunLog:
         """Append one record; ``obj`` may be its msgpack bytes already (a copied record).
         While :meth:`copy` runs, the record is queued behind the copied ones."""
         t = time.time_ns() if t_ns is None else t_ns
-        with self._lock:   # guards the packer too (it is reused)
-            data = obj if isinstance(obj, bytes) else self._packer.pack(obj)
+        data = obj if isinstance(obj, bytes) else _pack(obj)
+        with self._lock:
             if self._queued is not None:
                 self._queued.append((topic, data, t))
             else:
