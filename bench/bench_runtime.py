@@ -58,6 +58,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
         if "t" not in first and n == 0:
             first["t"] = time.perf_counter()
             first["cpu"] = time.process_time()
+            first["main"] = time.thread_time()
         if n in marks:
             first[marks[n]] = time.perf_counter()
         return orig(eid, r, replaying)
@@ -78,6 +79,7 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
             rl.close()
     t = time.perf_counter() - first["t"]
     cpu = time.process_time() - first["cpu"]
+    main_cpu = time.thread_time() - first["main"]
     if prof:
         import pstats
         pstats.Stats(prof).sort_stats("cumulative").print_stats(25)
@@ -94,7 +96,8 @@ def run(exp: dict, *, budget: int, workers: int, slots: int = 1, mode: str = "or
                 "busy": ev_time / (t * max(1, workers * slots))}
     steady = (int(total * 0.9) - int(total * 0.1)) / (first["t90"] - first["t10"])
     return {"evals": n, "seconds": t, "rate": (n - 1) / t, "steady": steady, "summary": summary,
-            "busy": busy, "cpu_us": 1e6 * cpu / max(1, n)}
+            "busy": busy, "cpu_us": 1e6 * cpu / max(1, n),
+            "main_us": 1e6 * main_cpu / max(1, n)}
 
 
 def main(argv=None) -> int:
@@ -116,7 +119,8 @@ def main(argv=None) -> int:
             print(f"[1] coordinator, null evaluator, {w} worker(s), ordered W=256: "
                   f"{r['rate']:8.0f} offspring/s  ({r['evals']} evals in {r['seconds']:.2f}s, "
                   f"{r['summary']['messages_out']} request messages; coordinator CPU "
-                  f"{r['cpu_us']:.0f} us per offspring, all its threads)")
+                  f"{r['cpu_us']:.0f} us per offspring, all its threads; "
+                  f"{r['main_us']:.0f} us its main thread)")
         r = run(experiment("null"), budget=int(20000 * q), workers=1, log=False)
         print(f"[1] same, 1 worker, logging off:            {r['rate']:8.0f} offspring/s "
               f"(coordinator CPU {r['cpu_us']:.0f} us per offspring)")

@@ -27,13 +27,14 @@ The order of ``/request`` (new) and ``/result``/``/failure``/``/migration`` (in)
 the file is the order of the coordinator's ``ask``/``tell``/immigration calls: replaying it
 rebuilds the Evolver exactly (see ``cli_resume``).
 
-Chunks are zstd-compressed and closed (mcap's ``Writer.flush``) every ``flush_s`` seconds
-(1 s), so a killed coordinator loses at most that tail. Compression works per chunk:
-a shorter ``flush_s`` keeps less at risk but compresses worse (docs/runtime.md gives the
-figures). The reader is a streaming reader: a file cut by a crash (no footer) is read up to
-its last complete record, and :func:`read_log` reports how it ended: truncated (the file
-stops inside a record) or corrupt (a complete record that does not parse, a chunk whose CRC
-does not match), with the byte offset.
+The file is written by :mod:`.mcapwrite` (the bytes mcap's own ``Writer`` writes, at a
+fraction of its cost per message). Chunks are zstd-compressed and closed every
+``flush_s`` seconds (1 s), so a killed coordinator loses at most that tail. Compression
+works per chunk: a shorter ``flush_s`` keeps less at risk but compresses worse
+(docs/runtime.md gives the figures). The reader is a streaming reader: a file cut by a
+crash (no footer) is read up to its last complete record, and :func:`read_log` reports
+how it ended: truncated (the file stops inside a record) or corrupt (a complete record
+that does not parse, a chunk whose CRC does not match), with the byte offset.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ from typing import Any, BinaryIO
 import msgpack
 
 from . import mcapchunk
+from .mcapwrite import McapWriter
 from .records import RECORDS, SCHEMAS, check_record  # noqa: F401 (re-exported)
 
 
@@ -74,17 +76,14 @@ class RunLog:
         """``final_path``: the name the log takes at :meth:`publish` (a resumed run writes
         under a temporary name until its copy of the old log is complete, so that an
         interrupted copy is never taken for the latest log)."""
-        from mcap.writer import CompressionType, Writer
-
         self.path = os.fspath(path)
         self.final_path = None if final_path is None else os.fspath(final_path)
-        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                 "none": CompressionType.NONE}
+        kinds = {"zstd": "zstd", "lz4": "lz4", "none": ""}
         if compression not in kinds:
             raise ValueError(f"log compression must be one of {sorted(kinds)}, "
                              f"got {compression!r}")
         self._f: BinaryIO = open(self.path, "wb")  # noqa: SIM115 (closed in close())
-        self._w = Writer(self._f, chunk_size=chunk_size, compression=kinds[compression])
+        self._w = McapWriter(self._f, chunk_size=chunk_size, compression=kinds[compression])
         self._w.start(profile="sgoce", library="sgoce-dist")
         self._channels: dict[str, int] = {}
         for topic, schema in SCHEMAS.items():
@@ -116,8 +115,7 @@ class RunLog:
 
     def _append(self, topic: str, data: bytes, t: int) -> None:
         self._seq += 1
-        self._w.add_message(channel_id=self._channels[topic], log_time=t, publish_time=t,
-                            data=data, sequence=self._seq & 0xFFFFFFFF)
+        self._w.add_message(self._channels[topic], t, data, self._seq & 0xFFFFFFFF)
 
     def copy(self, records: Iterable[tuple[str, Any, int | None]]) -> None:
         """Append ``records`` (topic, message or its msgpack bytes, log time in ns), in a

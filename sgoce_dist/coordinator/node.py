@@ -33,6 +33,7 @@ log = logging.getLogger("sgoce.coordinator")
 
 
 REJECTIONS_LOGGED = 20  # /rejection records per reason before only every 1000th is logged
+RESULT_CHUNK = 16       # results integrated between two dispatches (see _handle_results)
 
 
 def _result_obj(result_cls: Any, fitness: float, terms: dict, failed: bool, reason: str) -> Any:
@@ -363,8 +364,17 @@ class Coordinator:
             return
         if msg["t"] == "eval_nack":
             self.sched.on_nack(msg, now)
-        else:
-            self.sched.on_results(msg, now)
+            return
+        # integrated in parts of RESULT_CHUNK, dispatching after each: the credits the
+        # first results free go out at once, so the worker evaluates while the rest is
+        # integrated (else a worker holding one batch waits for the whole answer's
+        # breeding, and answers queued behind it for theirs)
+        items = msg["items"]
+        for k in range(0, len(items), RESULT_CHUNK):
+            part = msg if len(items) <= RESULT_CHUNK else \
+                {**msg, "items": items[k:k + RESULT_CHUNK]}
+            self.sched.on_results(part, now)
+            self._dispatch(now)
 
     def _count_failure(self, rec: dict) -> None:
         """Stop the run when its first ``fail_fast`` results all failed (a fresh run)."""
@@ -398,6 +408,8 @@ class Coordinator:
         """Ask the Evolver for as many new evaluations as there are free credits beyond
         the queued ones, let the scheduler assign them, send one message per worker."""
         sched = self.sched
+        if self._session is None:   # not serving (yet, or any more): nowhere to send
+            return
         if not self._started:
             if sum(1 for w in sched.workers.values() if w.alive) < self.runtime.min_workers:
                 return

@@ -179,6 +179,38 @@ def test_absurd_timings_neither_crash_nor_blow_up_the_depth():
     assert w.ewma_eval <= 0.5 and c.runtime.depth <= w.credits <= c.runtime.max_depth
 
 
+def test_a_big_answer_is_integrated_in_parts_with_dispatches_between():
+    """A worker holding one full batch answers it in one message: the credits its first
+    RESULT_CHUNK results free go out before the rest is integrated, so the worker is
+    never left waiting for the whole answer's breeding."""
+    from sgoce_dist.coordinator.node import RESULT_CHUNK
+
+    c = Coordinator({"experiment": {"name": "t"}}, evolver=_Ask(200), run=RUN, cid=CID,
+                    runtime=RuntimeConfig(depth=64, max_depth=64, batch_max=64, topup=0.25),
+                    runlog=_Log())
+    c._session, c._block = _Session(), None
+    join(c, "wa.00000001", slots=1)
+    c._dispatch(100.0)
+    (wid, first), = c._session.sent
+    assert len(first) == 64
+    told_at_send = []
+    put = c._session.put
+
+    def spy(key, data, **kw):
+        told_at_send.append(len(c.evolver.told))
+        put(key, data, **kw)
+
+    c._session.put = spy
+    items = [{"eval_id": e, "attempt": a, "fitness": 1.0, "terms": {}, "failed": False,
+              "reason": "", "t_recv": 100.1, "t_start": 100.1, "t_end": 100.2}
+             for e, a in first]
+    c._handle_results(P.pack(P.make_eval_result(RUN, CID, wid, items)), 100.3)
+    assert c.evolver.told == [e for e, _ in first]
+    # a request after every RESULT_CHUNK results told, each of the credits just freed
+    assert told_at_send == list(range(RESULT_CHUNK, 65, RESULT_CHUNK))
+    assert [len(i) for _, i in c._session.sent[1:]] == [RESULT_CHUNK] * (64 // RESULT_CHUNK)
+
+
 def test_a_nacking_worker_is_penalised_and_its_items_go_elsewhere():
     c = live_coord(1, "wa.00000001")
     c._dispatch(100.0)
