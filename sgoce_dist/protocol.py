@@ -252,10 +252,14 @@ def _holds_packed(obj: Any) -> bool:
         return False
     if t is Packed or isinstance(obj, Packed):
         return True
-    if isinstance(obj, dict):
-        return any(_holds_packed(v) for v in obj.values())
-    if isinstance(obj, list | tuple):
-        return any(_holds_packed(v) for v in obj)
+    if isinstance(obj, dict | list | tuple):
+        scalars = _SCALARS   # scalars inline: a request item's fields cost no call
+        for v in (obj.values() if isinstance(obj, dict) else obj):
+            tv = type(v)
+            if tv in scalars:
+                continue
+            if tv is Packed or _holds_packed(v):
+                return True
     return False
 
 
@@ -265,8 +269,9 @@ def _pack_into(obj: Any, out: list[bytes], p: msgpack.Packer) -> None:
     elif isinstance(obj, dict):
         plain: dict = {}
         held: list[tuple[Any, Any]] = []
+        scalars = _SCALARS
         for k, v in obj.items():
-            if _holds_packed(v):
+            if type(v) not in scalars and _holds_packed(v):
                 held.append((k, v))
             else:
                 plain[k] = v
