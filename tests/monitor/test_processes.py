@@ -3,6 +3,8 @@ child) stops with the run, on SIGTERM and on Ctrl-C too."""
 
 from __future__ import annotations
 
+import contextlib
+import os
 import signal
 import subprocess
 import textwrap
@@ -71,8 +73,9 @@ def test_a_stopped_run_leaves_no_viewer_process(tmp_path, sig):
                           "--out", str(tmp_path / "out"), "--quiet", "--rerun",
                           f"serve:{port}"], cwd=REPO, env=env(), stdout=subprocess.DEVNULL,
                          stderr=subprocess.PIPE)
+    below: set[int] = set()
     try:
-        end, below = time.monotonic() + 60, set()
+        end = time.monotonic() + 60
         while time.monotonic() < end:  # the server, the re-simulation child, the worker
             below = descendants(p.pid)
             lines = [cmdline(d) for d in below]
@@ -87,12 +90,20 @@ def test_a_stopped_run_leaves_no_viewer_process(tmp_path, sig):
         below |= descendants(p.pid)
         p.send_signal(sig)
         assert p.wait(timeout=60) in (0, 130, 143, -sig), p.stderr.read().decode()
+        end = time.monotonic() + 10
+        while time.monotonic() < end and any(alive(d) for d in below):
+            time.sleep(0.1)
+        left = {d: cmdline(d) for d in below if alive(d)}
+        assert not left, left
     finally:
+        # whatever failed above, nothing this test started outlives it
+        if p.poll() is None:
+            below |= descendants(p.pid)
+        seen = {d: cmdline(d) for d in below}
         if p.poll() is None:
             p.kill()
             p.wait()
-    end = time.monotonic() + 10
-    while time.monotonic() < end and any(alive(d) for d in below):
-        time.sleep(0.1)
-    left = {d: cmdline(d) for d in below if alive(d)}
-    assert not left, left
+        for d, line in seen.items():
+            if alive(d) and cmdline(d) == line:
+                with contextlib.suppress(OSError):
+                    os.kill(d, signal.SIGKILL)
