@@ -33,9 +33,7 @@ def _script(seed: int) -> list[tuple]:
     return calls
 
 
-def _ours(calls, compression: str, chunk_size: int) -> bytes:
-    buf = io.BytesIO()
-    w = McapWriter(buf, chunk_size=chunk_size, compression=compression)
+def _drive(w, calls, add_message) -> None:
     w.start(profile="sgoce", library="lib")
     for c in calls:
         if c[0] == "schema":
@@ -43,28 +41,24 @@ def _ours(calls, compression: str, chunk_size: int) -> bytes:
         elif c[0] == "channel":
             w.register_channel(topic=c[1], message_encoding=c[2], schema_id=c[3])
         elif c[0] == "msg":
-            w.add_message(c[1], c[2], c[3], sequence=c[4])
+            add_message(w, *c[1:])
         else:
             w.flush()
     w.finish()
+
+
+def _ours(calls, compression: str, chunk_size: int) -> bytes:
+    buf = io.BytesIO()
+    _drive(McapWriter(buf, chunk_size=chunk_size, compression=compression), calls,
+           lambda w, cid, t, data, seq: w.add_message(cid, t, data, sequence=seq))
     return buf.getvalue()
 
 
 def _mcaps(calls, compression: str, chunk_size: int) -> bytes:
     buf = io.BytesIO()
-    w = Writer(buf, chunk_size=chunk_size, compression=KINDS[compression])
-    w.start(profile="sgoce", library="lib")
-    for c in calls:
-        if c[0] == "schema":
-            w.register_schema(name=c[1], encoding=c[2], data=c[3])
-        elif c[0] == "channel":
-            w.register_channel(topic=c[1], message_encoding=c[2], schema_id=c[3])
-        elif c[0] == "msg":
-            w.add_message(channel_id=c[1], log_time=c[2], data=c[3], publish_time=c[2],
-                          sequence=c[4])
-        else:
-            w.flush()
-    w.finish()
+    _drive(Writer(buf, chunk_size=chunk_size, compression=KINDS[compression]), calls,
+           lambda w, cid, t, data, seq: w.add_message(channel_id=cid, log_time=t, data=data,
+                                                      publish_time=t, sequence=seq))
     return buf.getvalue()
 
 
