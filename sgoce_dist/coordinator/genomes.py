@@ -96,9 +96,10 @@ class GenomeTable:
         n = len(fields)
         body = msgpack.packb(fields if type(fields) is dict else dict(fields),
                              use_bin_type=True)
-        kb = key.encode()   # 16 hex digits: a msgpack fixstr
-        return b"".join((_map_header(n + 2), _KEY, bytes((0xA0 | len(kb),)), kb,
-                         body[_header_len(n):], _GENOME, packed))
+        kb = key.encode()   # 16 hex digits: a msgpack fixstr (up to 31 bytes)
+        head = bytes((0xA0 | len(kb),)) + kb if len(kb) < 32 else msgpack.packb(key)
+        return b"".join((_map_header(n + 2), _KEY, head, body[_header_len(n):], _GENOME,
+                         packed))
 
     def form(self, genome: Any) -> Any:
         """What a compacted snapshot holds for ``genome`` (a ``core.tree.Genome``): its
