@@ -80,3 +80,17 @@ def test_every_goal_champion_reaches_its_training_goals_as_recorded(entry):
         terms = resimulate(e, g, entry["noise_seeds"][0], poses=False)["terms"]
         reached += bool(terms["reached"]) and not terms.get("collided", 0.0)
     assert reached == entry["training_reached"][0]
+
+
+@pytest.mark.parametrize("entry", [e for e in INDEX if e["stage"] == "switch"],
+                         ids=lambda e: e["genome"])
+def test_every_switch_champion_passes_its_phases_as_recorded(entry):
+    """The three-phase evaluation on the first noise seed: the phase reached, c2, c3
+    and success the index says."""
+    d = load_experiment(ROOT / entry["experiment"])
+    g = parse_genome((ROOT / entry["genome"]).read_text())
+    terms = resimulate(d, g, entry["noise_seeds"][0], poses=False)["terms"]
+    assert int(terms["stage"]) == entry["stage_reached"][0]
+    assert terms["c2"] == pytest.approx(entry["c2"][0], abs=1e-3)
+    assert terms.get("c3", 0.0) == pytest.approx(entry["c3"][0], abs=1e-3)
+    assert bool(terms["success"]) == entry["success"][0]
