@@ -408,7 +408,7 @@ class Coordinator:
         """Ask the Evolver for as many new evaluations as there are free credits beyond
         the queued ones, let the scheduler assign them, send one message per worker."""
         sched = self.sched
-        if self._session is None:   # not serving (yet, or any more): nowhere to send
+        if self._session is None or self.stop_event.is_set():  # not serving, or stopping
             return
         if not self._started:
             if sum(1 for w in sched.workers.values() if w.alive) < self.runtime.min_workers:
