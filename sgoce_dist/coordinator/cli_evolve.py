@@ -277,6 +277,7 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
     partial = log_path.with_name(log_path.name + ".partial") if replay is not None else None
     runlog: Any = RunLog(partial or log_path, flush_s=runtime.flush_s, final_path=log_path)
     progress = None if args.quiet else progress_printer()
+    monitor = None
     if getattr(args, "rerun", None) and args.rerun != "off":
         # the monitor sees every log record (docs/monitoring.md); never imports the sim
         from .monitor import Monitor
@@ -307,6 +308,8 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         summary = coord.serve(replay=replay, snapshot=snapshot)
     except KeyboardInterrupt:
         interrupted = True
+        if monitor is not None:  # stopping: no waiting (up to a minute) for the last
+            monitor.close_timeout = min(monitor.close_timeout, 2.0)  # champion's replay
     finally:
         stop_workers(procs)
         runlog.close()
