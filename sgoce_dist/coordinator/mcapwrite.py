@@ -72,8 +72,8 @@ class McapWriter:
         self._index: dict[int, list[int]] = {}    # channel -> [time, offset, time, ...]
         self._n_chunk = 0                         # messages in the open chunk
         self._t_lo = self._t_hi = 0               # their log time range
-        self._n = 0                               # messages written
-        self._t_first = self._t_last = 0
+        self._n = 0                               # messages in the closed chunks
+        self._t_first = self._t_last = 0          # their log time range
         self._counts: dict[int, int] = {}         # channel -> messages, first-message order
         self._chunk_indexes: list[bytes] = []
         self._n_chunks = 0
@@ -107,17 +107,8 @@ class McapWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes,
                     sequence: int = 0) -> None:
-        """One message, its publish time its log time."""
-        if self._n:
-            if log_time < self._t_first:
-                self._t_first = log_time
-            if log_time > self._t_last:
-                self._t_last = log_time
-        else:
-            self._t_first = self._t_last = log_time
-        self._n += 1
-        counts = self._counts
-        counts[channel_id] = counts.get(channel_id, 0) + 1
+        """One message, its publish time its log time (the file's statistics are folded
+        in from each chunk as it closes)."""
         chunk = self._chunk
         if self._n_chunk:
             if log_time < self._t_lo:
@@ -147,6 +138,14 @@ class McapWriter:
         if not self._n_chunk:
             return
         self._n_chunks += 1
+        if self._n:
+            self._t_first = min(self._t_first, self._t_lo)
+            self._t_last = max(self._t_last, self._t_hi)
+        else:
+            self._t_first, self._t_last = self._t_lo, self._t_hi
+        self._n += self._n_chunk
+        for cid, pairs in self._index.items():   # first-message order, chunk by chunk
+            self._counts[cid] = self._counts.get(cid, 0) + len(pairs) // 2
         raw = bytes(self._chunk)
         data = self._compress(raw) if self._compress is not None else raw
         start = self._offset
