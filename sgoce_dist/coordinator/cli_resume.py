@@ -10,6 +10,10 @@ The continued run writes a new, complete log (``<stem>.r<k>.mcap`` next to the o
 unless ``--out``/``--log-name``): the old records are copied into it, so it can itself be
 resumed. In ordered mode the final state
 equals that of an uninterrupted run.
+
+``--budget N`` continues a run, finished or not, to N offspring events in all: the
+Evolver restores the last snapshot taken before the logged run generated its last
+offspring, and the continued run equals one started with ``--budget N`` (ordered mode).
 """
 
 from __future__ import annotations
@@ -33,12 +37,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("log", help="MCAP log of the interrupted run, or a pipeline folder")
     p.add_argument("--out", default=None, help="output directory (default: the log's)")
     p.add_argument("--log-name", default=None, help="name of the continued log")
+    p.add_argument("--budget", type=int, default=None,
+                   help="offspring events in all: extend the run past its logged budget")
     add_runtime_args(p)
     return p
 
 
-def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
-                                         tuple[int, dict] | None]:
+def load_for_resume(path: str, budget: int | None = None
+                    ) -> tuple[dict, list[tuple[str, Any, int]], tuple[int, dict] | None]:
     """The header, the replayed records (each with its original log time in ns: the
     continued log and its live view keep the run's own clock) and the log's last
     restorable snapshot as ``(k, record)``, written after ``records[:k]`` (None if none).
@@ -46,8 +52,10 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
     The ``/request`` and ``/event`` records before that snapshot stay msgpack bytes
     (:func:`~sgoce_dist.coordinator.log.unpack` decodes them): the Evolver restored from
     the snapshot does not need them, the continued log copies them as they are. Every
-    other record is decoded."""
-    from ..core.evolver import SNAPSHOT_FORMAT
+    other record is decoded. ``budget``: the one the run continues to (default: the
+    logged one); a snapshot that does not :func:`continue to
+    <sgoce_dist.core.evolver.continues_to>` it is passed over."""
+    from ..core.evolver import SNAPSHOT_FORMAT, continues_to
 
     header = None
     records: list[tuple[str, Any, int]] = []
@@ -70,6 +78,11 @@ def load_for_resume(path: str) -> tuple[dict, list[tuple[str, Any, int]],
         if not isinstance(m, dict) or not isinstance(m.get("state"), dict) \
                 or m["state"].get("format") != SNAPSHOT_FORMAT:
             continue
+        try:
+            if budget is not None and not continues_to(m["state"], budget):
+                continue
+        except (KeyError, TypeError, ValueError):
+            continue
         try:  # its genomes are references to the genomes of the log's requests
             want, genomes = referred(m["state"]), {}
             for topic, req, _t in records[:k] if want else ():
@@ -91,7 +104,11 @@ def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
                name: str | None) -> int:
     """Continue the run logged in ``src`` into ``out / name`` (defaults: the log's folder,
     ``<stem>.r<k>.mcap``)."""
-    header, records, snapshot = load_for_resume(str(src))
+    header, records, snapshot = load_for_resume(str(src), args.budget)
+    budget = int(header["budget"]) if args.budget is None else args.budget
+    if budget < int(header["budget"]):
+        raise SystemExit(f"sgoce resume: --budget {budget} is below the run's logged budget "
+                         f"of {header['budget']} offspring events")
     out = out or src.parent
     if name is None:
         stem = src.stem.split(".r")[0]
@@ -102,10 +119,11 @@ def resume_log(args: argparse.Namespace, src: Path, out: Path | None,
     if args.cid == "c0":  # a fresh coordinator id: stale results to the old one are not ours
         args.cid = f"{str(header.get('coordinator', 'c0'))[:40]}-r{int(time.time()) % 1000000}"
     n_res = sum(1 for r in records if r[0] in ("/result", "/failure"))
+    extended = f" (extended from {header['budget']})" if budget != header["budget"] else ""
     print(f"resuming run {header['run']} from {src}: {n_res} results logged of "
-          f"{header['budget']} budget; continuing into {out / name}", file=sys.stderr)
+          f"{budget} budget{extended}; continuing into {out / name}", file=sys.stderr)
     return launch(args, header["experiment"], seed=int(header["seed"]),
-                  budget=int(header["budget"]), mode=header.get("mode", "ordered"),
+                  budget=budget, mode=header.get("mode", "ordered"),
                   window=int(header.get("window", 0)), out=out, run=header["run"],
                   replay=records, snapshot=snapshot, header_extra={"continues": str(src)},
                   log_name=name)
@@ -120,6 +138,10 @@ def main(argv: list[str] | None = None) -> int:
         if not (src / "pipeline.json").exists():
             print(f"sgoce resume: {src} is a folder without pipeline.json (give a run.mcap)",
                   file=sys.stderr)
+            return 2
+        if args.budget is not None:
+            print("sgoce resume: --budget extends a single run (give its run.mcap), not a "
+                  "pipeline", file=sys.stderr)
             return 2
         return resume_pipeline(args, src)
     return resume_log(args, src, Path(args.out) if args.out else None, args.log_name)

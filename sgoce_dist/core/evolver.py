@@ -36,6 +36,17 @@ SNAPSHOT_FORMAT = "sgoce-ea-snapshot/2"
 counters) to version 1's populations and champion."""
 
 
+def continues_to(state: Mapping, budget: int) -> bool:
+    """Whether a snapshot is the state a run of ``budget`` offspring events would have had
+    at that point: a snapshot of the same budget, or of a smaller one taken before the
+    run had generated its last offspring (so a finished run can be extended exactly)."""
+    old = int(state["budget"])
+    if old == budget:
+        return True
+    cfg = EAConfig.from_dict(dict(state["config"]))
+    return old < budget and int(state["next_gen"]) < cfg.pop_size * cfg.n_islands + old
+
+
 # ----------------------------------------------------------------------------- evolver
 class Evolver:
     """Ask/tell steady-state ring EA with islands (see :mod:`sgoce_dist.core.evolve`).
@@ -314,16 +325,21 @@ class Evolver:
     def restore(self, state: Mapping) -> None:
         """Take the state a :meth:`snapshot` describes, on a fresh Evolver of the same run
         (EvolverError if this one has started, or the snapshot is of another run: another
-        format, seed, budget or EA configuration, or a digest that does not match its
-        populations; the Evolver is then unchanged)."""
+        format, seed or EA configuration, a budget it does not :func:`continue to
+        <continues_to>`, or a digest that does not match its populations; the Evolver is
+        then unchanged)."""
         if self.integrated or self._next_init or self._pending:
             raise EvolverError("restore needs a fresh Evolver (nothing asked yet)")
         if state.get("format") != SNAPSHOT_FORMAT:
             raise EvolverError(f"not a restorable Evolver snapshot: format "
                                f"{state.get('format')!r} (expected {SNAPSHOT_FORMAT})")
-        if (state["seed"], state["budget"]) != (self.seed, self.budget) \
+        if state["seed"] != self.seed \
                 or EAConfig.from_dict(dict(state["config"])) != self.config:
-            raise EvolverError("the snapshot is of another run (seed, budget or EA config)")
+            raise EvolverError("the snapshot is of another run (seed or EA config)")
+        if not continues_to(state, self.budget):
+            raise EvolverError(f"the snapshot is of another run: budget {state['budget']}"
+                               f"{' at its end' if state['budget'] < self.budget else ''}, "
+                               f"not {self.budget}")
         ev = Evolver(self.config, self.spec, self.seed, self.budget)
         g = Genome.from_wire
         ev.integrated = int(state["integrated"])

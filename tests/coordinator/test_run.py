@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import time
@@ -196,6 +197,48 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     after = {m["eval_id"]: t for topic, m, t in read_log(out / "run.r1.mcap")
              if topic == "/result" and m["eval_id"] in before}
     assert after and all(after[e] == before[e] for e in after)
+
+
+def test_a_finished_run_extended_with_budget_equals_a_run_of_that_budget(tmp_path):
+    """``resume --budget`` continues a finished ordered run from a snapshot taken before it
+    generated its last offspring: the same final state and events as a run started with
+    the larger budget. A smaller budget is refused in one line."""
+    exp = write_experiment(tmp_path / "e.toml", kind="null")
+    common = ["--window", "4", "--quiet", "--workers", "1", "--seed", "3",
+              "--snapshot-every", "40"]
+
+    def cli(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([PY, "-m", "sgoce_dist.cli", *args], env=env(),
+                              capture_output=True, timeout=60)
+
+    for name, budget in (("ref", "400"), ("cut", "200")):
+        r = cli("evolve", str(exp), *common, "--budget", budget, "--out", str(tmp_path / name))
+        assert r.returncode == 0, r.stderr.decode()
+    short = tmp_path / "cut" / "run.mcap"
+    low = cli("resume", str(short), "--budget", "150", "--workers", "0")
+    assert low.returncode != 0
+    assert low.stderr.decode().strip().splitlines()[-1] == (
+        "sgoce resume: --budget 150 is below the run's logged budget of 200 offspring events")
+    r = cli("resume", str(short), "--budget", "400", "--workers", "1", "--quiet",
+            "--log-level", "INFO")
+    said = r.stderr.decode()
+    assert r.returncode == 0, said
+    assert "of 400 budget (extended from 200)" in said
+    restored = re.search(r"(\d+) results from the log's snapshot, (\d+) replayed", said)
+    assert restored and 0 < int(restored[1]) < 208 and int(restored[2]) > 0, said
+    longer = tmp_path / "cut" / "run.r1.mcap"
+    f = check_complete(longer, 408)
+    assert f["header"]["budget"] == 400
+
+    def final_state(p):
+        return [m for t, m in records(p) if t == "/snapshot"][-1]["state"]
+
+    def events(p):
+        return [e for t, m in records(p) if t == "/event" for e in m["events"]]
+
+    ref = tmp_path / "ref" / "run.mcap"
+    assert final_state(longer) == final_state(ref)
+    assert events(longer) == events(ref)
 
 
 def test_unordered_mode_completes_and_refuses_other_major_and_robot_workers(procs, tmp_path):
