@@ -92,7 +92,11 @@ class Sink:
     """An open Rerun recording (and the server process it started, if any)."""
 
     def __init__(self, spec: str, app_id: str = "sgoce", recording_id: str | None = None,
-                 blueprint: Any = None) -> None:
+                 blueprint: Any = None, outlive: bool = False) -> None:
+        """``outlive``: a ``serve`` server meant to run on after this process (``close``
+        with ``keep_server``); otherwise it is started through
+        :mod:`~sgoce_dist.coordinator.guard` and stops when this process ends, however
+        it ends."""
         import rerun as rr
 
         self.kind, self.arg = parse_sink(spec)
@@ -109,10 +113,13 @@ class Sink:
             self.rec.connect_grpc(self.arg, default_blueprint=blueprint)
         elif self.kind == "serve":
             host, port = self.arg
+            cmd = [sys.executable, "-m", "rerun_cli", "--serve-grpc", "--bind", host,
+                   "--port", str(port)]
+            guard = [] if outlive else [sys.executable, "-m", "sgoce_dist.coordinator.guard",
+                                        "--"]
             self.server = subprocess.Popen(
-                [sys.executable, "-m", "rerun_cli", "--serve-grpc", "--bind", host,
-                 "--port", str(port)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=subprocess.DEVNULL, start_new_session=True)
+                guard + cmd, stdin=subprocess.DEVNULL if outlive else subprocess.PIPE,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
             chost = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
             try:
                 _wait_port(chost, port, 15.0, self.server)
@@ -129,8 +136,9 @@ class Sink:
                 self.rec.send_blueprint(blueprint)
 
     def _stop_server(self) -> None:
-        """Stop the server's whole process group: ``python -m rerun_cli`` is a wrapper
-        whose child, the ``rerun`` binary, would outlive a signal sent to the wrapper."""
+        """Stop the server's whole process group (the guard, ``python -m rerun_cli`` and
+        its child, the ``rerun`` binary, which would outlive a signal sent to its
+        wrapper)."""
         if self.server is None:
             return
         group = self.server.pid  # its own session: the group is the wrapper and its child

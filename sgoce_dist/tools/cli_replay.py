@@ -128,7 +128,7 @@ def show_rerun(spec: str, s: LogSummary, rec: EvalRecord, res: dict, identical: 
 
     h = s.header or {}
     sink = V.Sink(spec, recording_id=f"{h.get('run')}-eval{rec.eval_id}",
-                  blueprint=V.blueprint(champion=True, run=False))
+                  blueprint=V.blueprint(champion=True, run=False), outlive=True)
     try:
         r = sink.rec
         r.set_time("event", sequence=rec.eval_id)

@@ -1,5 +1,5 @@
 """Every process the live view starts (the rerun server and its child, the re-simulation
-child) stops with the run, on SIGTERM and on Ctrl-C too."""
+child) stops with the run, on SIGTERM, on Ctrl-C and on SIGKILL too."""
 
 from __future__ import annotations
 
@@ -50,8 +50,13 @@ def cmdline(pid: int) -> str:
         return ""
 
 
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize("sig", [
+    pytest.param(signal.SIGTERM, marks=pytest.mark.slow),  # the path SIGINT takes
+    signal.SIGINT,
+    signal.SIGKILL], ids=["SIGTERM", "SIGINT", "SIGKILL"])
 def test_a_stopped_run_leaves_no_viewer_process(tmp_path, sig):
+    """SIGKILL too: the workers watch their parent's pid, the re-simulation child its
+    stdin, the Rerun server its guard's pipe."""
     pytest.importorskip("mujoco")
     exp = tmp_path / "e.toml"
     exp.write_text(textwrap.dedent("""
