@@ -140,11 +140,14 @@ def test_garbage_to_coordinator_and_workers(procs, tmp_path):
 
         wait_for(lambda: sees(P.key_alive_coordinator("inj", "c0"))
                  and sees(f"sgoce/inj/alive/worker/{wa_wid}/**"), 20, "injector connected")
+        # blocking puts: the default drops a message a busy transport cannot queue (on a
+        # loaded machine the 4 MB one was lost that way)
+        block = zenoh.CongestionControl.BLOCK
         for g in garbage:
-            s.put(P.key_results("inj", "c0"), g)
+            s.put(P.key_results("inj", "c0"), g, congestion_control=block)
         for g in (b"\xc1", P.pack({"v": [1, 0], "t": "eval_req"}), b"\x00" * 100):
-            s.put(P.key_worker_eval("inj", wa_wid), g)
-        s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants")
+            s.put(P.key_worker_eval("inj", wa_wid), g, congestion_control=block)
+        s.put(P.key_migrants("inj", 0), b"\xc1 junk migrants", congestion_control=block)
         time.sleep(1.0)  # let the session deliver everything before it closes (slow CI)
         assert coord.poll() is None, "the run ended before the injection: make it longer"
     assert coord.wait(timeout=40) == 0
