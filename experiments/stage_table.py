@@ -68,12 +68,13 @@ def tested(run: Path) -> dict[str, list[tuple[int, int, int]]]:
 
 def run_header(run: Path) -> dict:
     """The run's ``/run`` header (seed, budget, experiment...)."""
-    from sgoce_dist.coordinator.log import read_log
+    from sgoce_dist.coordinator.log import latest_log, read_log
 
-    for topic, msg, _t in read_log(run / "run.mcap"):
+    log = latest_log(run)
+    for topic, msg, _t in read_log(log):
         if topic == "/run":
             return msg
-    raise ValueError(f"{run}/run.mcap has no /run header")
+    raise ValueError(f"{log} has no /run header")
 
 
 def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,

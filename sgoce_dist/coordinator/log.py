@@ -41,10 +41,12 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import threading
 import time
 from collections.abc import Collection, Iterable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, BinaryIO
 
 import msgpack
@@ -271,6 +273,16 @@ def read_log(path: str | os.PathLike, problems: list[LogProblem] | None = None,
                 return
             good = f.tell()
             yield from batch
+
+
+def latest_log(folder: str | os.PathLike) -> Path:
+    """The newest log of a run folder: the continued log ``run.r<k>.mcap`` of the highest
+    ``k`` that ``sgoce resume`` finished writing (not a ``.partial`` one), else
+    ``run.mcap``."""
+    folder = Path(folder)
+    ks = [int(m[1]) for p in folder.glob("run.r*.mcap")
+          if (m := re.fullmatch(r"run\.r(\d+)\.mcap", p.name))]
+    return folder / (f"run.r{max(ks)}.mcap" if ks else "run.mcap")
 
 
 def unpack(data: bytes | Any) -> Any:

@@ -1,7 +1,8 @@
 """``sgoce test RUN --envs FILE.toml``: a logged controller in arenas it never saw.
 
 The generalisation harness (the paper's Figures 21 and 24). ``RUN`` is a run log
-(``run.mcap``) or the folder holding it; ``--eval`` picks the evaluation (default: the
+(``run.mcap``) or the folder holding it (its newest log, a resumed run's
+``run.r<k>.mcap`` if there is one); ``--eval`` picks the evaluation (default: the
 champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an arena as in an
 experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``,
 ``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
@@ -47,7 +48,8 @@ def read_arenas(path: Path) -> tuple[list[dict], int | None]:
 
 def build_parser() -> argparse.ArgumentParser:
     p = parser("sgoce test", __doc__)
-    p.add_argument("log", help="run log (run.mcap) or its folder")
+    p.add_argument("log", help="run log (run.mcap) or its folder (its newest log: a "
+                   "resumed run's run.r<k>.mcap)")
     p.add_argument("--envs", required=True, help="arena file ([[environment]]), or "
                    "'training': the run's own training environments")
     p.add_argument("--eval", dest="eval_id", default="champion",
@@ -62,7 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     log = Path(args.log)
     if log.is_dir():
-        log = log / "run.mcap"
+        from ..coordinator.log import latest_log
+
+        log = latest_log(log)
     args.log = str(log)
     training = args.envs == "training"
     if not training:

@@ -190,3 +190,15 @@ def test_a_copy_never_published_is_written_at_close_under_the_temporary_name(tmp
     log.close()                    # e.g. Ctrl-C during the replay
     assert not (tmp_path / "run.r1.mcap").exists()
     assert [m["eval_id"] for _t, m, _ in read_log(partial)] == [1, 2]
+
+
+def test_a_run_folders_newest_log_is_its_last_finished_resume(tmp_path):
+    from sgoce_dist.coordinator.log import latest_log
+
+    assert latest_log(tmp_path) == tmp_path / "run.mcap"
+    for name in ("run.mcap", "run.r1.mcap", "run.r2.mcap", "run.r10.mcap.partial",
+                 "run.rx.mcap", "other.r9.mcap"):
+        (tmp_path / name).write_bytes(b"")
+    assert latest_log(tmp_path) == tmp_path / "run.r2.mcap"   # r10 is still being copied
+    (tmp_path / "run.r10.mcap").write_bytes(b"")
+    assert latest_log(tmp_path) == tmp_path / "run.r10.mcap"  # 10 > 2 as numbers
