@@ -37,18 +37,22 @@ def run_folder(folder: Path) -> Path:
 
 
 def logged_run(run: Path) -> tuple[dict, float]:
-    """The experiment a run logged and its wall time (first to last log record, s)."""
-    from sgoce_dist.coordinator.log import read_log
+    """The experiment a run logged and its wall time, in s: from its first to its last log
+    record (its newest log: a resumed run's holds the records of every part), less any
+    silence over a minute (a run writes a snapshot every 10 s, so that is the time between
+    a stopped run and its resume)."""
+    from sgoce_dist.coordinator.log import latest_log, read_log
 
-    exp, first, last = None, None, None
-    for topic, msg, t in read_log(run / "run.mcap"):
-        first = t if first is None else first
-        last = t
+    log = latest_log(run)
+    exp, times = None, []
+    for topic, msg, t in read_log(log):
+        times.append(t)
         if topic == "/run" and exp is None:
             exp = msg["experiment"]
     if exp is None:
-        raise ValueError(f"{run}/run.mcap has no /run header")
-    return exp, (last - first) / 1e9
+        raise ValueError(f"{log} has no /run header")
+    times.sort()
+    return exp, sum(d for a, b in zip(times, times[1:]) if (d := b - a) < 60e9) / 1e9
 
 
 def add_to_index(entry: dict) -> Path:
