@@ -52,7 +52,8 @@ def logged_run(run: Path) -> tuple[dict, float]:
     if exp is None:
         raise ValueError(f"{log} has no /run header")
     times.sort()
-    return exp, sum(d for a, b in zip(times, times[1:]) if (d := b - a) < 60e9) / 1e9
+    gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
+    return exp, sum(d for d in gaps if d < 60e9) / 1e9
 
 
 def add_to_index(entry: dict) -> Path:
