@@ -141,7 +141,7 @@ class Sink:
         wrapper)."""
         if self.server is None:
             return
-        group = self.server.pid  # its own session: the group is the wrapper and its child
+        group = self.server.pid  # its own session: the guard (if any), the wrapper, its child
         for sig in (signal.SIGTERM, signal.SIGKILL):
             try:
                 os.killpg(group, sig)
