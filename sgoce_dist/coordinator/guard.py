@@ -21,8 +21,10 @@ import time
 GRACE_S = 5.0
 
 
-def _stop_group(child: subprocess.Popen) -> None:
-    """SIGTERM to this process group but the guard, then SIGKILL to what is left."""
+def _stop_group(child: subprocess.Popen, stopping: threading.Event) -> None:
+    """SIGTERM to this process group but the guard, then, once ``CMD`` has ended or after
+    ``GRACE_S``, SIGKILL to what is left of it (what ``CMD`` started too) and the guard."""
+    stopping.set()   # CMD's end no longer ends the guard before that SIGKILL
     signal.signal(signal.SIGTERM, signal.SIG_IGN)   # the guard outlives its own signal
     group = os.getpgid(0)
     os.killpg(group, signal.SIGTERM)
@@ -41,10 +43,12 @@ def main(argv: list[str] | None = None) -> int:
               file=sys.stderr)
         return 2
     child = subprocess.Popen(argv, stdin=subprocess.DEVNULL)
+    stopping = threading.Event()
 
     def reap() -> None:   # CMD ended first: the guard ends with its status
         rc = child.wait()
-        os._exit(rc if rc >= 0 else 128 - rc)
+        if not stopping.is_set():
+            os._exit(rc if rc >= 0 else 128 - rc)
 
     threading.Thread(target=reap, daemon=True, name="sgoce-guard-reap").start()
     try:
@@ -52,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             pass
     except OSError:
         pass
-    _stop_group(child)
+    _stop_group(child, stopping)
     return 0
 
 

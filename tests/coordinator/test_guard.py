@@ -3,6 +3,7 @@ ends with the command's status."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -30,21 +31,22 @@ def gone(pid: int) -> bool:
 
 
 def test_the_command_and_its_children_stop_when_the_pipe_closes():
-    # the command starts a child of its own (as rerun's wrapper does) and prints both pids
-    g = guarded(sys.executable, "-c", "import subprocess, os, time; "
-                "c = subprocess.Popen(['sleep', '60']); print(os.getpid(), c.pid, flush=True); "
-                "time.sleep(60)")
+    # the command starts a child of its own (as rerun's wrapper does), one that ignores
+    # SIGTERM, and prints both pids
+    stubborn = "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); time.sleep(60)"
+    g = guarded(sys.executable, "-c", "import subprocess, os, sys, time; "
+                f"c = subprocess.Popen([sys.executable, '-c', {stubborn!r}]); "
+                "print(os.getpid(), c.pid, flush=True); time.sleep(60)")
     try:
         pids = [int(x) for x in g.stdout.readline().split()]
         assert len(pids) == 2 and not any(gone(p) for p in pids)
         g.stdin.close()          # what the parent's exit does, SIGKILL included
-        # it stops its group: the command's status once it is gone, or its own SIGKILL
-        assert g.wait(timeout=10) in (128 + signal.SIGTERM, -signal.SIGKILL)
+        assert g.wait(timeout=10) == -signal.SIGKILL   # it stops its group, itself last
         wait_for(lambda: all(gone(p) for p in pids), 10, "the command and its child to stop")
-    finally:
-        if g.poll() is None:
+    finally:   # whatever failed, nothing of the group outlives the test
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(g.pid, signal.SIGKILL)
-            g.wait()
+        g.wait()
 
 
 def test_the_guard_ends_with_its_commands_status():
