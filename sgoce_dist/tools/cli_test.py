@@ -1,13 +1,16 @@
 """``sgoce test RUN --envs FILE.toml``: a logged controller in arenas it never saw.
 
-The generalisation harness (the paper's Figures 21 and 24). ``RUN`` is a run log
-(``run.mcap``) or the folder holding it (its newest log, a resumed run's
-``run.r<k>.mcap`` if there is one); ``--eval`` picks the evaluation (default: the
-champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an arena as in an
+The generalisation harness (the paper's Figures 21 and 24). ``RUN_OR_GENOME`` is a run
+log (``run.mcap``) or the folder holding it (its newest log, a resumed run's
+``run.r<k>.mcap`` if there is one), where ``--eval`` picks the evaluation (default: the
+champion); or a genome file, simulated with ``--experiment EXP.toml`` (``--set`` as for
+evolve), by default the experiment its entry in the ``index.json`` beside it names (a
+committed champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an arena as in an
 experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``,
 ``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
-``duration_cycles``; ``--envs training`` takes the run's own training environments. Each
-arena is simulated alone with the run's own experiment (setup,
+``duration_cycles``; ``--envs training`` takes the run's own training environments;
+``--duration-cycles`` overrides both durations. Each
+arena is simulated alone with the run's (or the genome's) experiment (setup,
 frozen modules, fitness, physics), on noise seed ``--seed``. Per arena it prints whether
 the goal was reached (centre between the antenna tips within the goal radius), whether the
 torso hit an obstacle, the time it took, the closest approach, the distance walked, the
@@ -48,26 +51,106 @@ def read_arenas(path: Path) -> tuple[list[dict], int | None]:
 
 def build_parser() -> argparse.ArgumentParser:
     p = parser("sgoce test", __doc__)
-    p.add_argument("log", help="run log (run.mcap) or its folder (its newest log: a "
-                   "resumed run's run.r<k>.mcap)")
+    p.add_argument("log", metavar="RUN_OR_GENOME",
+                   help="run log (run.mcap), its folder (its newest log: a resumed run's "
+                   "run.r<k>.mcap), or a genome file (a committed champion, or any genome "
+                   "with --experiment)")
     p.add_argument("--envs", required=True, help="arena file ([[environment]]), or "
                    "'training': the run's own training environments")
     p.add_argument("--eval", dest="eval_id", default="champion",
-                   help="eval id, or 'champion' (default)")
+                   help="eval id, or 'champion' (default); run logs only")
+    p.add_argument("--experiment", default=None, metavar="EXP.toml",
+                   help="a genome's experiment (default: its entry in the index.json "
+                   "beside it)")
+    p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
+                   help="override an experiment value, as for evolve (genome files only)")
     p.add_argument("--seed", type=int, default=1001, help="noise seed (default 1001)")
+    p.add_argument("--duration-cycles", type=int, default=None, metavar="N",
+                   help="simulate N cycles (10 ms each) per arena, over the arena file's "
+                   "duration_cycles and the run's own (a longer t_max, as the paper tried "
+                   "for goals it missed)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: next "
-                   "to the log, test-<arena file name>)")
+                   "to the log, test-<arena file name>; for a genome, <genome "
+                   "name>/test-<arena file name> here)")
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+def champion_experiment(genome: Path) -> Path:
+    """The experiment file of a committed champion: its entry in the ``index.json`` beside
+    it (paths there are relative to the repository, two folders above the index)."""
+    index = genome.resolve().parent / "index.json"
+    try:
+        entries = json.loads(index.read_text())
+    except (OSError, ValueError) as exc:
+        raise ValueError(f"{genome}: no --experiment given and no readable index.json beside "
+                         f"it ({exc})") from None
+    root = index.parent.parent.parent
+    for e in entries if isinstance(entries, list) else []:
+        if isinstance(e, dict) and (root / str(e.get("genome", ""))).resolve() == \
+                genome.resolve() and "experiment" in e:
+            return root / str(e["experiment"])
+    raise ValueError(f"{genome}: not in {index}; name its experiment with --experiment")
+
+
+def check_fixed(genome, template) -> None:
+    """ValueError unless ``genome`` has the template's subprogram count and its fixed and
+    frozen subprograms (a genome grown on other frozen modules is another controller)."""
+    if len(genome.subprograms) != len(template.fixed):
+        raise ValueError(f"the genome has {len(genome.subprograms)} subprograms, the "
+                         f"experiment's setup {len(template.fixed)}")
+    for i, tree in enumerate(template.fixed):
+        if tree is not None and genome.subprograms[i].to_text() != tree.to_text():
+            raise ValueError(f"the genome's subprogram {i} differs from the experiment's "
+                             f"({template.role(i)})")
+
+
+def _target(args: argparse.Namespace):
+    """``(experiment, genome, title, label, id, folder for the default --out)`` of a run log
+    (id: the eval id) or a genome file (id: its file name); None, the problem printed, if
+    it can't."""
     log = Path(args.log)
+    if log.suffix == ".genome" or args.experiment is not None:
+        if args.eval_id != "champion":
+            print("sgoce test: --eval picks an evaluation of a run log, not of a genome file",
+                  file=sys.stderr)
+            return None
+        from ..config import load_experiment, parse_sets
+        from ..core.experiment import build_experiment
+        from ..core.grammar import parse_genome
+
+        try:
+            exp_path = Path(args.experiment) if args.experiment else champion_experiment(log)
+            exp = load_experiment(exp_path, parse_sets(args.set or []))
+            genome = parse_genome(log.read_text())
+            check_fixed(genome, build_experiment(exp).template)
+        except (OSError, ValueError) as exc:
+            print(f"sgoce test: {exc}", file=sys.stderr)
+            return None
+        return (exp, genome, f"{log.name} ({exp_path.name})", log.name, log.name,
+                Path.cwd() / log.stem)
+    if args.set:
+        print("sgoce test: --set needs a genome file (a run log holds its own experiment)",
+              file=sys.stderr)
+        return None
     if log.is_dir():
         from ..coordinator.log import latest_log
 
         log = latest_log(log)
     args.log = str(log)
+    loaded = load_eval_arg(args, "sgoce test")
+    if loaded is None:
+        return None
+    s, rec = loaded
+    return (s.header["experiment"], rec.request["genome"], f"{s.header.get('run', '')} eval "
+            f"{rec.eval_id}", f"eval {rec.eval_id}", rec.eval_id, log.parent)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.duration_cycles is not None and args.duration_cycles <= 0:
+        print(f"sgoce test: --duration-cycles must be a positive integer, got "
+              f"{args.duration_cycles}", file=sys.stderr)
+        return 2
     training = args.envs == "training"
     if not training:
         try:
@@ -75,15 +158,15 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError, tomllib.TOMLDecodeError) as exc:
             print(f"sgoce test: {exc}", file=sys.stderr)
             return 2
-    loaded = load_eval_arg(args, "sgoce test")
-    if loaded is None:
+    target = _target(args)
+    if target is None:
         return 2
-    s, rec = loaded
+    exp, genome, title, which, ident, folder = target
     if training:  # the arenas it was evolved in, on a noise seed of your choice
-        envs = s.header["experiment"]["evaluator"].get("environments")
+        envs = exp["evaluator"].get("environments")
         if not envs:
-            print("sgoce test: --envs training: the run has no [evaluator].environments "
-                  "list; give an arena file", file=sys.stderr)
+            print("sgoce test: --envs training: the experiment has no "
+                  "[evaluator].environments list; give an arena file", file=sys.stderr)
             return 2
         arenas = [dict(e, name=e.get("name", f"env{i}")) for i, e in enumerate(envs)]
         duration = None
@@ -92,9 +175,10 @@ def main(argv: list[str] | None = None) -> int:
     from ..sim.resim import environment_of, resimulate, trace_of
     from ..sim.runner import plan_from_evaluator
 
-    exp = s.header["experiment"]
     ev = dict(exp["evaluator"])
     ev.pop("environment", None)
+    if args.duration_cycles is not None:
+        duration = args.duration_cycles
     if duration is not None:
         ev["duration_cycles"] = duration
     try:
@@ -102,12 +186,12 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         print(f"sgoce test: {args.envs}: {exc}", file=sys.stderr)
         return 2
-    out = args.out or log.parent / f"test-{'training' if training else Path(args.envs).stem}"
+    out = args.out or folder / f"test-{'training' if training else Path(args.envs).stem}"
     out.mkdir(parents=True, exist_ok=True)
     rows, panels = [], []
     for arena in arenas:
         e = {**exp, "evaluator": {**ev, "environments": [arena]}}
-        res = resimulate(e, rec.request["genome"], args.seed, poses=False)
+        res = resimulate(e, genome, args.seed, poses=False)
         terms = res["terms"]
         env_res = res["envs"][0] if res["envs"] else None
         trace = trace_of(env_res) if env_res else None
@@ -135,11 +219,11 @@ def main(argv: list[str] | None = None) -> int:
     ok = sum(r["reached"] and not r["collided"] for r in goals)
     if goals:
         print(f"{ok} of {len(goals)} arenas with a goal: reached without collision "
-              f"(eval {rec.eval_id}, noise seed {args.seed})")
-    (out / "test.json").write_text(json.dumps({"log": str(log), "eval_id": rec.eval_id,
+              f"({which}, noise seed {args.seed})")
+    (out / "test.json").write_text(json.dumps({"log": args.log, "eval_id": ident,
                                                "seed": args.seed, "arenas": rows}, indent=1))
     trajectories_page(panels, out / "trajectories.png",
-                      f"{s.header.get('run', '')} eval {rec.eval_id}: {ok}/{len(goals)} reached "
+                      f"{title}: {ok}/{len(goals)} reached "
                       "(line: centre of mass; reached: the point between the antenna tips "
                       "within the goal radius)")
     print(f"wrote {out}/test.json and {out}/trajectories.png")

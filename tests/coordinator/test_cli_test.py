@@ -75,3 +75,50 @@ def test_reached_collided_and_missed_are_told_apart(tmp_path):
     rows = json.loads((tmp_path / "tr" / "test.json").read_text())["arenas"]
     assert [a["arena"] for a in rows] == ["train"] and not rows[0]["reached"]
     assert rows[0]["t_end"] == pytest.approx(0.6)  # the run's own duration, 60 cycles
+    # a longer t_max than both the file's and the run's: the far goal is simulated 1.2 s
+    r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "arenas.toml"),
+              "--duration-cycles", "120", "--out", str(tmp_path / "long"))
+    assert r.returncode == 0, r.stderr
+    rows = {a["arena"]: a for a in json.loads((tmp_path / "long" / "test.json").read_text())
+            ["arenas"]}
+    assert rows["far"]["t_end"] == pytest.approx(1.2)
+    r = sgoce("test", str(tmp_path / "run"), "--envs", "training", "--duration-cycles", "0")
+    assert r.returncode == 2 and "--duration-cycles" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_genome_file_is_tested_as_its_run_would_be(tmp_path):
+    (tmp_path / "e.toml").write_text(EXP)
+    (tmp_path / "arenas.toml").write_text(ARENAS)
+    r = sgoce("evolve", str(tmp_path / "e.toml"), "--budget", "2", "--out", str(tmp_path / "run"),
+              "--workers", "1", "--quiet", "--no-figures")
+    assert r.returncode == 0, r.stderr
+
+    def rows(out):
+        return json.loads((out / "test.json").read_text())["arenas"]
+
+    r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "arenas.toml"),
+              "--seed", "7", "--out", str(tmp_path / "from-log"))
+    assert r.returncode == 0, r.stderr
+    # a champion committed with an index entry that names its experiment
+    champ = tmp_path / "repo" / "experiments" / "champions"
+    champ.mkdir(parents=True)
+    (tmp_path / "repo" / "experiments" / "e.toml").write_text(EXP)
+    (champ / "c.genome").write_text((tmp_path / "run" / "champion.genome").read_text())
+    (champ / "index.json").write_text(json.dumps(
+        [{"genome": "experiments/champions/c.genome", "experiment": "experiments/e.toml"}]))
+    r = sgoce("test", str(champ / "c.genome"), "--envs", str(tmp_path / "arenas.toml"),
+              "--seed", "7", "--out", str(tmp_path / "from-genome"))
+    assert r.returncode == 0, r.stderr
+    assert rows(tmp_path / "from-genome") == rows(tmp_path / "from-log")
+    # the same genome under an experiment whose setup it does not fit; bad combinations
+    (tmp_path / "other.toml").write_text(EXP.replace('builder = "locomotion"',
+                                                     'builder = "goal_seeking"\nlocomotion_file = '
+                                                     '"run/champion.genome"\n'
+                                                     'locomotion_index = 6'))
+    for args, says in (([str(champ / "c.genome"), "--experiment", str(tmp_path / "other.toml")],
+                        "subprograms"),
+                       ([str(champ / "c.genome"), "--eval", "3"], "--eval"),
+                       ([str(tmp_path / "run" / "champion.genome")], "index.json"),
+                       ([str(tmp_path / "run"), "--set", "evaluator.noise=0"], "--set")):
+        r = sgoce("test", *args, "--envs", str(tmp_path / "arenas.toml"))
+        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
