@@ -209,32 +209,37 @@ class Environment:
     name: str = "flat"
 
     @functools.cached_property
-    def _shapes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _shapes(self) -> tuple[np.ndarray, ...]:
+        """Obstacles as columns: circles' (C, 1) x, y, r^2 and polygons' (P, V, 1) edge
+        normals nx, ny and offsets (padded with 0 . p <= 1, which always holds)."""
         circ = np.array([[o.x, o.y, o.radius] for o in self.obstacles if isinstance(o, Circle)],
                         float).reshape(-1, 3)
         polys = [np.asarray(o.vertices, float) for o in self.obstacles if isinstance(o, Polygon)]
         vmax = max((p.shape[0] for p in polys), default=3)
         normals = np.zeros((len(polys), vmax, 2))
-        offsets = np.ones((len(polys), vmax))  # padding: 0 . p <= 1 always holds
+        offsets = np.ones((len(polys), vmax))
         for i, p in enumerate(polys):
             d = np.roll(p, -1, axis=0) - p
             nrm = np.stack([d[:, 1], -d[:, 0]], axis=1)  # outward for CCW
             normals[i, : len(p)] = nrm
             offsets[i, : len(p)] = np.einsum("ij,ij->i", nrm, p)
-        return circ, normals, offsets
+        return (circ[:, 0:1], circ[:, 1:2], circ[:, 2:3] ** 2, normals[..., 0:1],
+                normals[..., 1:2], offsets[..., None])
 
     def inside_obstacle(self, points: np.ndarray) -> np.ndarray:
-        """Whether each (..., 2) ground-plane point lies in an obstacle footprint."""
+        """Whether each (..., 2) ground-plane point lies in an obstacle footprint.
+
+        The points are one flat row and each shape a column, so every reduction runs
+        over the short leading axes (numpy is slow at reducing short trailing ones)."""
         pts = np.asarray(points, float)
-        circ, normals, offsets = self._shapes
-        out = np.zeros(pts.shape[:-1], bool)
-        if circ.size:
-            d2 = ((pts[..., None, :] - circ[:, :2]) ** 2).sum(-1)
-            out |= (d2 <= circ[:, 2] ** 2).any(-1)
-        if normals.size:
-            proj = np.einsum("...k,pvk->...pv", pts, normals)
-            out |= (proj <= offsets).all(-1).any(-1)
-        return out
+        x, y = pts[..., 0].reshape(1, -1), pts[..., 1].reshape(1, -1)
+        cx, cy, r2, nx, ny, off = self._shapes
+        out = np.zeros(x.shape[1], bool)
+        if cx.size:
+            out |= ((x - cx) ** 2 + (y - cy) ** 2 <= r2).any(axis=0)
+        if nx.size:
+            out |= (x * nx + y * ny <= off).all(axis=1).any(axis=0)
+        return out.reshape(pts.shape[:-1])
 
     def odour(self, points: np.ndarray, ref_distance: float) -> np.ndarray:
         """Odour intensity at (..., 2) points: min(1, sum_s strength_s (d0 / d_s)^2)."""

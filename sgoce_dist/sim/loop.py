@@ -31,7 +31,7 @@ from sgoce_dist.core.ctrnn import CTRNN
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import SensorLayout
-from sgoce_dist.sim.sensing import CHANNELS, Frame, channels, collided
+from sgoce_dist.sim.sensing import CHANNELS, Frame, channels, obstacle_contacts
 
 if TYPE_CHECKING:
     from sgoce_dist.sim.evaluate import SimConfig
@@ -92,6 +92,9 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
     reasons = [""] * B
     failed = np.zeros(B, bool)
     per_cycle_stops = bool(fit.stops_at_collision and env.obstacles) or fit.stops_at_goal
+    # Obstacle contacts of the current state: the next cycle's antenna channels and this
+    # cycle's collision stop read the same state, so they are computed once.
+    contacts = obstacle_contacts(fr, env) if env.obstacles else None
     # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
     rows = [(d, d.ctrl, ctrl[i], d.sensordata, sd[i]) for i, d in enumerate(datas)]
     warnings = [d.warning.number for d in datas]
@@ -130,7 +133,8 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
     lo, n_active, every = 0, B, cfg.check_every
     try:
         for t in range(T):
-            channels(fr, env, commands[t], cfg.odour_ref, ch)
+            channels(fr, env, commands[t], cfg.odour_ref, ch,
+                     None if contacts is None else contacts[0])
             ch.take(wiring.in_idx, out=inp_flat)
             net.step(inp, out=mot)
             ctrl_flat[wiring.dest] = mot_flat[wiring.src]
@@ -140,6 +144,8 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
             else:
                 physics(live[0])
             rec[:, t] = sd
+            if contacts is not None:
+                contacts = obstacle_contacts(fr, env)
             if (t + 1) % every == 0 or t == T - 1:
                 idx = np.flatnonzero(active)
                 bad_m, bad = bad_rows(idx, lo, t)
@@ -151,7 +157,8 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
                         stop(int(i), t, f"diverged: MuJoCo warning {w}", True)
                 lo = t + 1
             if per_cycle_stops:
-                for i, why in _early_stops(fr, env, fit, source, active):
+                for i, why in _early_stops(fr, env, fit, source, active,
+                                           None if contacts is None else contacts[1]):
                     f = first_failure(i, lo, t)
                     stop(i, *(f if f else (t + 1, why)), bool(f))
             if (lo == t + 1 or per_cycle_stops) and active.sum() != n_active:
@@ -175,11 +182,12 @@ def _first_failure(bad_m: np.ndarray, bad: np.ndarray, lo: int) -> tuple[int, st
 
 
 def _early_stops(fr: Frame, env: Environment, fit: FitnessSpec, source: np.ndarray | None,
-                 active: np.ndarray) -> list[tuple[int, str]]:
-    """Active animats that end this cycle without failing: collision, then goal."""
+                 active: np.ndarray, collided: np.ndarray | None) -> list[tuple[int, str]]:
+    """Active animats that end this cycle without failing: collision (``collided``:
+    (B,) torso flags, None without obstacles), then goal."""
     out = []
-    if fit.stops_at_collision and env.obstacles:
-        out += [(int(i), "collision") for i in np.flatnonzero(active & collided(fr, env))]
+    if fit.stops_at_collision and collided is not None:
+        out += [(int(i), "collision") for i in np.flatnonzero(active & collided)]
     if fit.stops_at_goal and source is not None:
         gp = fr.goal_point()
         gd = np.hypot(gp[:, 0] - source[0], gp[:, 1] - source[1])

@@ -30,6 +30,7 @@ _TRIANGLE_EDGES = np.array([[_EDGES.index((int(t[k]), int(t[(k + 1) % 3]))) for 
                             for t in _TRIANGLES], np.int64)
 ANTENNA_SAMPLES = np.array([0.25, 0.5, 0.75, 1.0])
 """Fractions along each antenna (base to tip) tested for obstacle overlap."""
+_LEFT = np.array([-1.0, 1.0])
 _TORSO_OUTLINE = np.array([(a, b) for a in (-1.0, -0.5, 0.0, 0.5, 1.0) for b in (-1.0, 1.0)]
                           + [(1.0, 0.0), (-1.0, 0.0)])
 
@@ -51,6 +52,8 @@ class Frame:
         self.torso = sd[:, lay.torsopos]
         self.xaxis = sd[:, lay.torsoxaxis]
         self.body = body
+        hx, hy = body.torso_size[0] / 2, body.torso_size[1] / 2
+        self._outline = (_TORSO_OUTLINE[None, :, 0:1] * hx, _TORSO_OUTLINE[None, :, 1:2] * hy)
         self.threshold = contact_threshold
         self.leg_up_height = leg_up_height
 
@@ -79,20 +82,21 @@ class Frame:
         """(B, 2) the point X midway between the antenna tips."""
         return 0.5 * (self.tips[:, 0, :2] + self.tips[:, 1, :2])
 
-    def antenna_points(self) -> np.ndarray:
-        """(B, 2, S, 2) ground-plane sample points along the left and right antennae."""
-        base = self.torso[:, :2] + self.heading * (self.body.torso_size[0] / 2)
+    def antenna_points(self, fwd: np.ndarray | None = None) -> np.ndarray:
+        """(B, 2, S, 2) ground-plane sample points along the left and right antennae
+        (``fwd``: :attr:`heading`, if the caller has it already)."""
+        fwd = self.heading if fwd is None else fwd
+        base = self.torso[:, :2] + fwd * (self.body.torso_size[0] / 2)
         tip = self.tips[:, :, :2]
         f = ANTENNA_SAMPLES[None, None, :, None]
         return base[:, None, None, :] + f * (tip[:, :, None, :] - base[:, None, None, :])
 
-    def torso_points(self) -> np.ndarray:
-        """(B, 12, 2) points on the torso outline in the ground plane."""
-        hx, hy = self.body.torso_size[0] / 2, self.body.torso_size[1] / 2
-        fwd = self.heading
-        side = np.stack([-fwd[:, 1], fwd[:, 0]], axis=1)
-        a = _TORSO_OUTLINE[None, :, 0:1] * hx
-        b = _TORSO_OUTLINE[None, :, 1:2] * hy
+    def torso_points(self, fwd: np.ndarray | None = None) -> np.ndarray:
+        """(B, 12, 2) points on the torso outline in the ground plane (``fwd`` as for
+        :meth:`antenna_points`)."""
+        fwd = self.heading if fwd is None else fwd
+        side = fwd[:, ::-1] * _LEFT   # (-fy, fx): exact, a sign flip
+        a, b = self._outline
         return self.torso[:, None, :2] + a * fwd[:, None, :] + b * side[:, None, :]
 
     def stable(self) -> np.ndarray:
@@ -118,7 +122,7 @@ class Frame:
 
 
 def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: float,
-             out: np.ndarray) -> np.ndarray:
+             out: np.ndarray, antennae: np.ndarray | None = None) -> np.ndarray:
     """Fill ``out`` (B, len(CHANNELS)) with the normalised sensory channels.
 
     Args:
@@ -127,6 +131,8 @@ def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: fl
         commands: (2,) command values of this cycle, or (B, 2): one row per animat.
         odour_ref: reference distance d0 of the odour law min(1, s (d0/d)^2), m.
         out: output array, returned.
+        antennae: (B, 2) antenna contacts of this frame if the caller has them
+            (:func:`obstacle_contacts`), else they are computed here.
     """
     rng = frame.body.swing_range
     angle = out[:, 0:6]
@@ -137,7 +143,9 @@ def channels(frame: Frame, env: Environment, commands: np.ndarray, odour_ref: fl
         out[:, 12:14] = env.odour(frame.tips[:, :, :2], odour_ref)
     else:
         out[:, 12:14] = 0.0
-    if env.obstacles:
+    if antennae is not None:
+        out[:, 14:16] = antennae
+    elif env.obstacles:
         out[:, 14:16] = env.inside_obstacle(frame.antenna_points()).any(axis=2)
     else:
         out[:, 14:16] = 0.0
@@ -150,3 +158,15 @@ def collided(frame: Frame, env: Environment) -> np.ndarray:
     if not env.obstacles:
         return np.zeros(frame.com.shape[0], bool)
     return env.inside_obstacle(frame.torso_points()).any(axis=1)
+
+
+def obstacle_contacts(frame: Frame, env: Environment) -> tuple[np.ndarray, np.ndarray]:
+    """((B, 2) antennae touching, (B,) torso colliding): :func:`channels`' antenna
+    columns and :func:`collided`, from one heading and one obstacle test of all points
+    (each point is tested on its own, so the flags are the same as computed apart)."""
+    fwd = frame.heading
+    ant = frame.antenna_points(fwd)
+    n, k = ant.shape[0], ant.shape[1] * ant.shape[2]
+    pts = np.concatenate([ant.reshape(n, k, 2), frame.torso_points(fwd)], axis=1)
+    inside = env.inside_obstacle(pts)
+    return inside[:, :k].reshape(ant.shape[:3]).any(axis=2), inside[:, k:].any(axis=1)

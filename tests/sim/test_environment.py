@@ -9,11 +9,19 @@ from sgoce_dist.sim.environment import (
     Polygon,
     RoughTerrain,
     box,
+    polygon,
     triangle,
     walls,
 )
 from sgoce_dist.sim.evaluate import SimConfig, _start, compiled
-from sgoce_dist.sim.sensing import CHANNEL_INDEX, CHANNELS, Frame, channels, collided
+from sgoce_dist.sim.sensing import (
+    CHANNEL_INDEX,
+    CHANNELS,
+    Frame,
+    channels,
+    collided,
+    obstacle_contacts,
+)
 
 
 def test_odour_inverse_square():
@@ -69,6 +77,28 @@ def test_antenna_contact():
     fr, ch = _frame(Environment(obstacles=(box(0.4, 0.0, 0.2, 1.0),)))
     assert ch[CHANNEL_INDEX["antenna.left"]] == 1 and ch[CHANNEL_INDEX["antenna.right"]] == 1
     assert collided(fr, Environment(obstacles=(box(0.25, 0.0, 0.1, 0.1),)))[0]
+
+
+def test_obstacle_contacts_are_the_antenna_channels_and_the_collisions():
+    """One test of all points gives what channels' antenna columns and collided give
+    apart, on random poses among circles, a triangle, a concave notch and walls."""
+    env = Environment(obstacles=(Circle(0.3, 0.2, 0.15), Circle(-0.4, -0.3, 0.2),
+                                 triangle(0.5, -0.5, 0.3, 0.4),
+                                 *polygon([(-0.8, 0.3), (-0.2, 0.3), (-0.2, 0.9), (-0.5, 0.5),
+                                           (-0.8, 0.9)]), *walls(1.0, 1.0)))
+    cfg = SimConfig()
+    model, lay = compiled(env, cfg.body)
+    rng = np.random.Generator(np.random.PCG64(5))
+    sd = rng.uniform(-1.1, 1.1, size=(400, model.nsensordata))
+    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    ant, col = obstacle_contacts(fr, env)
+    out = np.zeros((len(sd), len(CHANNELS)))
+    channels(fr, env, np.zeros(2), cfg.odour_ref, out)
+    np.testing.assert_array_equal(ant, out[:, 14:16].astype(bool))
+    np.testing.assert_array_equal(col, collided(fr, env))
+    assert 0 < ant.mean() < 1 and 0 < col.mean() < 1   # both outcomes occur
+    channels(fr, env, np.zeros(2), cfg.odour_ref, out, ant)
+    np.testing.assert_array_equal(ant, out[:, 14:16].astype(bool))
 
 
 def test_channels_normalised():
