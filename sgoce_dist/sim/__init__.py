@@ -18,6 +18,7 @@ from sgoce_dist.sim.evaluate import (
     MOTORS,
     SimConfig,
     evaluate,
+    evaluate_arenas,
     evaluate_batch,
     evaluate_multi,
 )
@@ -30,6 +31,6 @@ from sgoce_dist.sim.trace import SimResult, Trace
 __all__ = [
     "CHANNELS", "LEGS", "MOTORS", "BodyConfig", "Circle", "Environment", "FitnessSpec",
     "InputSchedule", "OdourSource", "Polygon", "RoughTerrain", "SimConfig", "SimResult",
-    "Trace", "box", "evaluate", "evaluate_batch", "evaluate_multi", "polygon", "triangle",
-    "walls",
+    "Trace", "box", "evaluate", "evaluate_arenas", "evaluate_batch", "evaluate_multi",
+    "polygon", "triangle", "walls",
 ]

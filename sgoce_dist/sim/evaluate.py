@@ -19,6 +19,7 @@ import numpy as np
 
 from sgoce_dist.core.ctrnn import CTRNN
 from sgoce_dist.core.network import NetworkSpec
+from sgoce_dist.sim.arenas import Arenas
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec, as_fitness, score
 from sgoce_dist.sim.loop import LoopRecord, Wiring, run_loop
@@ -102,6 +103,13 @@ def _start(model: mujoco.MjModel, env: Environment, body: BodyConfig) -> mujoco.
     return d
 
 
+MAX_ROWS = 40
+"""Most animats in one closed loop when the environments of an evaluation share it. A
+batch of 8 in 5 arenas shares one loop (1.1-1.3x faster than 5 loops); batches of 16-32
+gained nothing from more rows (animats stopped early still cost their share of sensing),
+and the record is rows x cycles x sensors (40 x 3 000 x 55 doubles = 53 MB)."""
+
+
 def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment,
                    schedule: InputSchedule | Sequence[InputSchedule],
                    duration_cycles: int, seeds: Sequence[int],
@@ -116,36 +124,79 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment,
     ``observer(data)`` is called with each animat's MjData at the start and after each
     cycle (see :func:`sgoce_dist.sim.loop.run_loop`); it must not change the state.
     """
+    return evaluate_arenas(specs, [env], schedule, duration_cycles, seeds, config, fitness,
+                           observer)[0]
+
+
+def evaluate_arenas(specs: Sequence[NetworkSpec], envs: Sequence[Environment],
+                    schedule: InputSchedule | Sequence[InputSchedule],
+                    duration_cycles: int, seeds: Sequence[int],
+                    config: SimConfig | None = None,
+                    fitness: str | FitnessSpec = "locomotion",
+                    observer: Callable[[mujoco.MjData], None] | None = None
+                    ) -> list[list[SimResult]]:
+    """:func:`evaluate_batch` of the same networks in each of ``envs``: per environment,
+    one result per network, each bit-identical to that environment simulated alone.
+
+    The environments share closed loops of at most :data:`MAX_ROWS` animats (one loop
+    for all of them when the batch is small), so the per-cycle Python is paid once for
+    several environments. The observer sees environment 0's animats first.
+    """
     cfg = config or SimConfig()
     fit = as_fitness(fitness)
-    specs = list(specs)
+    specs, envs = list(specs), list(envs)
     if len(seeds) != len(specs):
         raise ValueError(f"evaluate_batch got {len(seeds)} seeds for {len(specs)} networks")
     if duration_cycles < 1:
         raise ValueError(f"duration_cycles must be >= 1, got {duration_cycles}")
     if cfg.substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {cfg.substeps}")
-    if not specs:
-        return []
-    source = np.array([env.sources[0].x, env.sources[0].y]) if env.sources else None
-    if fit.name in ("goal", "obstacle") and source is None:
+    if not isinstance(schedule, InputSchedule) and len(schedule) != len(specs):
+        raise ValueError(f"evaluate_batch got {len(schedule)} schedules for "
+                         f"{len(specs)} networks")
+    if fit.name in ("goal", "obstacle") and not all(e.sources for e in envs):
         raise ValueError(f"fitness {fit.name!r} needs an environment with an odour source")
-    model, lay = compiled(env, cfg.body)
-    net = CTRNN(specs, dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds)
-    wiring = Wiring(*_wiring(specs, model, net.max_inputs, net.max_motors))
-    datas = [_start(model, env, cfg.body) for _ in specs]
-    if observer is not None:
-        for d in datas:
-            observer(d)
+    if not specs:
+        return [[] for _ in envs]
     if isinstance(schedule, InputSchedule):
         commands = schedule.table(int(duration_cycles))  # (T, 2): the same for all
     else:
-        if len(schedule) != len(specs):
-            raise ValueError(f"evaluate_batch got {len(schedule)} schedules for "
-                             f"{len(specs)} networks")
         commands = np.stack([s.table(int(duration_cycles)) for s in schedule], axis=1)
-    loop = run_loop(model, lay, datas, net, wiring, env, commands, cfg, fit, source, observer)
-    return [_result(loop, b, lay, env, cfg, fit, commands, source) for b in range(len(specs))]
+    per = max(1, MAX_ROWS // len(specs))
+    out: list[list[SimResult]] = []
+    for k in range(0, len(envs), per):
+        out += _run_envs(specs, envs[k:k + per], commands, list(seeds), cfg, fit, observer)
+    return out
+
+
+def _run_envs(specs: list[NetworkSpec], envs: list[Environment], commands: np.ndarray,
+              seeds: list[int], cfg: SimConfig, fit: FitnessSpec,
+              observer: Callable[[mujoco.MjData], None] | None) -> list[list[SimResult]]:
+    """One closed loop of ``specs`` in each of ``envs`` (rows environment-major)."""
+    n = len(specs)
+    built = [compiled(e, cfg.body) for e in envs]
+    model, lay = built[0]
+    for m, la in built[1:]:
+        if la != lay or m.nu != model.nu or m.nsensordata != model.nsensordata:
+            raise ValueError("environments of one evaluation must give the same sensors "
+                             "and actuators")
+    net = CTRNN(specs * len(envs), dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds * len(envs))
+    wiring = Wiring(*_wiring(specs * len(envs), model, net.max_inputs, net.max_motors))
+    models = [m for m, _ in built for _ in specs]
+    datas = [_start(m, e, cfg.body) for (m, _), e in zip(built, envs, strict=True)
+             for _ in specs]
+    if observer is not None:
+        for d in datas:
+            observer(d)
+    cmd = commands if commands.ndim == 2 else np.concatenate([commands] * len(envs), axis=1)
+    goals = [np.array([e.sources[0].x, e.sources[0].y]) if e.sources else None for e in envs]
+    source = None
+    if any(g is not None for g in goals):
+        source = np.repeat([g if g is not None else (np.nan, np.nan) for g in goals], n, axis=0)
+    arena = envs[0] if len(envs) == 1 else Arenas(envs, np.repeat(np.arange(len(envs)), n))
+    loop = run_loop(models, lay, datas, net, wiring, arena, cmd, cfg, fit, source, observer)
+    return [[_result(loop, i * n + b, lay, e, cfg, fit, cmd, goals[i]) for b in range(n)]
+            for i, e in enumerate(envs)]
 
 
 def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: SimConfig,

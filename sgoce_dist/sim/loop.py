@@ -14,7 +14,9 @@ animat is stepped at most until the end of its block; the rows after its failure
 never read. Early stops that are not failures (goal, collision) are checked every cycle,
 only when the fitness uses them.
 
-Physics of one cycle is one ``mj_step(nstep=substeps)`` call per animat.
+Physics of one cycle is one ``mj_step(nstep=substeps)`` call per animat, each with its
+own model: the animats of a batch may live in different environments
+(:class:`~sgoce_dist.sim.arenas.Arenas`).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import mujoco
 import numpy as np
 
 from sgoce_dist.core.ctrnn import CTRNN
+from sgoce_dist.sim.arenas import Arenas
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import SensorLayout
@@ -67,18 +70,20 @@ class Wiring:
     src: np.ndarray      # flat (B, max_motors) motor positions
 
 
-def run_loop(model: mujoco.MjModel, lay: SensorLayout,
-             datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring, env: Environment,
-             commands: np.ndarray, cfg: SimConfig, fit: FitnessSpec,
-             source: np.ndarray | None,
+def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
+             datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring,
+             env: Environment | Arenas, commands: np.ndarray, cfg: SimConfig,
+             fit: FitnessSpec, source: np.ndarray | None,
              observer: Callable[[mujoco.MjData], None] | None = None) -> LoopRecord:
     """Run ``len(commands)`` cycles of the batch.
 
-    ``observer(data)``, if given, is called after each cycle's physics of each animat
-    still stepped (it may read, never write; an animat may be stepped a few cycles past
-    its failure).
+    ``models[i]`` steps ``datas[i]`` (one sensor layout ``lay`` and actuator count for
+    all); ``env`` is their environment, or an :class:`Arenas` with one per row;
+    ``source`` the (B, 2) goals, or None. ``observer(data)``, if given, is called after
+    each cycle's physics of each animat still stepped (it may read, never write; an
+    animat may be stepped a few cycles past its failure).
     """
-    B, T, nu = len(datas), len(commands), model.nu
+    B, T, nu = len(datas), len(commands), models[0].nu
     sd = np.stack([d.sensordata for d in datas])
     sd0 = sd.copy()
     rec = np.empty((B, T, sd.shape[1]))
@@ -96,7 +101,8 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
     # cycle's collision stop read the same state, so they are computed once.
     contacts = obstacle_contacts(fr, env) if env.obstacles else None
     # Views bound once: MjData arrays are stable buffers, so no per-step wrapper objects.
-    rows = [(d, d.ctrl, ctrl[i], d.sensordata, sd[i]) for i, d in enumerate(datas)]
+    rows = [(m, d, d.ctrl, ctrl[i], d.sensordata, sd[i])
+            for i, (m, d) in enumerate(zip(models, datas, strict=True))]
     warnings = [d.warning.number for d in datas]
     step, nstep = mujoco.mj_step, cfg.substeps
     threads = cfg.threads if cfg.threads > 1 and B > 1 else 1
@@ -104,9 +110,9 @@ def run_loop(model: mujoco.MjModel, lay: SensorLayout,
 
     def physics(idx: Sequence[int]) -> None:
         for i in idx:
-            d, c, c_row, s, s_row = rows[i]
+            m, d, c, c_row, s, s_row = rows[i]
             c[:] = c_row
-            step(model, d, nstep=nstep)
+            step(m, d, nstep=nstep)
             s_row[:] = s
             if observer is not None:
                 observer(d)
@@ -181,7 +187,8 @@ def _first_failure(bad_m: np.ndarray, bad: np.ndarray, lo: int) -> tuple[int, st
     return lo + int(k[0]), f"diverged: {why}"
 
 
-def _early_stops(fr: Frame, env: Environment, fit: FitnessSpec, source: np.ndarray | None,
+def _early_stops(fr: Frame, env: Environment | Arenas, fit: FitnessSpec,
+                 source: np.ndarray | None,
                  active: np.ndarray, collided: np.ndarray | None) -> list[tuple[int, str]]:
     """Active animats that end this cycle without failing: collision (``collided``:
     (B,) torso flags, None without obstacles), then goal."""
@@ -190,7 +197,7 @@ def _early_stops(fr: Frame, env: Environment, fit: FitnessSpec, source: np.ndarr
         out += [(int(i), "collision") for i in np.flatnonzero(active & collided)]
     if fit.stops_at_goal and source is not None:
         gp = fr.goal_point()
-        gd = np.hypot(gp[:, 0] - source[0], gp[:, 1] - source[1])
+        gd = np.hypot(gp[:, 0] - source[:, 0], gp[:, 1] - source[:, 1])
         hit = active & (gd <= fit.goal_radius)
         hit[[i for i, _ in out]] = False
         out += [(int(i), "goal") for i in np.flatnonzero(hit)]

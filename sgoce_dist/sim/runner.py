@@ -46,7 +46,7 @@ from sgoce_dist.sim.environment import (
     triangle,
     walls,
 )
-from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_arenas
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
 from sgoce_dist.sim.profiles import apply_profile
@@ -193,7 +193,7 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
     """Develop and simulate genomes; per genome, one :class:`SimResult` per environment
     and repeat (environment-major: environment 0's ``repeats`` noise seeds first; the
     first repeat of each uses the genome's own seed). ``observer`` is passed to
-    :func:`~sgoce_dist.sim.evaluate.evaluate_batch`."""
+    :func:`~sgoce_dist.sim.evaluate.evaluate_arenas`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
     k = plan.repeats
     nets = [spec.develop(g).network for g in genomes for _ in range(k)]
@@ -202,8 +202,8 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
         per_env = [evaluate_switch(nets, env, plan.duration, run_seeds, plan.config,
                                    plan.fitness, observer) for env in plan.envs]
     else:
-        per_env = [evaluate_batch(nets, env, plan.schedule, plan.duration, run_seeds,
-                                  plan.config, plan.fitness, observer) for env in plan.envs]
+        per_env = evaluate_arenas(nets, plan.envs, plan.schedule, plan.duration, run_seeds,
+                                  plan.config, plan.fitness, observer)
     return [[per_env[e][i * k + j] for e in range(len(plan.envs)) for j in range(k)]
             for i in range(len(genomes))]
 
