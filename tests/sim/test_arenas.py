@@ -77,3 +77,14 @@ def test_every_environment_needs_a_goal_for_a_goal_fitness():
     with pytest.raises(ValueError, match="odour source"):
         evaluate_arenas([tripod_cpg()], [ENVS[0], ENVS[2]], InputSchedule(()), 10, [0],
                         SimConfig(), "goal")
+
+
+def test_one_schedule_per_network_in_several_environments():
+    specs = [tripod_cpg(), sized_network(20, 4)]
+    scheds = [InputSchedule(((0, (1.0, 0.0)),)), InputSchedule(((50, (0.0, 1.0)),))]
+    envs = [ENVS[2], ENVS[3]]
+    cfg = SimConfig(noise=0.1)
+    together = evaluate_arenas(specs, envs, scheds, 200, [1, 2], cfg, "speed")
+    for e, env in enumerate(envs):
+        alone = evaluate_batch(specs, env, scheds, 200, [1, 2], cfg, "speed")
+        assert [(a.terms, a.total) for a in alone] == [(b.terms, b.total) for b in together[e]]
