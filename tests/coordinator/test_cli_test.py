@@ -48,12 +48,21 @@ def sgoce(*args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=180, env=env(), cwd=REPO)
 
 
-def test_reached_collided_and_missed_are_told_apart(tmp_path):
-    (tmp_path / "e.toml").write_text(EXP)
-    (tmp_path / "arenas.toml").write_text(ARENAS)
-    r = sgoce("evolve", str(tmp_path / "e.toml"), "--budget", "2", "--out", str(tmp_path / "run"),
+@pytest.fixture(scope="module")
+def evolved(tmp_path_factory):
+    """A folder with the experiment, the arenas and a two-event run of them (``run``)."""
+    d = tmp_path_factory.mktemp("cli_test")
+    (d / "e.toml").write_text(EXP)
+    (d / "arenas.toml").write_text(ARENAS)
+    r = sgoce("evolve", str(d / "e.toml"), "--budget", "2", "--out", str(d / "run"),
               "--workers", "1", "--quiet", "--no-figures")
     assert r.returncode == 0, r.stderr
+    return d
+
+
+def test_reached_collided_and_missed_are_told_apart(evolved, tmp_path):
+    for name in ("e.toml", "arenas.toml", "run"):
+        (tmp_path / name).symlink_to(evolved / name)
     r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "arenas.toml"),
               "--out", str(tmp_path / "t"))
     assert r.returncode == 0, r.stderr
@@ -86,12 +95,9 @@ def test_reached_collided_and_missed_are_told_apart(tmp_path):
     assert r.returncode == 2 and "--duration-cycles" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_a_genome_file_is_tested_as_its_run_would_be(tmp_path):
-    (tmp_path / "e.toml").write_text(EXP)
-    (tmp_path / "arenas.toml").write_text(ARENAS)
-    r = sgoce("evolve", str(tmp_path / "e.toml"), "--budget", "2", "--out", str(tmp_path / "run"),
-              "--workers", "1", "--quiet", "--no-figures")
-    assert r.returncode == 0, r.stderr
+def test_a_genome_file_is_tested_as_its_run_would_be(evolved, tmp_path):
+    for name in ("e.toml", "arenas.toml", "run"):
+        (tmp_path / name).symlink_to(evolved / name)
 
     def rows(out):
         return json.loads((out / "test.json").read_text())["arenas"]
