@@ -28,6 +28,7 @@ legs' cells (precursors 1.5 to 2 apart).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
@@ -183,15 +184,20 @@ def switch_setup(locomotion: Tree | None = None, *, waits: int = 2
 
 
 def _sensor_module(index: int, kind: str, k_next: int, draw_weight: float, waits: int,
-                   first_program: int):
+                   first_program: int, mirrored: bool = True):
     """Two mirrored precursors at (-+1, cy) with sensors ``<kind>.left/right`` at (-+2, cy)
-    (local (0, 1), outwards) and their ``DRAW(sensor)[WAIT..[JP k_next]]`` subprograms."""
+    (local (0, 1), outwards) and their ``DRAW(sensor)[WAIT..[JP k_next]]`` subprograms.
+    ``mirrored=False``: the right precursor has the left one's handedness (the sensors
+    stay where they are), so one subprogram grows a translated copy on the right, not a
+    mirror image."""
     cy = index * MODULE_SPACING
     precs, sensors, progs = [], [], []
     for j, (side, s) in enumerate((("left", 1), ("right", -1))):
         p = Precursor(f"precursor.{kind}.{side}", index, (-s * LEG_X, cy), PHI, s,
                       first_program + j)
         sen = SensorCell(f"{kind}.{side}", index, p.to_global(0.0, 1.0))
+        if not mirrored:
+            p = dataclasses.replace(p, h=1)
         precs.append(p)
         sensors.append(sen)
         progs.append(_draw_then(p, sen.pos, draw_weight, waits, k_next))
@@ -219,17 +225,19 @@ def goal_seeking_setup(locomotion: Tree | None = None, *, waits: int = 1,
 
 def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree | None = None,
                              *, waits: tuple[int, int] = (1, 3),
-                             draw_weight: float = DEFAULT_DRAW_WEIGHT
+                             draw_weight: float = DEFAULT_DRAW_WEIGHT, mirrored: bool = True
                              ) -> tuple[Setup, GenomeTemplate]:
     """Figure 22: module 1 (goal seeking: ``odour.left/right``, precursors 6, 7) and
     module 2 (obstacle avoidance: ``antenna.left/right``, precursors 8, 9); GROW2/DRAW2
     allowed from modules 1 and 2 into module 0 only (Module 3 -> Module 2 forbidden);
     subprograms 0-5 ``JP(k=10)``, 6-7 ``DRAW[WAIT[JP(k=11)]]``,
     8-9 ``DRAW[WAIT[WAIT[WAIT[JP(k=12)]]]]``, 10 frozen locomotion, 11 frozen goal
-    seeking, 12 evolves under GRAM3."""
+    seeking, 12 evolves under GRAM3. ``mirrored=False`` gives precursor 9 precursor 8's
+    handedness: a mirrored pair answers both antennae touching at once (a flat face
+    square ahead) symmetrically, with no turn."""
     sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
-    p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8)
+    p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8, mirrored)
     setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
                                          _module(2, "avoidance")),
                   (*sensors, *s2, *s3), tuple(motors), (*precs, *p2, *p3),

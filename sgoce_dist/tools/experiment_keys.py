@@ -126,7 +126,11 @@ def generate() -> str:
     out += ["| builder | frozen modules | setup |", "|---|---|---|"]
     out += [f"| `{b}` | {k} | {_one_line(w)} |" for b, k, w in rows] + [""]
     out += _table([("grammar", "the setup's", "locomotion only: another grammar for the "
-                    "evolved subprogram, by name (e.g. `\"FREE256\"`)")])
+                    "evolved subprogram, by name (e.g. `\"FREE256\"`)"),
+                   ("mirrored", "`true`", "obstacle avoidance only: `false` gives the "
+                    "avoidance module's right precursor the left one's handedness, so its "
+                    "one subprogram grows a translated copy, not a mirror image (an "
+                    "asymmetric answer to both antennae touching)")])
     run_rows = [("budget", "`1000`", "offspring events of a run (`--budget`)"),
                 ("seed", "`0`", "the run's seed (`--seed`): every random draw derives from it"),
                 ("initial_genomes_file", "`[]`", "genome files that take the first slots of "

@@ -51,6 +51,10 @@ def test_parse_build_and_hash_is_key_order_free() -> None:
     (MIN.replace("pop_size = 12", "pop_size = -1"), "pop_size"),
     (MIN.replace("pop_size = 12", "popsize = 12"), "popsize"),
     (MIN + "\n[development]\nmax_step = 3\n", "max_step"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nmirrored = "no"'),
+     "[setup].mirrored must be true or false"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nmirrored = false'),
+     "mirrored"),
     ("not toml ][", "invalid TOML"),
 ])
 def test_broken_configs_name_what_is_wrong(text: str, needle: str) -> None:

@@ -180,6 +180,34 @@ def test_obstacle_avoidance_never_connects_module_2_into_module_1():
                 assert mod[p] == 2  # nothing grows into module 2 from other modules
 
 
+def test_an_unmirrored_avoidance_module_grows_translated_copies():
+    """mirrored = false: precursor 9 takes precursor 8's handedness; the antennae stay
+    where they are and are still drawn into their own precursor's cells; the module is
+    no longer mirror symmetric (the rest of the network is)."""
+    mirrored, _ = obstacle_avoidance_setup(LOCO, GOAL)
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL, mirrored=False)
+    assert [p.h for p in mirrored.precursors[8:]] == [1, -1]
+    assert [p.h for p in setup.precursors[8:]] == [1, 1]
+    assert setup.precursors[:8] == mirrored.precursors[:8]
+    assert setup.sensors == mirrored.sensors
+    rng = np.random.default_rng(8)
+    asymmetric = 0
+    for _ in range(5):
+        d = develop(tpl.random_genome(rng), setup, NOPRUNE)
+        names, conns = list(d.network.input_names), _net_links(d)
+        for i in range(d.network.n_neurons):
+            if d.network.module[i] == 2:
+                side = "left" if d.lineage[i] == 8 else "right"
+                src = d.network.n_neurons + names.index(f"antenna.{side}")
+                assert any(p == src and q == i for p, q, _ in conns)
+        try:
+            assert_mirror_symmetric(d, {0: 3, 1: 4, 2: 5, 3: 0, 4: 1, 5: 2,
+                                        **MIRRORS["obstacle_avoidance"]})
+        except AssertionError:
+            asymmetric += 1
+    assert asymmetric == 5
+
+
 def test_switch_setup_layout():
     setup, tpl = switch_setup(LOCO)
     assert [s.name for s in setup.sensors][-2:] == ["command.0", "command.1"]
