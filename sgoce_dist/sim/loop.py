@@ -163,7 +163,7 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
                         stop(int(i), t, f"diverged: MuJoCo warning {w}", True)
                 lo = t + 1
             if per_cycle_stops:
-                for i, why in _early_stops(fr, env, fit, source, active,
+                for i, why in _early_stops(fr, fit, source, active,
                                            None if contacts is None else contacts[1]):
                     f = first_failure(i, lo, t)
                     stop(i, *(f if f else (t + 1, why)), bool(f))
@@ -187,8 +187,7 @@ def _first_failure(bad_m: np.ndarray, bad: np.ndarray, lo: int) -> tuple[int, st
     return lo + int(k[0]), f"diverged: {why}"
 
 
-def _early_stops(fr: Frame, env: Environment | Arenas, fit: FitnessSpec,
-                 source: np.ndarray | None,
+def _early_stops(fr: Frame, fit: FitnessSpec, source: np.ndarray | None,
                  active: np.ndarray, collided: np.ndarray | None) -> list[tuple[int, str]]:
     """Active animats that end this cycle without failing: collision (``collided``:
     (B,) torso flags, None without obstacles), then goal."""

@@ -60,9 +60,16 @@ def evolved(tmp_path_factory):
     return d
 
 
-def test_reached_collided_and_missed_are_told_apart(evolved, tmp_path):
+@pytest.fixture
+def workdir(evolved, tmp_path):
+    """A test's own folder, with the shared experiment, arenas and run linked into it."""
     for name in ("e.toml", "arenas.toml", "run"):
         (tmp_path / name).symlink_to(evolved / name)
+    return tmp_path
+
+
+def test_reached_collided_and_missed_are_told_apart(workdir):
+    tmp_path = workdir
     r = sgoce("test", str(tmp_path / "run"), "--envs", str(tmp_path / "arenas.toml"),
               "--out", str(tmp_path / "t"))
     assert r.returncode == 0, r.stderr
@@ -95,9 +102,8 @@ def test_reached_collided_and_missed_are_told_apart(evolved, tmp_path):
     assert r.returncode == 2 and "--duration-cycles" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_a_genome_file_is_tested_as_its_run_would_be(evolved, tmp_path):
-    for name in ("e.toml", "arenas.toml", "run"):
-        (tmp_path / name).symlink_to(evolved / name)
+def test_a_genome_file_is_tested_as_its_run_would_be(workdir):
+    tmp_path = workdir
 
     def rows(out):
         return json.loads((out / "test.json").read_text())["arenas"]
