@@ -177,6 +177,36 @@ class CTRNN:
         self._rngs = [np.random.Generator(np.random.PCG64(s)) for s in self.seeds]
         self._noise_row = NOISE_BLOCK
 
+    def skip(self, cycles: int) -> None:
+        """Position every noise stream as if ``cycles`` steps had run since the last reset
+        (the states ``m``, ``x`` are left alone: :meth:`load` sets them). A network
+        continued this way from a saved state draws the same noise as one never stopped."""
+        if cycles < 0:
+            raise ValueError(f"CTRNN.skip: cycles must be >= 0, got {cycles}")
+        if self._noise_buf is None:
+            return
+        blocks = cycles // NOISE_BLOCK
+        for b, rng in enumerate(self._rngs):
+            # Generator.random draws one 64-bit output per double: advance by those.
+            rng.bit_generator.advance(blocks * NOISE_BLOCK * int(self._off[b + 1] - self._off[b]))
+        self._refill_noise()
+        self._noise_row = cycles % NOISE_BLOCK
+
+    def state(self, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """Network ``b``'s potentials ``m`` and outputs ``x`` (copies): with :meth:`load`
+        and :meth:`skip`, all a later step depends on."""
+        lo, hi = int(self._off[b]), int(self._off[b + 1])
+        return self._m[lo:hi].copy(), self._x[lo:hi].copy()
+
+    def load(self, b: int, m: np.ndarray, x: np.ndarray) -> None:
+        """Set network ``b``'s potentials and outputs (from :meth:`state`)."""
+        lo, hi = int(self._off[b]), int(self._off[b + 1])
+        if np.shape(m) != (hi - lo,) or np.shape(x) != (hi - lo,):
+            raise ValueError(f"CTRNN.load: network {b} has {hi - lo} neurons, got states of "
+                             f"shapes {np.shape(m)} and {np.shape(x)}")
+        self._m[lo:hi] = m
+        self._x[lo:hi] = x
+
     def _refill_noise(self) -> None:
         buf = self._noise_buf
         for b, rng in enumerate(self._rngs):

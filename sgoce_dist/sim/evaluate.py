@@ -22,7 +22,7 @@ from sgoce_dist.core.network import NetworkSpec
 from sgoce_dist.sim.arenas import Arenas
 from sgoce_dist.sim.environment import Environment
 from sgoce_dist.sim.fitness import FitnessSpec, as_fitness, score
-from sgoce_dist.sim.loop import LoopRecord, Wiring, run_loop
+from sgoce_dist.sim.loop import Branch, LoopRecord, Wiring, run_loop
 from sgoce_dist.sim.model import LEGS, MUSCLES, BodyConfig, SensorLayout, build_model
 from sgoce_dist.sim.schedule import InputSchedule
 from sgoce_dist.sim.sensing import CHANNEL_INDEX, CHANNELS, Frame, collided
@@ -151,28 +151,57 @@ def evaluate_arenas(specs: Sequence[NetworkSpec], envs: Sequence[Environment],
         raise ValueError(f"duration_cycles must be >= 1, got {duration_cycles}")
     if cfg.substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {cfg.substeps}")
-    if not isinstance(schedule, InputSchedule) and len(schedule) != len(specs):
-        raise ValueError(f"evaluate_batch got {len(schedule)} schedules for "
-                         f"{len(specs)} networks")
     if fit.name in ("goal", "obstacle") and not all(e.sources for e in envs):
         raise ValueError(f"fitness {fit.name!r} needs an environment with an odour source")
     if not specs:
         return [[] for _ in envs]
-    if isinstance(schedule, InputSchedule):
-        commands = schedule.table(int(duration_cycles))  # (T, 2): the same for all
-    else:
-        commands = np.stack([s.table(int(duration_cycles)) for s in schedule], axis=1)
+    commands = _commands(schedule, len(specs), duration_cycles)
     per = max(1, MAX_ROWS // len(specs))
     out: list[list[SimResult]] = []
     for k in range(0, len(envs), per):
-        out += _run_envs(specs, envs[k:k + per], commands, list(seeds), cfg, fit, observer)
+        out += _run_envs(specs, envs[k:k + per], commands, list(seeds), cfg, fit, observer)[0]
     return out
+
+
+def evaluate_branched(specs: Sequence[NetworkSpec], env: Environment,
+                      schedule: InputSchedule | Sequence[InputSchedule],
+                      duration_cycles: int, seeds: Sequence[int], config: SimConfig,
+                      fitness: str | FitnessSpec, resume: Sequence[Branch | None],
+                      snap_at: Sequence[int]) -> tuple[list[SimResult], list[Branch | None]]:
+    """:func:`evaluate_batch` in one environment where network ``i`` continues
+    ``resume[i]`` (None: from cycle 0) and leaves its :class:`~sgoce_dist.sim.loop.Branch`
+    after ``snap_at[i]`` cycles (0: none). A continued network's result is bit-identical
+    to its run from cycle 0 when its schedule, seed and network are those of the run the
+    branch was taken from up to the branch's cycle (the caller's promise)."""
+    cfg, fit = config, as_fitness(fitness)
+    if not (len(seeds) == len(resume) == len(snap_at) == len(specs)):
+        raise ValueError(f"evaluate_branched got {len(specs)} networks, {len(seeds)} seeds, "
+                         f"{len(resume)} branches and {len(snap_at)} snapshot cycles")
+    if not specs:
+        return [], []
+    commands = _commands(schedule, len(specs), duration_cycles)
+    res, branches = _run_envs(list(specs), [env], commands, list(seeds), cfg, fit, None,
+                              list(resume), np.asarray(snap_at, np.int64))
+    return res[0], branches
+
+
+def _commands(schedule: InputSchedule | Sequence[InputSchedule], n: int,
+              duration_cycles: int) -> np.ndarray:
+    """The (T, 2) command table of one schedule, or (T, n, 2) of one per network."""
+    if isinstance(schedule, InputSchedule):
+        return schedule.table(int(duration_cycles))  # (T, 2): the same for all
+    if len(schedule) != n:
+        raise ValueError(f"evaluate_batch got {len(schedule)} schedules for {n} networks")
+    return np.stack([s.table(int(duration_cycles)) for s in schedule], axis=1)
 
 
 def _run_envs(specs: list[NetworkSpec], envs: list[Environment], commands: np.ndarray,
               seeds: list[int], cfg: SimConfig, fit: FitnessSpec,
-              observer: Callable[[mujoco.MjData], None] | None) -> list[list[SimResult]]:
-    """One closed loop of ``specs`` in each of ``envs`` (rows environment-major)."""
+              observer: Callable[[mujoco.MjData], None] | None,
+              resume: list[Branch | None] | None = None, snap_at: np.ndarray | None = None
+              ) -> tuple[list[list[SimResult]], list[Branch | None]]:
+    """One closed loop of ``specs`` in each of ``envs`` (rows environment-major), and the
+    rows' branches (:func:`~sgoce_dist.sim.loop.run_loop`'s ``resume``, ``snap_at``)."""
     n = len(specs)
     built = [compiled(e, cfg.body) for e in envs]
     model, lay = built[0]
@@ -183,20 +212,24 @@ def _run_envs(specs: list[NetworkSpec], envs: list[Environment], commands: np.nd
     net = CTRNN(specs * len(envs), dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds * len(envs))
     wiring = Wiring(*_wiring(specs * len(envs), model, net.max_inputs, net.max_motors))
     models = [m for m, _ in built for _ in specs]
-    datas = [_start(m, e, cfg.body) for (m, _), e in zip(built, envs, strict=True)
-             for _ in specs]
+    datas = [_start(m, e, cfg.body) if resume is None or resume[j % n] is None else None
+             for (m, _), e in zip(built, envs, strict=True) for j in range(n)]
     if observer is not None:
         for d in datas:
-            observer(d)
+            if d is not None:
+                observer(d)
+    resume = None if resume is None else resume * len(envs)  # per row, as the networks
+    snap_at = None if snap_at is None else np.tile(snap_at, len(envs))
     cmd = commands if commands.ndim == 2 else np.concatenate([commands] * len(envs), axis=1)
     goals = [np.array([e.sources[0].x, e.sources[0].y]) if e.sources else None for e in envs]
     source = None
     if any(g is not None for g in goals):
         source = np.repeat([g if g is not None else (np.nan, np.nan) for g in goals], n, axis=0)
     arena = envs[0] if len(envs) == 1 else Arenas(envs, np.repeat(np.arange(len(envs)), n))
-    loop = run_loop(models, lay, datas, net, wiring, arena, cmd, cfg, fit, source, observer)
+    loop = run_loop(models, lay, datas, net, wiring, arena, cmd, cfg, fit, source, observer,
+                    resume, snap_at)
     return [[_result(loop, i * n + b, lay, e, cfg, fit, cmd, goals[i]) for b in range(n)]
-            for i, e in enumerate(envs)]
+            for i, e in enumerate(envs)], loop.branches
 
 
 def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: SimConfig,

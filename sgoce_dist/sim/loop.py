@@ -17,10 +17,19 @@ only when the fitness uses them.
 Physics of one cycle is one ``mj_step(nstep=substeps)`` call per animat, each with its
 own model: the animats of a batch may live in different environments
 (:class:`~sgoce_dist.sim.arenas.Arenas`).
+
+Branches: ``snap_at`` keeps an animat's whole state after a given cycle (a
+:class:`Branch`: its MjData, its network's state, its record so far), and a later loop
+given that branch continues the animat from there, bit for bit as if it had never
+stopped. Two runs of one animat whose inputs differ only from cycle ``c`` on share
+their first ``c`` cycles this way (the conditional phases of the transient-stimuli
+stage). The loop starts at the earliest branch's cycle; an animat whose branch is later
+waits, unstepped, until its own.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -52,6 +61,8 @@ class LoopRecord:
         cycles: (B,) cycles that count for each animat.
         failed: (B,) the animat's simulation diverged.
         reasons: why each animat stopped early ("" if it ran to the end).
+        branches: per animat, its state after cycle ``snap_at - 1`` (None if none was
+            asked or it stopped before).
     """
 
     sd0: np.ndarray
@@ -59,6 +70,28 @@ class LoopRecord:
     cycles: np.ndarray
     failed: np.ndarray
     reasons: list[str]
+    branches: list[Branch | None]
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One animat's state after ``cycle`` cycles, to continue from (never mutated: a
+    loop continues a copy of ``data``).
+
+    Attributes:
+        cycle: cycles simulated.
+        data: its MjData after them.
+        m, x: its network's potentials and outputs (:meth:`CTRNN.state`).
+        sd0: (nsensordata,) its sensor row at t = 0.
+        sd: (cycle, nsensordata) its sensor rows after each cycle.
+    """
+
+    cycle: int
+    data: mujoco.MjData
+    m: np.ndarray
+    x: np.ndarray
+    sd0: np.ndarray
+    sd: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -74,20 +107,51 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
              datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring,
              env: Environment | Arenas, commands: np.ndarray, cfg: SimConfig,
              fit: FitnessSpec, source: np.ndarray | None,
-             observer: Callable[[mujoco.MjData], None] | None = None) -> LoopRecord:
-    """Run ``len(commands)`` cycles of the batch.
+             observer: Callable[[mujoco.MjData], None] | None = None,
+             resume: Sequence[Branch | None] | None = None,
+             snap_at: np.ndarray | None = None) -> LoopRecord:
+    """Run the batch to cycle ``len(commands)``.
 
     ``models[i]`` steps ``datas[i]`` (one sensor layout ``lay`` and actuator count for
     all); ``env`` is their environment, or an :class:`Arenas` with one per row;
     ``source`` the (B, 2) goals, or None. ``observer(data)``, if given, is called after
     each cycle's physics of each animat still stepped (it may read, never write; an
-    animat may be stepped a few cycles past its failure).
+    animat may be stepped a few cycles past its failure). ``resume[i]``, if given and
+    not None, is the :class:`Branch` animat ``i`` continues (``datas[i]`` unused; ``net``
+    freshly reset); ``snap_at[i]`` >= 1 asks for its branch after that many cycles.
     """
     B, T, nu = len(datas), len(commands), models[0].nu
+    resume = list(resume) if resume is not None else [None] * B
+    datas = [copy.copy(b.data) if b is not None else d
+             for d, b in zip(datas, resume, strict=True)]
+    begin = np.array([b.cycle if b is not None else 0 for b in resume], np.int64)
+    t0 = int(begin.min(initial=0))
+    starts: dict[int, list[int]] = {}
+    for i in np.flatnonzero(begin > t0):
+        starts.setdefault(int(begin[i]), []).append(int(i))
+    started = begin <= t0
+    snaps: dict[int, list[int]] = {}
+    if snap_at is not None:
+        for i in np.flatnonzero(snap_at >= 1):
+            snaps.setdefault(int(snap_at[i]), []).append(int(i))
+    branches: list[Branch | None] = [None] * B
     sd = np.stack([d.sensordata for d in datas])
     sd0 = sd.copy()
     rec = np.empty((B, T, sd.shape[1]))
     mrec = np.empty((B, T, net.max_motors))
+    if t0:
+        net.skip(t0)
+
+    def begin_row(i: int, t: int) -> None:
+        """Animat ``i`` continues its branch at cycle ``t``: state, record so far."""
+        b = resume[i]
+        if b is not None:
+            net.load(i, b.m, b.x)
+            sd0[i], rec[i, :t], mrec[i, :t] = b.sd0, b.sd, 0.0  # motors: only checked finite
+        started[i] = True
+
+    for i in np.flatnonzero(started):
+        begin_row(int(i), t0)
     fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
     ch, inp = np.zeros((B, len(CHANNELS))), np.zeros((B, net.max_inputs))
     mot, ctrl = np.zeros((B, net.max_motors)), np.zeros((B, nu))
@@ -106,7 +170,12 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
     warnings = [d.warning.number for d in datas]
     step, nstep = mujoco.mj_step, cfg.substeps
     threads = cfg.threads if cfg.threads > 1 and B > 1 else 1
-    live = [list(range(k, B, threads)) for k in range(threads)]
+
+    def stepped() -> list[list[int]]:
+        return [[i for i in range(k, B, threads) if active[i] and started[i]]
+                for k in range(threads)]
+
+    live = stepped()
 
     def physics(idx: Sequence[int]) -> None:
         for i in idx:
@@ -136,9 +205,13 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
         return _first_failure(bad_m[0], bad[0], lo)
 
     pool = ThreadPoolExecutor(threads) if threads > 1 else None
-    lo, n_active, every = 0, B, cfg.check_every
+    lo, n_active, every = t0, B, cfg.check_every
     try:
-        for t in range(T):
+        for t in range(t0, T):
+            if t in starts:
+                for i in starts[t]:
+                    begin_row(i, t)
+                live = stepped()
             channels(fr, env, commands[t], cfg.odour_ref, ch,
                      None if contacts is None else contacts[0])
             ch.take(wiring.in_idx, out=inp_flat)
@@ -150,10 +223,14 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
             else:
                 physics(live[0])
             rec[:, t] = sd
+            for i in snaps.get(t + 1, ()):
+                if active[i] and started[i]:
+                    branches[i] = Branch(t + 1, copy.copy(datas[i]), *net.state(i),
+                                         sd0[i].copy(), rec[i, :t + 1].copy())
             if contacts is not None:
                 contacts = obstacle_contacts(fr, env)
             if (t + 1) % every == 0 or t == T - 1:
-                idx = np.flatnonzero(active)
+                idx = np.flatnonzero(active & started)
                 bad_m, bad = bad_rows(idx, lo, t)
                 for j in np.flatnonzero(bad.any(axis=1)):
                     stop(int(idx[j]), *_first_failure(bad_m[j], bad[j], lo), True)
@@ -163,19 +240,21 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
                         stop(int(i), t, f"diverged: MuJoCo warning {w}", True)
                 lo = t + 1
             if per_cycle_stops:
-                for i, why in _early_stops(fr, fit, source, active,
+                for i, why in _early_stops(fr, fit, source, active & started,
                                            None if contacts is None else contacts[1]):
                     f = first_failure(i, lo, t)
                     stop(i, *(f if f else (t + 1, why)), bool(f))
             if (lo == t + 1 or per_cycle_stops) and active.sum() != n_active:
                 n_active = int(active.sum())
-                live = [[i for i in idx if active[i]] for idx in live]
+                live = stepped()
                 if not n_active:
                     break
     finally:
         if pool:
             pool.shutdown()
-    return LoopRecord(sd0, rec, cycles, failed, reasons)
+    branches = [b if b is not None and b.cycle <= cycles[i] else None
+                for i, b in enumerate(branches)]  # none from past an animat's stop
+    return LoopRecord(sd0, rec, cycles, failed, reasons, branches)
 
 
 def _first_failure(bad_m: np.ndarray, bad: np.ndarray, lo: int) -> tuple[int, str] | None:

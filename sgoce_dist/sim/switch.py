@@ -17,7 +17,11 @@ network cannot learn to predict them:
    clip(f3 / (walk_min (T - t2) / T), 0, 1)`` (1: as fast as a passing walker). Passed
    when ``c3 >= pass_score``.
 
-A later phase runs only if the previous one passed. ``total = f1 / walk_min`` (< 1) when
+A later phase runs only if the previous one passed, and only from its stimulus on: until
+``t1`` phase 2 is phase 1 (same network, noise seed and inputs), until ``t2`` phase 3 is
+phase 2, so each continues the previous phase's state there
+(:func:`~sgoce_dist.sim.evaluate.evaluate_branched`; bit-identical to running the phase
+from cycle 0, tested). ``total = f1 / walk_min`` (< 1) when
 phase 1 fails, ``1 + c2`` when phase 2 is the last run, ``2 + c3`` after phase 3; so
 each phase passed is worth more than anything an earlier phase can give. ``success`` = 1
 when all three passed. Constants: :class:`~sgoce_dist.sim.fitness.FitnessSpec`
@@ -35,7 +39,7 @@ import numpy as np
 
 from sgoce_dist.core.network import NetworkSpec
 from sgoce_dist.sim.environment import Environment
-from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_branched
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.schedule import InputSchedule
 from sgoce_dist.sim.trace import SimResult
@@ -78,7 +82,10 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
     out: list[SimResult | None] = [None] * len(nets)
     terms: list[dict] = [{"t_s1": t1 * config.control_dt, "t_s2": t2 * config.control_dt}
                          for t1, t2 in times]
-    first = evaluate_batch(nets, env, InputSchedule(()), duration, list(seeds), config, walk)
+    first, branches = evaluate_branched(nets, env, InputSchedule(()), duration, list(seeds),
+                                        config, walk, [None] * len(nets),
+                                        [t1 for t1, _ in times])
+    at = dict(enumerate(branches))  # each network's state at the start of its next phase
     live, walked = [], {}
     for i, r in enumerate(first):
         f1 = float(r.terms.get("x", 0.0))
@@ -94,8 +101,10 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
             break
         nxt = []
         scheds = [schedules(*times[i], f.pulse_cycles)[phase - 1] for i in live]
-        rs = evaluate_batch([nets[i] for i in live], env, scheds, duration,
-                            [seeds[i] for i in live], config, walk)  # one schedule each
+        rs, branches = evaluate_branched(  # one schedule each
+            [nets[i] for i in live], env, scheds, duration, [seeds[i] for i in live], config,
+            walk, [at[i] for i in live], [times[i][1] if phase == 2 else 0 for i in live])
+        at = dict(zip(live, branches, strict=True))
         for i, r in zip(live, rs, strict=True):
             t1, t2 = times[i]
             terms[i]["stage"] = float(phase)

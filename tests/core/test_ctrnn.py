@@ -177,6 +177,29 @@ def test_reset_to_given_potentials_continues_a_run():
         fresh.reset([mid[0], np.zeros(3)])
 
 
+@pytest.mark.parametrize("k", [0, 1, 100, NOISE_BLOCK, NOISE_BLOCK + 44])
+def test_a_saved_state_continues_a_noisy_run_bit_for_bit(k):
+    """``skip(k)`` + ``load`` of network 1's state after k steps continues its noisy run
+    exactly, whatever network 0 does (its own noise stream and state are untouched)."""
+    rng = np.random.default_rng(4)
+    specs = [random_spec(rng, n, 2, 3 * n, 2) for n in (5, 9)]
+    u = rng.uniform(0, 1, (3 * NOISE_BLOCK, 2, 2))
+    net = CTRNN(specs, 0.05, noise=0.3, seeds=[11, 12])
+    for t in range(k):
+        net.step(u[t])
+    m, x = net.state(1)
+    tail = np.array([net.step(u[t]).copy() for t in range(k, k + 300)])
+    fresh = CTRNN(specs, 0.05, noise=0.3, seeds=[11, 12])
+    fresh.skip(k)
+    fresh.load(1, m, x)
+    again = np.array([fresh.step(u[t]).copy() for t in range(k, k + 300)])
+    assert np.array_equal(again[:, 1], tail[:, 1])
+    with pytest.raises(ValueError, match="network 0 has 5 neurons"):
+        fresh.load(0, m, x)
+    with pytest.raises(ValueError, match="cycles must be >= 0"):
+        fresh.skip(-1)
+
+
 def test_noise_bounds_and_consistency():
     delta = 0.3
     spec = random_spec(np.random.default_rng(2), 12, 1, 30, 3)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -64,7 +66,7 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
 
     T, dt = 1000, 0.01
 
-    def fake(nets, env, sched, duration, seeds, config, fit):
+    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
         sched = sched if isinstance(sched, sw.InputSchedule) else sched[0]  # one network
         ch = dict(sched.changes)
         t1 = next((c for c, v in ch.items() if v == (1.0, 0.0)), None)
@@ -77,9 +79,9 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
         x = np.cumsum(v)
         com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
         tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.15, float(x[-1]))
-        return [SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr)]
+        return [SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr)], [None]
 
-    monkeypatch.setattr(sw, "evaluate_batch", fake)
+    monkeypatch.setattr(sw, "evaluate_branched", fake)
     r = evaluate_switch([None], Environment(), T, [5], SimConfig(), F)[0]
     t1, t2 = stimulus_times(5, F)
     assert r.terms["stage"] == 3.0 and r.terms["success"] == 1.0
@@ -99,3 +101,45 @@ def test_one_schedule_per_network_in_a_batch_equals_each_alone():
         alone = evaluate_batch([net], Environment(), sched, 300, [seed], cfg)[0]
         assert alone.total == r.total and alone.terms == r.terms
         np.testing.assert_array_equal(alone.trace.com, r.trace.com)
+
+
+@pytest.fixture(scope="module")
+def switcher():
+    """The committed switch champion's network (it reads both stimulus channels)."""
+    from pathlib import Path
+
+    from sgoce_dist.config import load_experiment
+    from sgoce_dist.core.grammar import parse_genome
+    from sgoce_dist.sim.runner import experiment_spec, sim_plan
+
+    exp = load_experiment("experiments/switch_stimuli.toml", {})
+    g = parse_genome(Path("experiments/champions/switch_seed11.genome").read_text())
+    return experiment_spec(exp).develop(g).network, sim_plan(exp).config
+
+
+def test_a_phase_continued_from_its_branch_equals_the_phase_run_from_cycle_0(switcher):
+    """Each phase continues the previous one's state at its stimulus: every result and
+    trace equals the phase simulated whole (branches taken on either side of a noise
+    block, and at different cycles in one batch)."""
+    from sgoce_dist.sim.evaluate import evaluate_batch, evaluate_branched
+
+    net, cfg = switcher
+    times, seeds, T = [(37, 120), (200, 300), (255, 390)], [5, 6, 7], 420
+    walk = dataclasses.replace(F, name="locomotion", stability=0.0, epsilon=0.0)
+    prev, coms = [None] * 3, []
+    for phase in range(3):
+        scheds = [schedules(t1, t2, 20)[phase] for t1, t2 in times]
+        cut = [t[phase] if phase < 2 else 0 for t in times]
+        got, prev = evaluate_branched([net] * 3, Environment(), scheds, T, seeds, cfg, walk,
+                                      prev, cut)
+        whole = evaluate_batch([net] * 3, Environment(), scheds, T, seeds, cfg, walk)
+        for a, b in zip(got, whole, strict=True):
+            assert a.total == b.total and a.terms == b.terms and a.failed == b.failed
+            for name in ("com", "leg_up", "stable"):
+                np.testing.assert_array_equal(getattr(a.trace, name), getattr(b.trace, name))
+        assert [b.cycle for b in prev if b is not None] == ([] if phase == 2 else cut)
+        coms.append(got[0].trace.com)
+    t1, t2 = times[0]   # the stimuli matter: the phases part at them, and not before
+    np.testing.assert_array_equal(coms[0][:t1], coms[1][:t1])
+    np.testing.assert_array_equal(coms[1][:t2], coms[2][:t2])
+    assert not np.array_equal(coms[0], coms[1]) and not np.array_equal(coms[1], coms[2])
