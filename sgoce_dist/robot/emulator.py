@@ -11,7 +11,9 @@ Faults (:class:`Faults`, changeable while running; random ones drawn from a seed
 generator): each reply byte dropped with probability ``drop``, ``garbage`` random bytes
 appended to each reply, ``mute`` (no reply at all), ``delay_s`` before each reply.
 Every move the emulator receives is kept in :attr:`received` (tests check that none
-leaves the calibrated limits).
+leaves the calibrated limits). ``realtime_priority`` N > 0 puts the answering thread
+under SCHED_FIFO at N where the host allows it, so a busy host does not make the
+"controller" late, as it would not make a real one late.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ class Emulator:
     """See the module docstring. Use as a context manager (or call :meth:`close`)."""
 
     def __init__(self, inputs: Callable[[], dict[str, int]] | None = None, seed: int = 0,
-                 channels: int = 32, start_pulse: int = 1500):
+                 channels: int = 32, start_pulse: int = 1500, realtime_priority: int = 0):
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         attrs = termios.tcgetattr(self.slave)
@@ -66,6 +68,7 @@ class Emulator:
         self._lock = threading.Lock()
         self._t = time.monotonic()
         self._stop = threading.Event()
+        self._priority = int(realtime_priority)
         self._thread = threading.Thread(target=self._run, name="ssc32-emulator", daemon=True)
         self._thread.start()
 
@@ -126,6 +129,11 @@ class Emulator:
             os.write(self.master, reply)
 
     def _run(self) -> None:
+        if self._priority and hasattr(os, "sched_setscheduler"):
+            # A controller answers within its reply time whatever the host does: this
+            # thread alone under SCHED_FIFO (Linux: pid 0 = the calling thread), if allowed.
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self._priority))
         buf = bytearray()
         while not self._stop.is_set():
             try:

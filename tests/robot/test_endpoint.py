@@ -4,6 +4,7 @@ killed coordinator, and the robot-side ACL."""
 
 from __future__ import annotations
 
+import os
 import subprocess
 import time
 
@@ -20,10 +21,23 @@ from .helpers import champion_wire, robot_experiment
 pytestmark = pytest.mark.timeout(90)
 
 
+def _fifo_allowed() -> bool:
+    """Whether this host lets a process take the real-time FIFO scheduler (CAP_SYS_NICE)."""
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return hasattr(os, "sched_setscheduler") and subprocess.run(
+        [PY, "-c", probe], capture_output=True).returncode == 0
+
+
+# As on a real robot's computer: the endpoint's ticks under SCHED_FIFO where the host
+# allows it, so other work on the host (a parallel test run, an evolution) cannot stall
+# the control loop past its watchdog. Without it the tests still run, at normal priority.
+RT = ["--realtime-priority", "50"] if _fifo_allowed() else []
+
+
 def robot(procs, tmp_path, port, run, *extra, listen=False):
     ep = f"tcp/127.0.0.1:{port}"
     return procs.start(["robot", "--listen" if listen else "--connect", ep, "--run", run,
-                        "--id", "sect", *extra], tmp_path / "robot.log")
+                        "--id", "sect", *RT, *extra], tmp_path / "robot.log")
 
 
 def log_of(tmp_path) -> str:
@@ -228,12 +242,13 @@ def test_a_serial_robot_with_bus_gate_and_operator_distance(procs, tmp_path):
 
     port = free_port()
     c = FakeCoordinator(port, "r7", robot_experiment(duration_cycles=100))
-    with Emulator(inputs=lambda: {"VA": 10, "VB": 20, "A": 1, "B": 1}) as emu:
+    with Emulator(inputs=lambda: {"VA": 10, "VB": 20, "A": 1, "B": 1},
+                  realtime_priority=50 if RT else 0) as emu:
         log = open(tmp_path / "robot.log", "wb")  # noqa: SIM115 (closed by the OS at exit)
         p = subprocess.Popen([PY, "-m", "sgoce_dist.cli", "robot", "--driver", "serial",
                               "--port", emu.port, "--baud", "230400", "--gate", "bus",
                               "--position", "operator", "--connect", f"tcp/127.0.0.1:{port}",
-                              "--run", "r7", "--id", "sect"], env=env(), cwd=REPO,
+                              "--run", "r7", "--id", "sect", *RT], env=env(), cwd=REPO,
                              stdin=subprocess.PIPE, stdout=log, stderr=subprocess.STDOUT,
                              start_new_session=True)
         procs.procs.append(p)
