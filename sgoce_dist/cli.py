@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -54,6 +55,11 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"sgoce: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
         return 2
+    if name in ("evolve", "resume"):
+        # A run started in the background by a non-interactive shell inherits SIGINT
+        # ignored; a run always stops on Ctrl-C / kill -INT with a resumable log, so the
+        # default handler comes back here, before the imports and checks of a start.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     module = importlib.import_module(COMMANDS[name][0])
     try:
         return int(module.main(rest) or 0)

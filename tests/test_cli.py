@@ -48,3 +48,29 @@ def test_an_interrupt_outside_a_runs_handling_is_one_line_and_130(monkeypatch, c
     assert cli.main(["fake"]) == 130
     err = capfd.readouterr().err
     assert err == "sgoce fake: interrupted\n"
+
+
+def test_a_run_started_with_sigint_ignored_gets_ctrl_c_back_before_its_imports(monkeypatch):
+    """A background job of a non-interactive shell inherits SIGINT ignored: ``evolve`` and
+    ``resume`` restore the default handler before importing anything, other commands
+    leave the inherited disposition alone."""
+    import signal
+    import types
+
+    seen = {}
+
+    def importer(name):
+        seen[name] = signal.getsignal(signal.SIGINT)
+        return types.SimpleNamespace(main=lambda argv: 0)
+
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        monkeypatch.setattr(cli.importlib, "import_module", importer)
+        assert cli.main(["validate", "x.toml"]) == 0
+        assert seen[cli.COMMANDS["validate"][0]] is signal.SIG_IGN
+        for name in ("evolve", "resume"):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            assert cli.main([name]) == 0
+            assert seen[cli.COMMANDS[name][0]] is signal.default_int_handler
+    finally:
+        signal.signal(signal.SIGINT, old)
