@@ -8,7 +8,10 @@ outcome: forward distance against time, S1 and S2 marked. Prints per seed the ph
 reached, c2, c3 and success; writes ``<out>/switch_s<seed>.png`` and ``switch.json``.
 
     .venv/bin/python experiments/switch_phases.py runs/switch/s0 [--out DIR]
-        [--seeds 1001 1002 1003]
+        [--seeds 1001 1002 1003] [--genome FILE]
+
+``--genome`` tests another genome of the run's experiment instead of its champion (e.g.
+``robust.genome`` from ``pick_robust.py``).
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("run", type=Path)
     p.add_argument("--out", type=Path, default=None)
     p.add_argument("--seeds", type=int, nargs="+", default=[1001, 1002, 1003])
+    p.add_argument("--genome", type=Path, default=None,
+                   help="genome file to test (default: the run's champion.genome)")
     args = p.parse_args(argv)
     import matplotlib
 
@@ -40,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     from sgoce_dist.sim.switch import evaluate_switch, schedules, stimulus_times
 
     exp, _wall = logged_run(args.run)
-    net = experiment_spec(exp).develop(parse_genome((args.run / "champion.genome")
-                                                    .read_text())).network
+    genome = args.genome or args.run / "champion.genome"
+    net = experiment_spec(exp).develop(parse_genome(genome.read_text())).network
     plan = sim_plan(exp)
     env, f, cfg, T = plan.envs[0], plan.fitness, plan.config, plan.duration
     out = args.out or args.run / "switch"
