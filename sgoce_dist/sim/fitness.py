@@ -71,6 +71,10 @@ class FitnessSpec:
             conditional evaluation (:mod:`sgoce_dist.sim.switch`): distance that counts as
             walking (m), score that passes a phase, stimulus pulse length (cycles), range
             of the S1 cycle, range of the S1-to-S2 gap (cycles).
+        walk_through: the ``switch`` stage's first phase also asks the animat to walk on
+            after the cycle S1 would come: ``walk_min`` scaled to the time left, so one
+            that walks ``walk_min`` and then stands whatever the stimuli does not pass
+            (False = only the whole distance counts).
     """
 
     name: str = "locomotion"
@@ -95,6 +99,7 @@ class FitnessSpec:
     pulse_cycles: int = 20
     s1_window: tuple[int, int] = (200, 400)
     s2_gap: tuple[int, int] = (150, 300)
+    walk_through: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "s1_window", tuple(int(v) for v in self.s1_window))
@@ -116,6 +121,9 @@ class FitnessSpec:
             raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
         if not 0.0 <= self.lift_min <= 1.0:
             raise ValueError(f"FitnessSpec.lift_min must be in [0, 1], got {self.lift_min!r}")
+        if not isinstance(self.walk_through, bool):
+            raise ValueError(
+                f"FitnessSpec.walk_through must be true or false, got {self.walk_through!r}")
         if not isinstance(self.tripod, bool):
             raise ValueError(f"FitnessSpec.tripod must be true or false, got {self.tripod!r}")
         if not 0.0 < self.tripod_tol <= 0.25:

@@ -5,7 +5,10 @@ different input schedule, the stimulus times drawn per evaluation from its seed 
 network cannot learn to predict them:
 
 1. **walk**: no stimulus; ``f1 = x(T)`` (forward displacement). Passed when
-   ``f1 >= walk_min``.
+   ``f1 >= walk_min`` and, with ``walk_through``, when it also walks on after ``t1``:
+   forward displacement from ``t1`` at least ``walk_min (T - t1) / T`` (an animat that
+   walks ``walk_min`` and then stands, stimulus or not, does not pass; scored
+   ``min(f1 / walk_min, that displacement / walk_min (T - t1) / T)``).
 2. **stop**: a pulse S1 on ``command.0`` at ``t1``; ``f2 = integral from t1 of
    (k s(t) - |v(t)|) dt`` (the boolean stage's reward), scored ``c2 = clip((f2 + P1) /
    (P1 + k (T - t1) dt), 0, 1)`` with ``P1`` the path the same individual walked after
@@ -21,7 +24,7 @@ A later phase runs only if the previous one passed, and only from its stimulus o
 ``t1`` phase 2 is phase 1 (same network, noise seed and inputs), until ``t2`` phase 3 is
 phase 2, so each continues the previous phase's state there
 (:func:`~sgoce_dist.sim.evaluate.evaluate_branched`; bit-identical to running the phase
-from cycle 0, tested). ``total = f1 / walk_min`` (< 1) when
+from cycle 0, tested). ``total`` = phase 1's score (< 1) when
 phase 1 fails, ``1 + c2`` when phase 2 is the last run, ``2 + c3`` after phase 3; so
 each phase passed is worth more than anything an earlier phase can give. ``success`` = 1
 when all three passed. Constants: :class:`~sgoce_dist.sim.fitness.FitnessSpec`
@@ -87,15 +90,21 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
                                         [t1 for t1, _ in times])
     at = dict(enumerate(branches))  # each network's state at the start of its next phase
     live, walked = [], {}
+    dt, T = config.control_dt, duration
     for i, r in enumerate(first):
         f1 = float(r.terms.get("x", 0.0))
-        walked[i] = _after(r, times[i][0], config.control_dt)[1]
+        _, walked[i], fwd1 = _after(r, times[i][0], dt)
         terms[i].update(walk=f1, stage=1.0, success=0.0)
-        if r.failed or f1 < f.walk_min:
-            out[i] = _done(r, terms[i], f1 / f.walk_min)
+        score, fail = f1 / f.walk_min, f1 < f.walk_min
+        if f.walk_through:  # it must also walk on after the cycle S1 would come
+            need = f.walk_min * (T - times[i][0]) / T
+            terms[i]["walk_on"] = fwd1
+            if need > 0:
+                score, fail = min(score, fwd1 / need), fail or fwd1 < need
+        if r.failed or fail:
+            out[i] = _done(r, terms[i], score)
         else:
             live.append(i)
-    dt, T = config.control_dt, duration
     for phase in (2, 3):
         if not live:
             break

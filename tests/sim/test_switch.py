@@ -90,6 +90,45 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
     assert r.terms["c3"] == 1.0 and r.total == 3.0
 
 
+def test_walk_through_fails_phase_one_for_a_walker_that_stands_before_s1(monkeypatch):
+    """Fake physics: 0.35 m in the first 2 s, then standing (stimulus or not). It passes
+    the plain first phase (0.35 >= walk_min) and even the stop (it stands, stable, after
+    S1): phase 3 is the first it fails. With ``walk_through`` it
+    must also walk walk_min (T - t1) / T after t1, so phase 1 fails, scored 0 (it walked
+    nothing after t1). A steady walker passes either way."""
+    import dataclasses as dc
+
+    import sgoce_dist.sim.switch as sw
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    T, dt = 1000, 0.01
+
+    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
+        out = []
+        for speed in nets:   # the "network" is its speed profile
+            x = np.cumsum(speed * dt)
+            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
+            tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.1, float(x[-1]))
+            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
+        return out, [None] * len(nets)
+
+    monkeypatch.setattr(sw, "evaluate_branched", fake)
+    stands = np.where(np.arange(T) < 200, 0.175, 0.0)
+    steady = np.full(T, 0.15)
+    plain = evaluate_switch([stands, steady], Environment(), T, [5, 6], SimConfig(), F)
+    assert plain[0].terms["stage"] == 3.0 and plain[0].terms["c2"] == 1.0
+    assert plain[1].terms["stage"] == 2.0
+    through = dc.replace(F, walk_through=True)
+    a, b = evaluate_switch([stands, steady], Environment(), T, [5, 6], SimConfig(), through)
+    assert a.terms["stage"] == 1.0 and a.terms["walk_on"] == 0.0 and a.total == 0.0
+    assert a.terms["walk"] == pytest.approx(0.35)
+    t1, _ = stimulus_times(6, F)
+    assert b.terms["stage"] == 2.0
+    assert b.terms["walk_on"] == pytest.approx(0.15 * dt * (T - t1), abs=0.002)
+    with pytest.raises(ValueError, match="walk_through must be true or false"):
+        FitnessSpec("switch", walk_through=1)
+
+
 def test_one_schedule_per_network_in_a_batch_equals_each_alone():
     """Phases 2 and 3 batch their networks although each has its own stimulus times."""
     from sgoce_dist.sim.evaluate import evaluate_batch
