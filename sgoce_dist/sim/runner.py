@@ -163,13 +163,18 @@ def sim_plan(experiment: Mapping[str, Any]) -> SimPlan:
 def _mean(results: Sequence[SimResult], repeats: int = 1, how: str = "mean") -> EvalResult:
     """One evaluation's result from its simulations (environment-major, ``repeats`` per
     environment): terms are means over all; the total is the mean over environments of
-    each environment's repeats combined by ``how`` (``mean`` or ``min``)."""
+    each environment's repeats combined by ``how`` (``mean`` or ``min``). A term only some
+    simulations report (a phase of the transient-stimuli stage that one noise seed
+    reaches and another does not) is the mean over those that report it."""
     bad = [r for r in results if r.failed]
     if bad:
         return EvalResult(float("-inf"), dict(bad[0].terms), True, bad[0].reason)
     if len(results) == 1:
         return EvalResult(results[0].total, dict(results[0].terms))
-    terms = {k: sum(r.terms[k] for r in results) / len(results) for k in results[0].terms}
+    terms = {}
+    for k in dict.fromkeys(k for r in results for k in r.terms):
+        vals = [r.terms[k] for r in results if k in r.terms]
+        terms[k] = sum(vals) / len(vals)
     if repeats == 1:
         terms.update({f"env{i}.total": r.total for i, r in enumerate(results)})
         return EvalResult(sum(r.total for r in results) / len(results), terms)

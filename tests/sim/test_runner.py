@@ -92,6 +92,23 @@ def test_repeats_simulate_each_genome_on_several_noise_seeds(how: str) -> None:
     assert evaluate_genome(rep, gs[0], 11) == batch[0]
 
 
+def test_repeats_that_reach_different_phases_combine_their_terms() -> None:
+    """Two noise seeds of a transient-stimuli evaluation may end in different phases, so
+    one reports terms the other lacks: each term is the mean over those reporting it,
+    the total the min (or mean) of the totals."""
+    from sgoce_dist.sim.runner import _mean
+    from sgoce_dist.sim.trace import SimResult
+
+    a = SimResult({"walk": 1.0, "stage": 2.0, "c2": 0.5}, 1.5, False, "", None)
+    b = SimResult({"walk": 2.0, "stage": 3.0, "c2": 0.9, "c3": 1.0}, 3.0, False, "", None)
+    r = _mean([a, b], repeats=2, how="min")
+    assert r.fitness == 1.5 and not r.failed
+    assert r.terms["walk"] == 1.5 and r.terms["stage"] == 2.5 and r.terms["c2"] == 0.7
+    assert r.terms["c3"] == 1.0
+    assert r.terms["env0.rep0.total"] == 1.5 and r.terms["env0.rep1.total"] == 3.0
+    assert _mean([a, b], repeats=2, how="mean").fitness == 2.25
+
+
 @pytest.mark.parametrize("ev, needle", [
     ({"kind": "sim", "repeats": 0}, "repeats"),
     ({"kind": "sim", "repeats": 1.5}, "repeats"),
