@@ -104,7 +104,7 @@ class Wiring:
 
 
 def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
-             datas: Sequence[mujoco.MjData], net: CTRNN, wiring: Wiring,
+             datas: Sequence[mujoco.MjData | None], net: CTRNN, wiring: Wiring,
              env: Environment | Arenas, commands: np.ndarray, cfg: SimConfig,
              fit: FitnessSpec, source: np.ndarray | None,
              observer: Callable[[mujoco.MjData], None] | None = None,
