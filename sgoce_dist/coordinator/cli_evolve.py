@@ -323,7 +323,8 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         return 130
     try:
         genome, fitness = evolver.champion()
-        champ = {"fitness": float(fitness), "genome": genome.to_wire(),
+        champ = {"fitness": float(fitness), "evaluations": evolver.champion_evaluations(),
+                 "genome": genome.to_wire(),
                  "text": genome.to_text() if hasattr(genome, "to_text") else None,
                  "run": run, "seed": seed, "budget": budget}
         (out / "champion.json").write_text(json.dumps(champ, indent=1, default=str))
@@ -419,11 +420,13 @@ def frozen_modules(experiment: dict) -> dict[str, str]:
 
 def write_population(evolver: Any, path: Path) -> None:
     """The final population, best first: ``{format, individuals: [{island, slot,
-    fitness, genome}]}`` (text form; failed individuals have fitness null)."""
+    fitness, evaluations, genome}]}`` (text form; failed individuals have fitness null;
+    ``fitness`` is the mean of ``evaluations``)."""
     rows = [{"island": i, "slot": j, "fitness": f if math.isfinite(f) else None,
-             "genome": g.to_text()}
+             "evaluations": n, "genome": g.to_text()}
             for i, ring in enumerate(evolver.rings)
-            for j, (g, f) in enumerate(zip(ring.genomes, ring.fitness, strict=True))
+            for j, (g, f, n) in enumerate(zip(ring.genomes, ring.fitness, ring.evaluations,
+                                              strict=True))
             if g is not None]
     rows.sort(key=lambda r: (-(r["fitness"] if r["fitness"] is not None else -math.inf),
                              r["island"], r["slot"]))

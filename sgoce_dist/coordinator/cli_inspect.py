@@ -138,11 +138,13 @@ def format_text(d: dict) -> str:
     out.append(f"champions over time ({d['n_champions']} improvements"
                + (", first and last shown" if d["n_champions"] > len(d["champions"]) else "")
                + "):")
+    means = any(c.get("evaluations", 1) > 1 for c in d["champions"])  # re-evaluation
     out.append(f"  {'t (s)':>8} {'integrated':>10} {'eval id':>8} {'island':>6} "
-               f"{'fitness':>14}")
+               f"{'fitness':>14}" + (f" {'evals':>5}" if means else ""))
     for c in d["champions"]:
         out.append(f"  {c['t_s']:>8.1f} {c['integrated']:>10} {c['eval_id']:>8} "
-                   f"{c['island']:>6} {_f(c['fitness']):>14}")
+                   f"{c['island']:>6} {_f(c['fitness']):>14}"
+                   + (f" {c.get('evaluations', 1):>5}" if means else ""))
     if d.get("robot"):
         out.append(f"robot trials ({len(d['robot'])}; gap = robot - simulated fitness):")
         out.append(f"  {'eval id':>8} {'simulated':>10} {'robot':>10} {'gap':>9} "

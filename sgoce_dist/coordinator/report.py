@@ -97,8 +97,14 @@ def human_summary(s: LogSummary, log_path: Path, wall_s: float,
                  if not k.startswith("env")]
         terms = ", ".join(f"{k} {_g(v)}" for k, v in items[:MAX_TERMS]) + (
             f", ... ({len(items)} terms: sgoce inspect)" if len(items) > MAX_TERMS else "")
-        lines.append(f"best fitness {_g(r['fitness'])} (eval {best.eval_id}"
-                     + (f"; {terms}" if terms else "") + ")")
+        ch = s.champion if s.champion_evaluations > 1 else None
+        if ch is not None and ch.get("eval_id") == best.eval_id:   # re-evaluation: a mean
+            lines.append(f"champion fitness {_g(ch['fitness'])} (mean of "
+                         f"{ch.get('evaluations')} evaluations; eval {best.eval_id} scored "
+                         f"{_g(r['fitness'])}" + (f": {terms}" if terms else "") + ")")
+        else:
+            lines.append(f"best fitness {_g(r['fitness'])} (eval {best.eval_id}"
+                         + (f"; {terms}" if terms else "") + ")")
     gait = (champion_eval or {}).get("gait") or {}
     if "distance" in gait:
         same = "bit-identical" if champion_eval.get("identical") else "NOT identical"

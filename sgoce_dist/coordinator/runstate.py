@@ -22,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
-INTEGRATING = ("init", "replace", "discard")   # event types that integrate one evaluation
+from ..core.evolver import champion_key
+
+INTEGRATING = ("init", "replace", "discard", "reeval")   # event types that integrate one evaluation
 GONE = ("left", "refused", "timeout")          # /worker events after which it is not alive
 
 
@@ -86,7 +88,10 @@ class RunState:
         self.rejections_total = 0
         self.integrated = 0
         self.best = -math.inf
+        self.best_evaluations = 1              # how many evaluations ``best`` is the mean of
+        self.champion_evaluations = 1          # EAConfig.champion_evaluations of the run
         self.champion: dict | None = None      # the best integrated evaluation so far
+        self.champion_records: dict = {}       # its {"request": m, "result": m} records
         self.champions: list[dict] = []        # each improvement of the best
         self.workers: dict[str, WorkerStats] = {}
         self.islands: dict[int, IslandStats] = {}
@@ -145,6 +150,7 @@ class RunState:
             cfg = EAConfig.from_dict({k: v for k, v in evo.items()
                                       if k in EAConfig.__dataclass_fields__})
             self.n_islands, self.pop_size = cfg.n_islands, cfg.pop_size
+            self.champion_evaluations = cfg.champion_evaluations
         except Exception:
             self.n_islands = int(evo.get("n_islands", 1))
             self.pop_size = int(evo.get("pop_size", 0))
@@ -215,7 +221,7 @@ class RunState:
             if typ in INTEGRATING:
                 self.integrated += 1
                 p = self.pending.pop(int(e["eval_id"]), None)
-                if typ != "discard":
+                if typ != "discard" and not e.get("stale", False):
                     h = self._placed(e, p, t)
                     if h is not None:
                         out.append(h)
@@ -228,16 +234,17 @@ class RunState:
                 if isinstance(isl, int) and 0 <= isl < self.n_islands and slot >= 0:
                     self.ring(isl, slot)[slot] = f
                 if f > self.best and e.get("source") == "external":
-                    self.best = f
+                    self.best, self.best_evaluations = f, 1
                     out.append(Happening("immigrant_best", dict(e)))
         return out
 
     def _placed(self, e: Mapping, p: dict | None, t: int) -> Happening | None:
         isl, slot, f = int(e["island"]), int(e["slot"]), float(e["fitness"])
         self.ring(isl, slot)[slot] = f
-        if not f > self.best:
+        n, need = int(e.get("evaluations", 1)), self.champion_evaluations
+        if not champion_key(f, n, need) > champion_key(self.best, self.best_evaluations, need):
             return None          # earliest on ties: the Evolver's rule
-        self.best = f
+        self.best, self.best_evaluations = f, n
         req, res = (p or {}).get("request") or {}, (p or {}).get("result") or {}
         ch: dict[str, Any] = {}
         if "genome" in req:
@@ -246,11 +253,12 @@ class RunState:
         if res:
             ch.update(terms=res.get("terms", {}), logged_fitness=res.get("fitness"),
                       worker=res.get("worker"))
-        ch.update(eval_id=int(e["eval_id"]), fitness=f, island=self.island_base + isl,
+        ch.update(eval_id=int(e["eval_id"]), fitness=f, evaluations=n,
+                  island=self.island_base + isl,
                   event=self.integrated, t=t)
-        self.champion = ch
+        self.champion, self.champion_records = ch, dict(p or {})
         self.champions.append({"eval_id": ch["eval_id"], "island": isl, "fitness": f,
-                               "integrated": self.integrated,
+                               "evaluations": n, "integrated": self.integrated,
                                "t_s": (t - self.first_ns) / 1e9})
         return Happening("champion", ch)
 

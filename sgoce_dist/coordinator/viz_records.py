@@ -57,7 +57,8 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
          progress: Callable[[LogSummary], None] | None = None,
          history_every: int = 0) -> LogSummary:
     """Read the log once. ``want``: an eval id or ``"champion"`` (best logged result,
-    earliest on ties; failed results never count) whose request/result to keep.
+    earliest on ties; failed results never count; with re-evaluation, the evaluation that
+    made the run's champion) whose request/result to keep.
     ``history_every`` > 0: every that many integrated evaluations (and at the end),
     append to ``history`` the evaluations integrated, the best and median fitness over the
     rings' finite slots, the number of failed or not yet filled slots, and the time."""
@@ -95,6 +96,11 @@ def scan(path: str | os.PathLike, want: int | str | None = None,
         if progress is not None and n % 2000 == 0:
             progress(s)
     s.problem = problems[0] if problems else None
+    if want == "champion" and s.champion_evaluations > 1 and s.champion is not None:
+        # re-evaluation: the champion is a mean, not the best single result; keep the
+        # evaluation that made it champion
+        r = s.champion_records
+        s.wanted = EvalRecord(int(s.champion["eval_id"]), r.get("request"), r.get("result"))
     if history_every and s.integrated and (not s.history
                                            or s.history[-1]["evaluations"] != s.integrated):
         s.history.append(_history_row(s, s.last_ns))

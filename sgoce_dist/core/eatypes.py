@@ -34,6 +34,12 @@ class EAConfig:
         n_migrants: ``k`` migrants per migration.
         window: ``W`` (ordered mode): offspring ``k`` needs results ``0..k−W`` integrated.
         ordered: ordered (reproducible) or unordered integration.
+        reevaluate: the probability that an offspring event re-evaluates an individual
+            (tournament-selected around the event's position) on the event's noise seed
+            instead of breeding; its fitness becomes the mean of its evaluations.
+        champion_min_evals: with ``reevaluate > 0``, an individual evaluated at least this
+            many times outranks, as champion, every individual evaluated fewer times
+            (``champion_evaluations``).
     """
 
     pop_size: int = 200
@@ -48,6 +54,8 @@ class EAConfig:
     n_migrants: int = 2
     window: int = 1
     ordered: bool = True
+    reevaluate: float = 0.0
+    champion_min_evals: int = 2
 
     def __post_init__(self) -> None:
         def err(name: str, want: str) -> None:
@@ -57,7 +65,8 @@ class EAConfig:
             return isinstance(v, (int, np.integer)) and not isinstance(v, bool)
 
         for name, lo in (("pop_size", 2), ("binom_n", 0), ("n_islands", 1),
-                         ("migration_interval", 0), ("n_migrants", 0), ("window", 1)):
+                         ("migration_interval", 0), ("n_migrants", 0), ("window", 1),
+                         ("champion_min_evals", 1)):
             v = getattr(self, name)
             if not is_int(v) or v < lo:
                 err(name, f"an integer >= {lo}")
@@ -65,6 +74,9 @@ class EAConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
                 err(name, "a number in [0, 1]")
+        v = self.reevaluate
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v < 1.0:
+            err("reevaluate", "a number in [0, 1)")
         r = self.radius
         if isinstance(r, bool) or not isinstance(r, (int, float)) or not (
                 math.isfinite(r) and r > 0):
@@ -77,6 +89,13 @@ class EAConfig:
             err("ordered", "a bool")
         if self.n_migrants > self.pop_size:
             err("n_migrants", f"<= pop_size ({self.pop_size})")
+
+    @property
+    def champion_evaluations(self) -> int:
+        """Evaluations an individual needs to outrank, as champion, every individual
+        with fewer: ``champion_min_evals`` with re-evaluation (a few lucky draws do not
+        make a champion once an individual evaluated that often exists), else 1."""
+        return self.champion_min_evals if self.reevaluate > 0 else 1
 
     @classmethod
     def from_dict(cls, d: Mapping[str, object]) -> EAConfig:

@@ -31,9 +31,14 @@ class _Pending:
     parents: tuple[int, int]  # slots of parents A and B (-1 for initial)
 
 
+REEVAL = "reeval"
+"""The variation code of an event that re-evaluates an individual instead of breeding."""
+
 SNAPSHOT_FORMAT = "sgoce-ea-snapshot/2"
 """Version 2 adds what :meth:`Evolver.restore` needs (pending offspring, ordered buffer,
-counters) to version 1's populations and champion."""
+counters) to version 1's populations and champion. Each island's ``evaluations`` and the
+champion's (re-evaluation) are optional: a snapshot without them holds one evaluation per
+filled slot."""
 
 
 def continues_to(state: Mapping, budget: int) -> bool:
@@ -88,7 +93,7 @@ class Evolver:
         self._offspring_done = [0] * n_isl      # offspring events integrated per island
         self._emigrations = [0] * n_isl
         self._immigrations = [0] * n_isl
-        self._champion: tuple[Genome, float, int] | None = None
+        self._champion: tuple[Genome, float, int, int] | None = None  # genome, f, id, evals
 
     # ------------------------------------------------------------------ properties
     @property
@@ -122,6 +127,12 @@ class Evolver:
         isl = (k - self.n_initial) % cfg.n_islands
         ring = self.rings[isl]
         rng = event_rng(self.seed, isl, k, GENERATION)
+        if cfg.reevaluate and rng.random() < cfg.reevaluate:  # no draw when off
+            pos = int(rng.integers(cfg.pop_size))
+            slot = ring.select(pos, rng)
+            genome = ring.genomes[slot]
+            self._pending[k] = _Pending(isl, pos, genome, REEVAL, (slot, -1))  # type: ignore[arg-type]
+            return EvalTask(k, isl, genome, eval_seed(self.seed, isl, k))  # type: ignore[arg-type]
         pos = int(rng.integers(cfg.pop_size))
         a = ring.select(pos, rng)
         b = ring.select(pos, rng)
@@ -210,7 +221,9 @@ class Evolver:
             events.append({"type": "init", "eval_id": k, "island": isl, "slot": slot,
                            "fitness": f, "failed": f == -math.inf})
             return
-        if f == -math.inf:
+        if p.variation == REEVAL:
+            self._reevaluated(k, p, f, events)
+        elif f == -math.inf:
             events.append({"type": "discard", "eval_id": k, "island": isl,
                            "position": p.position, "variation": p.variation,
                            "reason": result.reason or "non-finite fitness"})
@@ -230,9 +243,27 @@ class Evolver:
             events.extend(islands.migrate(self.rings, isl, self.config.n_migrants, self.seed,
                                           k))
 
-    def _note_champion(self, genome: Genome, f: float, k: int) -> None:
-        if self._champion is None or f > self._champion[1]:
-            self._champion = (genome, f, k)
+    def _reevaluated(self, k: int, p: _Pending, f: float, events: list[dict]) -> None:
+        """Fold a re-evaluation into its individual, unless the slot no longer holds that
+        genome (replaced between the ask and the integration: the window ``W``)."""
+        slot, ring = p.parents[0], self.rings[p.island]
+        held = ring.genomes[slot]
+        e = {"type": "reeval", "eval_id": k, "island": p.island, "position": p.position,
+             "slot": slot, "sample": f}
+        if held is not p.genome and held != p.genome:
+            e.update(stale=True)
+        else:
+            ring.add_evaluation(slot, f)
+            e.update(stale=False, fitness=ring.fitness[slot],
+                     evaluations=ring.evaluations[slot])
+            self._note_champion(p.genome, ring.fitness[slot], k, ring.evaluations[slot])
+        events.append(e)
+
+    def _note_champion(self, genome: Genome, f: float, k: int, n: int = 1) -> None:
+        need = self.config.champion_evaluations
+        if self._champion is None or champion_key(f, n, need) > champion_key(
+                self._champion[1], self._champion[3], need):
+            self._champion = (genome, f, k, n)
 
     # ------------------------------------------------------------------- migration
     def emigrants(self, island: int, k: int | None = None) -> list[dict]:
@@ -277,6 +308,10 @@ class Evolver:
             raise EvolverError("no result integrated yet: no champion")
         return self._champion[0], self._champion[1]
 
+    def champion_evaluations(self) -> int:
+        """How many evaluations the champion's fitness is the mean of (0: none yet)."""
+        return 0 if self._champion is None else self._champion[3]
+
     def stats(self) -> dict:
         """Best and median fitness over all islands' current populations."""
         return islands.stats(self.rings)
@@ -299,14 +334,15 @@ class Evolver:
 
         champ = None
         if self._champion is not None:
-            g, f, k = self._champion
-            champ = {"genome": form(g), "fitness": f, "eval_id": k}
+            g, f, k, n = self._champion
+            champ = {"genome": form(g), "fitness": f, "eval_id": k, "evaluations": n}
         return {
             "format": SNAPSHOT_FORMAT, "seed": self.seed, "budget": self.budget,
             "config": self.config.to_dict(), "integrated": self.integrated,
             "generated": self._next_gen_or_init(),
             "islands": [{"genomes": [gw(g) for g in r.genomes],
                          "fitness": list(r.fitness),
+                         "evaluations": list(r.evaluations),
                          "offspring_integrated": self._offspring_done[i]}
                         for i, r in enumerate(self.rings)],
             "champion": champ, "digest": self.state_digest(),
@@ -348,6 +384,8 @@ class Evolver:
         for ring, r in zip(ev.rings, state["islands"], strict=True):
             ring.genomes = [None if w is None else g(w) for w in r["genomes"]]
             ring.fitness = [float(f) for f in r["fitness"]]
+            ring.evaluations = [int(n) for n in r.get("evaluations") or
+                                [0 if w is None else 1 for w in r["genomes"]]]
         for k, isl, pos, w, var, parents in state["pending"]:
             ev._pending[int(k)] = _Pending(int(isl), int(pos), g(w), str(var),
                                            (int(parents[0]), int(parents[1])))
@@ -365,7 +403,8 @@ class Evolver:
         ev._immigrations = [int(n) for n in state["immigrations"]]
         if state["champion"] is not None:
             c = state["champion"]
-            ev._champion = (g(c["genome"]), float(c["fitness"]), int(c["eval_id"]))
+            ev._champion = (g(c["genome"]), float(c["fitness"]), int(c["eval_id"]),
+                            int(c.get("evaluations", 1)))
         if ev.state_digest() != state["digest"]:
             raise EvolverError("the snapshot's populations do not match its digest")
         self.__dict__.update(ev.__dict__)
@@ -400,4 +439,11 @@ class Evolver:
         return ev
 
 
-__all__ = ["Evolver"]
+def champion_key(fitness: float, evaluations: int, needed: int) -> tuple[bool, float]:
+    """What champions are ranked by: an individual evaluated at least ``needed`` times
+    (:attr:`EAConfig.champion_evaluations`) with a finite mean outranks every other; then
+    the fitness (earlier on ties: a later one must rank strictly higher)."""
+    return (evaluations >= needed and fitness > -math.inf, fitness)
+
+
+__all__ = ["REEVAL", "Evolver", "champion_key"]

@@ -45,12 +45,12 @@ def migrate(rings: list[Ring], island: int, n: int, seed: int, k: int) -> list[d
     chosen = []
     for _ in range(n):
         s = src.select(int(rng.integers(src.size)), rng)
-        chosen.append((s, src.genomes[s], src.fitness[s]))
+        chosen.append((s, src.genomes[s], src.fitness[s], src.evaluations[s]))
     events = []
-    for s, g, f in chosen:
+    for s, g, f, n_evals in chosen:
         t = dst.anti_select(int(rng.integers(dst.size)), rng)
         old = dst.fitness[t]
-        dst.replace(t, g, f)  # type: ignore[arg-type]
+        dst.replace(t, g, f, n_evals)  # type: ignore[arg-type]
         events.append({"type": "migrate", "eval_id": k, "source": "local",
                        "island_from": island, "island_to": dst_isl, "slot_from": s,
                        "slot_to": t, "fitness": f, "replaced_fitness": old})

@@ -139,7 +139,9 @@ class Ring:
 
     Attributes:
         genomes: ``N`` genomes (None for a slot not yet filled).
-        fitness: their fitnesses (``−inf`` = failed or not yet evaluated).
+        fitness: their fitnesses (``−inf`` = failed or not yet evaluated): the mean of
+            their evaluations.
+        evaluations: how many evaluations each fitness is the mean of (0: empty slot).
     """
 
     def __init__(self, size: int, radius: float) -> None:
@@ -147,6 +149,7 @@ class Ring:
         self.size = size
         self.genomes: list[Genome | None] = [None] * size
         self.fitness: list[float] = [-math.inf] * size
+        self.evaluations: list[int] = [0] * size
 
     def select(self, centre: int, rng: np.random.Generator) -> int:
         """Two-tournament selection around ``centre``: the fitter of two (index)."""
@@ -158,10 +161,21 @@ class Ring:
         a, b = self.hood.draw_pair(centre, rng)
         return b if better(self.fitness[a], self.fitness[b], rng) else a
 
-    def replace(self, slot: int, genome: Genome, fitness: float) -> None:
-        """Put ``genome`` with ``fitness`` at ``slot``."""
+    def replace(self, slot: int, genome: Genome, fitness: float, evaluations: int = 1) -> None:
+        """Put ``genome`` with ``fitness`` (the mean of ``evaluations``) at ``slot``."""
         self.genomes[slot] = genome
         self.fitness[slot] = fitness
+        self.evaluations[slot] = evaluations
+
+    def add_evaluation(self, slot: int, fitness: float) -> None:
+        """Fold one more evaluation into ``slot``'s mean (``−inf`` stays ``−inf``)."""
+        n = self.evaluations[slot]
+        old = self.fitness[slot]
+        if old == -math.inf or fitness == -math.inf:
+            self.fitness[slot] = -math.inf
+        else:
+            self.fitness[slot] = (old * n + fitness) / (n + 1)
+        self.evaluations[slot] = n + 1
 
     def best(self) -> int:
         """Index of the fittest individual (lowest index on ties)."""

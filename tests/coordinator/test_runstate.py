@@ -59,7 +59,7 @@ def test_counts_rings_champion_and_workers():
     assert seen == [("champion", 0)] and s.best == 2.0
     assert s.champion == {"genome": {"g": 0}, "seed": 10, "island": 2, "terms": {"x": 2.0},
                           "logged_fitness": 2.0, "worker": "wa", "eval_id": 0,
-                          "fitness": 2.0, "event": 1, "t": 1000 + 9}
+                          "fitness": 2.0, "evaluations": 1, "event": 1, "t": 1000 + 9}
     wa = s.workers["wa"]
     assert (wa.results, wa.failed, wa.deadlines, wa.alive) == (3, 1, 1, False)
     assert wa.events == ["joined", "left"] and wa.eval_s == 1.5 and wa.latency_s == 2.25

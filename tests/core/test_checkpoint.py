@@ -32,11 +32,12 @@ def drive(ev: Evolver, rng: np.random.Generator, held: list[EvalTask], steps: in
     return seen
 
 
+@pytest.mark.parametrize("reevaluate", [0.0, 0.3])
 @pytest.mark.parametrize("ordered", [True, False])
 @pytest.mark.parametrize("cut", [0, 3, 11, 40])
-def test_a_restored_checkpoint_continues_exactly(ordered, cut):
+def test_a_restored_checkpoint_continues_exactly(ordered, cut, reevaluate):
     cfg = EAConfig(pop_size=12, window=6, n_islands=2, migration_interval=9,
-                   ordered=ordered)
+                   ordered=ordered, reevaluate=reevaluate)
     a = Evolver(cfg, SPEC3, 7, 240)
     held: list[EvalTask] = []
     drive(a, np.random.default_rng(1), held, cut)
@@ -50,6 +51,8 @@ def test_a_restored_checkpoint_continues_exactly(ordered, cut):
     rest_b = drive(b, np.random.default_rng(2), held_b, 10_000)
     assert rest_a == rest_b and a.done and b.done
     assert b.state_digest() == a.state_digest() and b.champion()[1] == a.champion()[1]
+    assert b.champion_evaluations() == a.champion_evaluations()
+    assert [r.evaluations for r in b.rings] == [r.evaluations for r in a.rings]
     assert b.emigrants(0) == a.emigrants(0)          # the emigration streams too
 
 

@@ -93,7 +93,9 @@ def test_config_defaults_are_the_papers() -> None:
 @pytest.mark.parametrize("bad", [{"pop_size": 1}, {"pop_size": 2.5}, {"radius": 0},
                                  {"p_crossover": 1.5}, {"binom_p": -0.1}, {"window": 0},
                                  {"n_islands": 0}, {"param_sigma": -1}, {"ordered": 1},
-                                 {"migration_interval": -1}, {"pop_size": True}])
+                                 {"migration_interval": -1}, {"pop_size": True},
+                                 {"reevaluate": 1.0}, {"reevaluate": -0.1},
+                                 {"reevaluate": True}, {"champion_min_evals": 0}])
 def test_config_validation(bad: dict) -> None:
     key = next(iter(bad))
     with pytest.raises(ValueError, match=f"EAConfig.{key}"):
