@@ -34,6 +34,39 @@ from .helpers import (
 pytestmark = pytest.mark.timeout(60)
 
 
+def test_a_run_with_reevaluation_logs_means_and_names_its_champion(tmp_path):
+    """Through the runtime: re-evaluations are logged, the champion is a re-evaluated
+    individual, and the log's reader (``--eval champion``) names the evaluation that made
+    it champion, with the fitness champion.json has."""
+    from sgoce_dist.coordinator.viz_records import scan
+
+    exp = write_experiment(tmp_path / "e.toml", kind="null", pop=8)
+    out = tmp_path / "out"
+    r = subprocess.run([PY, "-m", "sgoce_dist.cli", "evolve", str(exp), "--budget", "120",
+                        "--workers", "1", "--out", str(out), "--seed", "2", "--run",
+                        f"t-re-{os.getpid()}", "--set", "evolution.reevaluate=0.3",
+                        "--set", "evolution.window=4",   # few slots replaced meanwhile
+                        "--no-figures"], env=env(), capture_output=True, timeout=60)
+    assert r.returncode == 0, r.stderr.decode()
+    assert "champion fitness" in r.stderr.decode() and "mean of" in r.stderr.decode()
+    check_complete(out / "run.mcap", 128)
+    champ = json.loads((out / "champion.json").read_text())
+    assert champ["evaluations"] >= 2
+    evs = [e for t, m in records(out / "run.mcap") if t == "/event" for e in m["events"]]
+    reevals = {e["eval_id"]: e for e in evs if e["type"] == "reeval" and not e["stale"]}
+    stale = [e for e in evs if e["type"] == "reeval" and e["stale"]]
+    assert 15 < len(reevals) + len(stale) < 60 and len(stale) < len(reevals)  # ~0.3 of 120
+    results = {m["eval_id"]: m["fitness"] for t, m in records(out / "run.mcap")
+               if t == "/result"}
+    for k, e in reevals.items():   # each folds its logged result into a mean of >= 2
+        assert e["sample"] == results[k] and e["evaluations"] >= 2
+    s = scan(out / "run.mcap", want="champion")
+    assert s.wanted.eval_id in reevals and s.wanted.result is not None
+    assert s.champion["fitness"] == champ["fitness"]
+    pop = json.loads((out / "population.json").read_text())["individuals"]
+    assert max(i["evaluations"] for i in pop) >= 2
+
+
 def test_embedded_evolve_writes_log_and_champion(tmp_path):
     exp = write_experiment(tmp_path / "e.toml", kind="null", islands=2)
     out = tmp_path / "out"
