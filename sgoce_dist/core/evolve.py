@@ -24,7 +24,8 @@ reproducible across timings (only a replay of the exact ask/tell interleaving is
 
 This module is the EA's public entry point and the sequential driver :func:`evolve`; the
 parts are :mod:`.eatypes` (config, task, result), :mod:`.seeding` (the streams),
-:mod:`.evolver` (:class:`Evolver`) and :mod:`.islands` (rings, migration).
+:mod:`.evolver` (:class:`Evolver`), :mod:`.checkpoint` (its snapshot and restore) and
+:mod:`.islands` (rings, migration).
 """
 
 from __future__ import annotations
