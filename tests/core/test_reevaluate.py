@@ -79,10 +79,12 @@ def test_a_failed_reevaluation_makes_the_individual_failed() -> None:
     cfg = EAConfig(pop_size=10, reevaluate=0.5)
     _, events, _ = run(cfg, 1, 40, fitness=noisy)
     ids = {e["eval_id"] for e in events if e["type"] == "reeval"}
+    assert ids
     ev, events, _ = run(cfg, 1, 40, fitness=fails_on_reeval)
-    for e in events:
-        if e["type"] == "reeval":
-            assert e["sample"] == -math.inf and e["fitness"] == -math.inf
+    failed = [e for e in events if e["type"] == "reeval"]
+    assert {e["eval_id"] for e in failed} == ids     # the same events: only results differ
+    for e in failed:
+        assert e["sample"] == -math.inf and e["fitness"] == -math.inf
 
 
 def test_ordered_mode_with_reevaluation_is_invariant_to_arrival_order() -> None:
