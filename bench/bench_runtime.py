@@ -20,8 +20,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sgoce_dist.coordinator.cli_evolve import free_port, spawn_workers, stop_workers  # noqa: E402
 from sgoce_dist.coordinator.evolver import make_evolver  # noqa: E402
+from sgoce_dist.coordinator.local import free_port, spawn_workers, stop_workers  # noqa: E402
 from sgoce_dist.coordinator.log import RunLog  # noqa: E402
 from sgoce_dist.coordinator.node import Coordinator  # noqa: E402
 from sgoce_dist.coordinator.settings import RuntimeConfig  # noqa: E402

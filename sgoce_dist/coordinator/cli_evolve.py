@@ -13,15 +13,9 @@ with the previous stage's champion (:mod:`sgoce_dist.coordinator.cli_pipeline`).
 from __future__ import annotations
 
 import argparse
-import contextlib
-import errno
-import json
 import logging
-import math
 import os
 import signal
-import socket
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -29,6 +23,9 @@ from typing import Any
 
 from .. import protocol as P
 from ..clihelp import parser
+from .checks import UsageError, frozen_modules, resolve
+from .local import endpoint_free, free_port, spawn_workers, stop_workers
+from .outputs import write_champion, write_summary
 from .settings import DEFAULTS as RT
 from .settings import RuntimeConfig
 
@@ -52,37 +49,6 @@ def join_line(run: str, cid: str, listen: list[str], n_local: int,
             f" ({n_local} local worker{'s' if n_local != 1 else ''}"
             + (f"; {where}" if where else "") + f"); join with: sgoce worker --connect "
             f"{remote} --run {run}")
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def endpoint_free(endpoint: str) -> bool:
-    """False when a ``tcp/HOST:PORT`` endpoint's address is already bound here (other
-    endpoint forms are left to Zenoh)."""
-    proto, _, addr = endpoint.partition("/")
-    host, _, port = addr.rpartition(":")
-    if proto != "tcp" or not port.isdigit() or int(port) == 0:
-        return True
-    host = host.strip("[]") or "0.0.0.0"
-    family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    with socket.socket(family, socket.SOCK_STREAM) as s:
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as Zenoh: TIME_WAIT is free
-        try:
-            s.bind((host, int(port)))
-        except OSError as exc:
-            return exc.errno != errno.EADDRINUSE
-    return True
-
-
-def load_experiment_file(path: str, sets: list[str] | None = None) -> dict:
-    """The experiment file with ``--set`` overrides applied (validated)."""
-    from ..config import load_experiment, parse_sets
-
-    return load_experiment(path, parse_sets(sets or []))
 
 
 def add_runtime_args(p: argparse.ArgumentParser) -> None:
@@ -195,37 +161,6 @@ def progress_printer(stream: Any = sys.stderr):
     return show
 
 
-def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | None,
-                  zenoh_config: str | None, log_level: str,
-                  extra: list[str] | None = None) -> list[subprocess.Popen]:
-    procs = []
-    for i in range(n):
-        cmd = [sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", endpoint,
-               "--run", run, "--slots", str(slots), "--id", f"{run[:40]}-w{i}-{os.getpid()}",
-               "--parent-pid", str(os.getpid()), "--log-level", log_level]
-        if lease_ms:
-            cmd += ["--lease-ms", str(lease_ms)]
-        if zenoh_config:
-            cmd += ["--zenoh-config", zenoh_config]
-        cmd += extra or []
-        procs.append(subprocess.Popen(cmd, stdin=subprocess.DEVNULL, start_new_session=True))
-    return procs
-
-
-def stop_workers(procs: list[subprocess.Popen], grace: float = 3.0) -> None:
-    for p in procs:
-        if p.poll() is None:
-            with contextlib.suppress(ProcessLookupError):
-                p.send_signal(signal.SIGTERM)
-    t_end = time.monotonic() + grace
-    for p in procs:
-        try:
-            p.wait(timeout=max(0.05, t_end - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
 def sanitize(name: str) -> str:
     s = "".join(c if c.isalnum() or c in "-_." else "-" for c in name)[:64]
     return s or "run"
@@ -321,28 +256,9 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
         print(f"interrupted; log in {kept} (continue with: sgoce resume {kept})",
               file=sys.stderr)
         return 130
-    try:
-        genome, fitness = evolver.champion()
-        champ = {"fitness": float(fitness), "evaluations": evolver.champion_evaluations(),
-                 "genome": genome.to_wire(),
-                 "text": genome.to_text() if hasattr(genome, "to_text") else None,
-                 "run": run, "seed": seed, "budget": budget}
-        (out / "champion.json").write_text(json.dumps(champ, indent=1, default=str))
-        (out / "champion.genome").write_text(genome.to_text() + "\n")
-        write_population(evolver, out / "population.json")
-        write_champion_network(experiment, genome, out / "champion.network.json")
-    except Exception as e:
-        log.warning("no champion written: %s", e)
-    is_sim = (experiment.get("evaluator") or {}).get("kind") == "sim"
-    if is_sim and summary.get("done") and not getattr(args, "no_figures", False):
-        champion_figures(log_path, out / "champion")
-        with contextlib.suppress(OSError, ValueError, KeyError):
-            summary["champion_gait"] = json.loads((out / "champion" / "eval.json")
-                                                  .read_text())["gait"]
-    summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-               for k, v in summary.items()}
-    summary["budget"] = int(budget)  # offspring events; evaluations: "integrated"
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    write_champion(evolver, experiment, out, run=run, seed=seed, budget=budget)
+    summary = write_summary(summary, experiment, log_path, out, budget=budget,
+                            figures=not getattr(args, "no_figures", False))
     try:  # the person's view of the run: never a reason for a finished run to fail
         from .report import report
 
@@ -359,136 +275,6 @@ def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int
               file=sys.stderr)
         return 1
     return 0 if summary.get("done") else 1
-
-
-def check_experiment(experiment: dict) -> str | None:
-    """Why the experiment cannot run (None: it can): its setup, genome files, evolution
-    and development parameters are built by the core, its evaluator checked."""
-    from ..core.experiment import ExperimentError, build_experiment
-    from .robots import RobotPlan, RobotPlanError
-
-    try:
-        build_experiment(experiment)
-        RobotPlan.of(experiment)
-    except (ExperimentError, RobotPlanError) as exc:
-        return str(exc).splitlines()[0]
-    return check_evaluator(experiment)
-
-
-def check_evaluator(experiment: dict) -> str | None:
-    """Why the simulator would refuse the experiment's ``[evaluator]`` (None: it accepts
-    it), asked of a child process so that the coordinator never imports MuJoCo; a run whose
-    every evaluation would fail is refused before it starts."""
-    ev = experiment.get("evaluator") or {}
-    if ev.get("kind") in ("sect", "robot"):
-        from ..core.experiment import ROBOT_EVALUATOR_KEYS
-
-        bad = sorted(set(ev) - {"kind", *ROBOT_EVALUATOR_KEYS})
-        if bad:
-            return (f"unknown [evaluator] key(s) {bad} for kind {ev['kind']!r}; known: "
-                    f"{sorted(ROBOT_EVALUATOR_KEYS)}")
-        return None
-    if ev.get("kind") == "oscillation":
-        from ..core.runner import check_evaluator as check_oscillation
-
-        try:
-            check_oscillation(ev)
-        except ValueError as exc:
-            return str(exc).splitlines()[0]
-        return None
-    if ev.get("kind") != "sim":
-        return None
-    try:
-        r = subprocess.run([sys.executable, "-m", "sgoce_dist.sim.runner"], input=json.dumps(ev),
-                           capture_output=True, text=True, timeout=120)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return f"cannot check the [evaluator] table: {exc}"
-    if r.returncode == 0:
-        return None
-    said = r.stdout.strip() or (r.stderr.strip().splitlines() or ["no reason given"])[-1]
-    return said.splitlines()[0]
-
-
-def frozen_modules(experiment: dict) -> dict[str, str]:
-    """sha256 of each frozen module of the experiment's setup ({} for a first stage)."""
-    if "setup" not in experiment:
-        return {}
-    from ..core.experiment import frozen_hashes
-
-    return frozen_hashes(experiment)
-
-
-def write_population(evolver: Any, path: Path) -> None:
-    """The final population, best first: ``{format, individuals: [{island, slot,
-    fitness, evaluations, genome}]}`` (text form; failed individuals have fitness null;
-    ``fitness`` is the mean of ``evaluations``)."""
-    rows = [{"island": i, "slot": j, "fitness": f if math.isfinite(f) else None,
-             "evaluations": n, "genome": g.to_text()}
-            for i, ring in enumerate(evolver.rings)
-            for j, (g, f, n) in enumerate(zip(ring.genomes, ring.fitness, ring.evaluations,
-                                              strict=True))
-            if g is not None]
-    rows.sort(key=lambda r: (-(r["fitness"] if r["fitness"] is not None else -math.inf),
-                             r["island"], r["slot"]))
-    path.write_text(json.dumps({"format": "sgoce-population/1", "individuals": rows}))
-
-
-def write_champion_network(experiment: dict, genome: Any, path: Path) -> None:
-    """Develop the champion (core only, no simulator) and write its network spec."""
-    from ..core.runner import experiment_spec
-
-    dev = experiment_spec(experiment).develop(genome)
-    path.write_text(json.dumps({"network": dev.network.to_wire(),
-                                "sizes": vars(dev.sizes), "outcome": dev.outcome}))
-
-
-def champion_figures(log_path: Path, out: Path) -> None:
-    """Gait raster and other figures of the champion, by ``sgoce export`` in a child process
-    (it re-simulates, so it needs MuJoCo; the coordinator itself never imports it)."""
-    cmd = [sys.executable, "-m", "sgoce_dist.cli", "export", str(log_path), "--eval",
-           "champion", "--out", str(out)]
-    try:
-        r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    except (OSError, subprocess.TimeoutExpired) as e:
-        print(f"champion figures not made: {e}", file=sys.stderr)
-        return
-    if r.returncode == 0:
-        print(f"champion figures (gait raster, distance, trajectory) in {out}/", file=sys.stderr)
-    else:
-        print(f"champion figures not made (sgoce export exited {r.returncode}): "
-              f"{r.stderr.strip()[-300:]}", file=sys.stderr)
-
-
-class UsageError(Exception):
-    """A mistake in the experiment or the command line (one line, exit status 2)."""
-
-
-def resolve(args: argparse.Namespace) -> tuple[dict, int, int, int]:
-    """The experiment (file, ``--set``, ``--init``) checked completely, evaluator included,
-    and the run's seed, budget (offspring events) and window; UsageError says what is
-    wrong. ``evolve`` and ``validate`` both go through here."""
-    from ..core.experiment import ExperimentError
-
-    try:
-        experiment = load_experiment_file(args.experiment, args.sets)
-        if getattr(args, "init", None):
-            from ..config import add_initial_genomes
-
-            experiment = add_initial_genomes(experiment, args.init)
-    except ExperimentError as exc:
-        raise UsageError(str(exc)) from None
-    evo = experiment.get("evolution", {})
-    seed = args.seed if args.seed is not None else evo.get("seed", 0)
-    budget = args.budget if args.budget is not None else evo.get("budget", 1000)
-    window = args.window if args.window is not None else evo.get("window", 64)
-    for key, v, lo in (("seed", seed, 0), ("budget", budget, 0), ("window", window, 1)):
-        if not isinstance(v, int) or isinstance(v, bool) or v < lo:
-            where = "the command line" if getattr(args, key) is not None else "[evolution]"
-            raise UsageError(f"{key} must be an integer >= {lo}, got {v!r} (from {where})")
-    problem = check_experiment(experiment)
-    if problem:
-        raise UsageError(f"{args.experiment}: {problem}")
-    return experiment, seed, budget, window
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -189,7 +189,7 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
 def checked_pipeline(path: str | Path, seed: int) -> dict:
     """:func:`load_pipeline`, and every stage's evaluator checked as ``evolve`` checks a
     single experiment's; ExperimentError names the stage that is wrong."""
-    from .cli_evolve import check_experiment
+    from .checks import check_experiment
 
     plan = load_pipeline(path, seed)
     for k, st in enumerate(plan["stages"]):

@@ -51,7 +51,7 @@ def describe(experiment: dict, seed: int, budget: int, window: int | None) -> st
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from ..core.experiment import ExperimentError
-    from .cli_evolve import UsageError, resolve
+    from .checks import UsageError, resolve
     from .cli_pipeline import checked_pipeline, is_pipeline
 
     try:
