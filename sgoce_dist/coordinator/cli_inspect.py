@@ -187,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     d = as_dict(s, args.champions)
     print(json.dumps(d, indent=1, default=str) if args.json else format_text(d))
     if args.rerun:
-        from .monitor import Monitor, feed_log
+        from .monitor import Monitor
+        from .teelog import feed_log
 
         mon = Monitor(args.rerun, resim=not args.no_resim, interval_s=1.0)
         try:

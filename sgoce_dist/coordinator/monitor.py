@@ -46,8 +46,9 @@ import numpy as np
 from . import viz_champion as C
 from . import viz_rerun as V
 from . import viz_run as R
-from .log import unpack
+from .resim_child import ResimChild
 from .runstate import RunState
+from .teelog import TeeLog
 
 log = logging.getLogger("sgoce.monitor")
 
@@ -92,8 +93,7 @@ class Monitor:
         self._shown_champion: int | None = None
         self._spec = None          # built experiment (network development), or False
         # re-simulation child
-        self._proc: Any = None
-        self._res_q: queue.Queue | None = None
+        self._child: ResimChild | None = None
         self._inflight: dict | None = None
         self._waiting: dict | None = None
         self.resim_results: list[dict] = []   # (for tests) champion checks done
@@ -337,42 +337,12 @@ class Monitor:
         started (fork + exec) before any Zenoh thread exists (docs/runtime.md hygiene).
         """
         kind = (experiment.get("evaluator") or {}).get("kind")
-        if self.resim_enabled and kind == "sim" and self._proc is None:
-            self._start_child()
-
-    def _start_child(self) -> None:
-        import subprocess
-        import sys
-        import threading
-
-        self._proc = subprocess.Popen(
-            [sys.executable, "-m", "sgoce_dist.tools.viz_child"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=None,
-            start_new_session=True)
-        self._res_q = queue.Queue()
-
-        def reader(stream: Any, q: queue.Queue) -> None:
-            from .viz_data import messages
-
-            try:
-                for msg in messages(stream):
-                    q.put(msg)
-            except Exception as exc:  # pragma: no cover - broken pipe
-                q.put({"key": None, "fatal": f"reply stream: {exc!r}"})
-            q.put(None)
-
-        threading.Thread(target=reader, args=(self._proc.stdout, self._res_q),
-                         daemon=True, name="sgoce-resim-reader").start()
-
-    def _put(self, obj: Any) -> None:
-        import msgpack
-
-        self._proc.stdin.write(msgpack.packb(obj, use_bin_type=True))
-        self._proc.stdin.flush()
+        if self.resim_enabled and kind == "sim" and self._child is None:
+            self._child = ResimChild()
 
     def _request_resim(self, ch: dict) -> None:
-        if self._proc is None:
-            self._start_child()
+        if self._child is None:
+            self._child = ResimChild()
         if self._inflight is None:
             self._send(ch)
         else:
@@ -380,15 +350,15 @@ class Monitor:
 
     def _send(self, ch: dict) -> None:
         self._inflight = ch
-        self._put({"key": ch["eval_id"], "experiment": self.experiment,
+        self._child.put({"key": ch["eval_id"], "experiment": self.experiment,
                    "genome": ch["genome"], "seed": ch["seed"]})
 
     def poll(self, timeout: float = 0.0) -> bool:
         """Handle a finished re-simulation, if any; True if one was handled."""
-        if self._res_q is None or self._inflight is None:
+        if self._child is None or self._inflight is None:
             return False
         try:
-            msg = self._res_q.get(timeout=timeout) if timeout > 0 else self._res_q.get_nowait()
+            msg = self._child.get(timeout)
         except queue.Empty:
             return False
         ch, self._inflight = self._inflight, None
@@ -450,85 +420,7 @@ class Monitor:
             log.warning("monitor close: %r", exc)
         finally:
             self.closed = True
-            if self._proc is not None:
-                self._stop_child()
+            if self._child is not None:
+                self._child.stop()
             if self.sink is not None:
                 self.sink.close()
-
-    def _stop_child(self) -> None:
-        import subprocess
-
-        p = self._proc
-        try:
-            if p.poll() is None:
-                self._put(None)
-                p.stdin.close()
-                p.wait(3)
-        except (OSError, ValueError, subprocess.TimeoutExpired):
-            pass
-        if p.poll() is None:
-            p.terminate()
-            try:
-                p.wait(2)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait()
-
-
-class TeeLog:
-    """A :class:`~.log.RunLog` stand-in that also feeds a :class:`Monitor`."""
-
-    def __init__(self, runlog: Any, monitor: Monitor) -> None:
-        self.runlog, self.monitor = runlog, monitor
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self.runlog, name)
-
-    def write(self, topic: str, obj: dict | bytes, t_ns: int | None = None) -> None:
-        t = time.time_ns() if t_ns is None else t_ns
-        if self.runlog is not None:
-            self.runlog.write(topic, obj, t_ns=t)
-        self.monitor.write(topic, unpack(obj), t)   # a record may come packed already
-
-    def copy(self, records: list) -> None:
-        """A resumed run's copied prefix: the monitor sees it (decoded) as it would have
-        live, the log copies it in the background (:meth:`.log.RunLog.copy`)."""
-        records = list(records)
-        for topic, m, t in records:
-            self.monitor.write(topic, unpack(m), time.time_ns() if t is None else t)
-        if self.runlog is not None:
-            self.runlog.copy(records)
-
-    def maybe_flush(self) -> None:
-        if self.runlog is not None:
-            self.runlog.maybe_flush()
-        if not (self.monitor.failed or self.monitor.closed):
-            try:
-                self.monitor.poll()
-            except Exception as exc:
-                self.monitor.failed = True
-                log.warning("monitor disabled after an error: %r", exc)
-
-    def flush(self) -> None:
-        if self.runlog is not None:
-            self.runlog.flush()
-
-    def close(self) -> None:
-        try:
-            if self.runlog is not None:
-                self.runlog.close()
-        finally:
-            self.monitor.close()
-
-
-def feed_log(monitor: Monitor, path: str, progress: Any = None) -> int:
-    """Feed a logged run's records to ``monitor`` (the post-hoc view); returns records."""
-    from .log import read_log
-
-    n = 0
-    for topic, obj, t in read_log(path):
-        monitor.write(topic, obj, t)
-        n += 1
-        if progress is not None:
-            progress(topic, obj)
-    return n

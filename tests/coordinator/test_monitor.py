@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from sgoce_dist.coordinator.log import RunLog, read_log
-from sgoce_dist.coordinator.monitor import Monitor, TeeLog, feed_log
+from sgoce_dist.coordinator.monitor import Monitor
+from sgoce_dist.coordinator.teelog import TeeLog, feed_log
 from sgoce_dist.coordinator.viz_rerun import SinkError, parse_sink
 from sgoce_dist.core.evolve import EvalResult
 from sgoce_dist.core.experiment import validate_experiment
@@ -145,7 +146,8 @@ def test_monitor_path_without_mujoco(tmp_path):
     log.close()
     script = f"""
         import json
-        from sgoce_dist.coordinator.monitor import Monitor, feed_log
+        from sgoce_dist.coordinator.monitor import Monitor
+        from sgoce_dist.coordinator.teelog import feed_log
         mon = Monitor("save:{tmp_path / 'blocked.rrd'}", interval_s=0.0)
         feed_log(mon, "{tmp_path / 'run.mcap'}")
         mon.close()
