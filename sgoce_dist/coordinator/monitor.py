@@ -10,7 +10,8 @@ log afterwards (``sgoce inspect RUN.mcap --rerun ...``) are the same thing. Opti
 What it keeps: a mirror of every island's ring fitness (from ``init``/``replace``/
 ``migrate`` events), per-worker counters (results, failed results, deadline expiries),
 the genome and seed of every requested evaluation until it is integrated, and the
-champion (best integrated fitness, earliest on ties: the Evolver's rule; champions that
+champion (best integrated fitness, earliest on ties, and with re-evaluation only among
+those evaluated often enough: the Evolver's rule; champions that
 arrive by external migration are noted but not re-simulated, their seed is not ours).
 
 What it shows (see :mod:`.viz_rerun` for the entity paths and the blueprint):
