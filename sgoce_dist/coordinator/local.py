@@ -14,6 +14,7 @@ import time
 
 
 def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing is bound to now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -40,6 +41,8 @@ def endpoint_free(endpoint: str) -> bool:
 def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | None,
                   zenoh_config: str | None, log_level: str,
                   extra: list[str] | None = None) -> list[subprocess.Popen]:
+    """Start ``n`` ``sgoce worker`` processes for ``run`` connected to ``endpoint``, each in
+    its own session, each told this process's pid (they exit when it is gone)."""
     procs = []
     for i in range(n):
         cmd = [sys.executable, "-m", "sgoce_dist.cli", "worker", "--connect", endpoint,
@@ -55,6 +58,8 @@ def spawn_workers(n: int, endpoint: str, run: str, slots: int, lease_ms: int | N
 
 
 def stop_workers(procs: list[subprocess.Popen], grace: float = 3.0) -> None:
+    """SIGTERM every worker still running (they hand back what they hold and leave), then
+    SIGKILL any still there after ``grace`` s."""
     for p in procs:
         if p.poll() is None:
             with contextlib.suppress(ProcessLookupError):
