@@ -5,7 +5,11 @@ on fresh noise seeds, the champion's three-phase evaluation (walk; stop after S1
 again after S2, each phase only if the previous passed; stimulus times drawn from the
 seed) and, for the figure, all three input schedules simulated in one batch whatever the
 outcome: forward distance against time, S1 and S2 marked. Prints per seed the phase
-reached, c2, c3 and success; writes ``<out>/switch_s<seed>.png`` and ``switch.json``.
+reached, c2, c3, success, and whether it was walking when S1 came (forward distance in
+the second before ``t1`` at least ``walk_min / T`` per second, the pace that passes phase
+1; the distance from the start is ``before_s1``): a controller that stands until S1 has passed
+and only then walks, stopped by S1 before it ever started, passes the three phases
+without stopping anything); writes ``<out>/switch_s<seed>.png`` and ``switch.json``.
 
     .venv/bin/python experiments/switch_phases.py runs/switch/s0 [--out DIR]
         [--seeds 1001 1002 1003] [--genome FILE]
@@ -73,15 +77,24 @@ def main(argv: list[str] | None = None) -> int:
         fig.tight_layout()
         fig.savefig(out / f"switch_s{seed}.png", dpi=120)
         plt.close(fig)
+        x1 = phases[0].trace.com[:, 0] - phases[0].trace.com[0, 0]
+        t1c = min(t1, len(x1) - 1)   # phases 1-3 are the same run until S1
+        before = float(x1[t1c])
+        w = int(round(1.0 / cfg.control_dt))   # the last second before S1
+        last_s = float(x1[t1c] - x1[max(t1c - w, 0)])
         row = {"seed": seed, "t_s1": t1 * cfg.control_dt, "t_s2": t2 * cfg.control_dt,
                **{k: round(float(v), 4) for k, v in r.terms.items()},
+               "before_s1": round(before, 4), "last_s_before_s1": round(last_s, 4),
+               "walking_at_s1": bool(last_s >= f.walk_min * w / T),
                "distance": [round(float(ph.trace.com[-1, 0] - ph.trace.com[0, 0]), 3)
                             for ph in phases]}
         rows.append(row)
         print(json.dumps(row))
     (out / "switch.json").write_text(json.dumps(rows, indent=1))
-    print(f"success on {sum(int(r['success']) for r in rows)} of {len(rows)} noise seeds; "
-          f"figures in {out}")
+    ok = [r for r in rows if r["success"]]
+    print(f"success on {len(ok)} of {len(rows)} noise seeds, walking when S1 came (at least "
+          f"walk_min / T per second over the second before it) on "
+          f"{sum(r['walking_at_s1'] for r in ok)} of those; figures in {out}")
     return 0
 
 
