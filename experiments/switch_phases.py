@@ -5,11 +5,11 @@ on fresh noise seeds, the champion's three-phase evaluation (walk; stop after S1
 again after S2, each phase only if the previous passed; stimulus times drawn from the
 seed) and, for the figure, all three input schedules simulated in one batch whatever the
 outcome: forward distance against time, S1 and S2 marked. Prints per seed the phase
-reached, c2, c3, success, and whether it was walking when S1 came (forward distance in
-the second before ``t1`` at least ``walk_min / T`` per second, the pace that passes phase
-1; the distance from the start is ``before_s1``): a controller that stands until S1 has passed
-and only then walks, stopped by S1 before it ever started, passes the three phases
-without stopping anything); writes ``<out>/switch_s<seed>.png`` and ``switch.json``.
+reached, c2, c3, success, and whether it was walking when S1 came (``walking_at_s1``:
+forward distance in the second before ``t1`` at least ``walk_min / T`` per second, the
+pace that passes phase 1; ``before_s1`` is the distance from the start). A controller
+that has not started walking by S1, and is kept from starting by it, passes the three
+phases without stopping a walk. Writes ``<out>/switch_s<seed>.png`` and ``switch.json``.
 
     .venv/bin/python experiments/switch_phases.py runs/switch/s0 [--out DIR]
         [--seeds 1001 1002 1003] [--genome FILE]
