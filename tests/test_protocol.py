@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sgoce_dist import protocol as P
+from sgoce_dist.protocol import messages as M
 
 
 def req(**over):
@@ -263,8 +264,8 @@ _NESTED = st.recursive(_LEAF, lambda c: st.one_of(
     st.dictionaries(st.sampled_from(["o", "a", "p", "v", 1]), _NESTED, max_size=4),
     max_size=3))))
 def test_the_wire_shape_fast_path_accepts_nothing_the_depth_walk_refuses(g):
-    if P._wire_shaped(g):
-        assert P._depth_ok(g, 0)
+    if M._wire_shaped(g):
+        assert M._depth_ok(g, 0)
 
 
 def test_the_wire_shape_fast_path_takes_real_genomes():
@@ -272,9 +273,9 @@ def test_the_wire_shape_fast_path_takes_real_genomes():
     from sgoce_dist.core.tree import Genome, parse_tree
 
     g = Genome((parse_tree("JP(k=1)"), GRAM1.generate(np.random.default_rng(0))))
-    assert P._wire_shaped(msgpack.unpackb(g.packed))
+    assert M._wire_shaped(msgpack.unpackb(g.packed))
     deep: list = []
     for _ in range(40):
         deep = [deep]
-    assert not P._wire_shaped({"subprograms": [{"p": deep}]})
-    assert not P._depth_ok({"subprograms": [{"p": deep}]}, 0)
+    assert not M._wire_shaped({"subprograms": [{"p": deep}]})
+    assert not M._depth_ok({"subprograms": [{"p": deep}]}, 0)

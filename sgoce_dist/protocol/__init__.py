@@ -89,8 +89,6 @@ from .messages import (
     NACK_ITEM,
     REQUEST_ITEM,
     RESULT_ITEM,
-    _depth_ok,
-    _wire_shaped,
     check_result_item,
     decode,
 )
@@ -102,7 +100,7 @@ __all__ = [
     "MAX_REQUEST_BYTES", "MAX_RESULT_BYTES", "MAX_TERMS", "MAX_TRACE_BYTES", "MESSAGES",
     "MIGRANT", "MSG_LIMITS", "NACK_ITEM", "PROTOCOL_MAJOR", "PROTOCOL_MINOR", "REQUEST_ITEM",
     "RESULT_ITEM", "VERSION", "Packed", "Rejection", "RejectionCounter", "WorkerToken",
-    "_depth_ok", "_wire_shaped", "canonical_packb", "check_endpoint", "check_endpoints",
+    "canonical_packb", "check_endpoint", "check_endpoints",
     "check_id", "check_result_item", "config_hash", "decode", "key_alive_coordinator",
     "key_alive_worker", "key_alive_workers", "key_config", "key_config_all", "key_migrants",
     "key_results", "key_robot_estop", "key_robot_estop_clear", "key_robot_gate",
