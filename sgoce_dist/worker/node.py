@@ -53,12 +53,11 @@ from typing import Any
 
 from .. import protocol as P
 from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
+from .leave import Leaving
+from .presence import COORDINATOR, REACH_CHECK_S, Presence
 
 log = logging.getLogger("sgoce.worker")
 LABEL_MAX = 55  # --id length: the address adds "." and 8 hex digits (ids are <= 64)
-REACH_CHECK_S = 3.0  # after this, the worker says whether it reached anyone
-LEAVE_GRACE_S = 0.3  # a leaving worker keeps its token this long after its notices
-COORDINATOR = object()  # marks a liveliness change in the inbox (a run name never is it)
 
 
 def default_worker_id() -> str:
@@ -66,7 +65,7 @@ def default_worker_id() -> str:
     return f"w-{host}-{os.getpid()}"
 
 
-class Worker:
+class Worker(Presence, Leaving):
     def __init__(self, *, run: str | None = None, connect: list[str] | None = None,
                  listen: list[str] | None = None, slots: int = 1, wid: str | None = None,
                  kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
@@ -322,54 +321,6 @@ class Worker:
                              {"eval_id": it["eval_id"], "attempt": it["attempt"],
                               "reason": reason}))
 
-    def _hand_back(self, started_too: bool) -> int:
-        """Nack (leaving) the chunks not yet started, and with ``started_too`` the rest."""
-        with self._lock:
-            held = list(self._running.items())
-        n = 0
-        for fut, (coord, chunk) in held:
-            if fut.cancel() or started_too:
-                with self._lock:
-                    if self._running.pop(fut, None) is None:
-                        continue  # finished meanwhile: its results are on their way
-                reason = "worker leaving" if not started_too else \
-                    f"worker leaving: not finished within {self.drain_s:g} s"
-                self._nack(coord, chunk, reason, leaving=True)
-                n += len(chunk)
-        return n
-
-    def _drain(self) -> None:
-        """The graceful leave: hand back what waits, let the rest finish (bounded)."""
-        self.leaving = True
-        queued = self._hand_back(started_too=False)
-        for run, coord in sorted(self._coords):  # "send me nothing more", even if idle
-            try:
-                self._session.put(P.key_results(run, coord), P.pack(P.make_eval_nack(
-                    run, coord, self.wid, [], leaving=True)), congestion_control=self._block)
-            except Exception as e:
-                log.warning("worker %s: cannot tell %s it leaves: %s", self.wid, coord, e)
-        with self._lock:
-            running = sum(len(c) for _, c in self._running.values())
-        log.info("worker %s leaving: %d evaluations handed back, %d running (up to %g s)",
-                 self.wid, queued, running, self.drain_s)
-        end = time.monotonic() + self.drain_s
-        # Stay at least LEAVE_GRACE_S: the token's deletion can overtake the "leaving"
-        # notice through a router, and the coordinator would see a departure, not a leave.
-        grace = time.monotonic() + LEAVE_GRACE_S
-        while not self.abort_event.is_set() and time.monotonic() < end:
-            with self._lock:
-                if not self._running and time.monotonic() >= grace:
-                    break
-            try:
-                data = self.inbox.get(timeout=0.1)
-            except queue.Empty:
-                data = None
-            if data is not None:
-                self._handle(data)  # nacked: leaving
-            self._flush()
-        self._hand_back(started_too=True)
-        self._flush()
-
     def _flush(self) -> None:
         batches: dict[tuple[tuple[str, str], str], list[dict]] = {}
         while True:
@@ -392,87 +343,6 @@ class Worker:
                                       congestion_control=self._block)
                 except Exception as e:
                     log.warning("worker %s: cannot send results: %s", self.wid, e)
-
-    def _on_coordinator(self, sample: Any) -> None:
-        """A coordinator appeared or left (liveliness): handled in the main loop."""
-        try:  # sgoce/<run>/alive/coordinator/<cid>
-            parts = str(sample.key_expr).split("/")
-            run, cid = parts[1], parts[-1]
-            gone = "DELETE" in str(sample.kind).upper()
-            self.inbox.put((COORDINATOR, run, cid, gone))
-        except Exception:  # noqa: BLE001 (a callback must never raise)
-            return
-
-    def _coordinator_seen(self, run: str, cid: str, gone: bool) -> None:
-        """Say so, once each; serving every run, join a new run or leave a finished one."""
-        if gone:
-            self._seen_coords.discard((run, cid))
-            log.warning("worker %s: coordinator %s of run %s is gone; waiting for another",
-                        self.wid, cid, run)
-            if self.run is None and not any(r == run for r, _ in self._seen_coords):
-                token = self._tokens.pop(run, None)
-                if token is not None:
-                    token.undeclare()
-                    log.info("worker %s: no coordinator of run %s left; serving %s", self.wid,
-                             run, ", ".join(self.runs) or "no run yet")
-        elif (run, cid) not in self._seen_coords:
-            if self.leaving:  # no new run while leaving
-                return
-            self._seen_coords.add((run, cid))
-            if run not in self._tokens:
-                self._declare(run)
-            log.info("worker %s: serving run %s for coordinator %s", self.wid, run, cid)
-
-    def _declare(self, run: str) -> None:
-        """Declare this worker's liveliness token in ``run`` (coordinators then use it)."""
-        self._tokens[run] = self._session.liveliness().declare_token(
-            P.key_alive_worker(run, self.wid, self.kind, self.slots))
-
-    def _say_reach(self, session: Any) -> None:
-        """A few seconds after start: whether anything is reachable, and what to check."""
-        try:
-            peers = list(session.info.peers_zid()) + list(session.info.routers_zid())
-        except Exception:  # noqa: BLE001
-            return
-        if not peers and not self.connect:  # listening only: the others connect to us
-            log.info("worker %s: nobody connected yet to %s; waiting", self.wid,
-                     ", ".join(self.listen or ["(no --listen)"]))
-        elif not peers:
-            log.warning("worker %s: nothing reachable at %s after %.0f s (is a coordinator "
-                        "or router listening there? a firewall?); retrying every second",
-                        self.wid, ", ".join(self.connect), REACH_CHECK_S)
-        elif not self._seen_coords and self.run is not None:
-            log.warning("worker %s: connected, but no coordinator of run %s yet (wrong "
-                        "--run? the coordinator prints its run name); waiting", self.wid,
-                        self.run)
-        elif not self._seen_coords:
-            log.warning("worker %s: connected, but no coordinator of any run it may serve "
-                        "yet; waiting", self.wid)
-
-    def _open(self, cfg: Any) -> Any:
-        """The Zenoh session, retried with backoff (1, 2, 4 ... 10 s; every second for a
-        worker started by a coordinator, which listens as soon as it has read or replayed
-        its log) while nothing is reachable; None if the worker is stopped meanwhile."""
-        import zenoh
-
-        delay = 1.0
-        while True:
-            try:
-                return zenoh.open(cfg)
-            except zenoh.ZError as exc:
-                if self.stop_event.is_set():
-                    return None
-                if self.parent_pid and os.getppid() != self.parent_pid:
-                    log.warning("worker %s: parent %d gone before anything was reachable, "
-                                "exiting", self.label, self.parent_pid)
-                    return None
-                log.warning("worker %s: nothing reachable at %s (%s); is a coordinator or "
-                            "router listening there? retrying in %.0f s", self.label,
-                            ", ".join(self.connect or []), str(exc).split(" at ")[0][:200],
-                            delay)
-                if self.stop_event.wait(delay):
-                    return None
-                delay = min(1.0 if self.parent_pid else 10.0, 2 * delay)
 
     # -------------------------------------------------------------- main loop
     def serve(self) -> int:
