@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     from sgoce_dist.core.runner import experiment_spec
     from sgoce_dist.sim.evaluate import evaluate_batch
     from sgoce_dist.sim.runner import sim_plan
-    from sgoce_dist.sim.switch import evaluate_switch, schedules, stimulus_times
+    from sgoce_dist.sim.switch import evaluate_switch, schedules, stimulus_times, walked_before
 
     exp, _wall = logged_run(args.run)
     genome = args.genome or args.run / "champion.genome"
@@ -77,11 +77,10 @@ def main(argv: list[str] | None = None) -> int:
         fig.tight_layout()
         fig.savefig(out / f"switch_s{seed}.png", dpi=120)
         plt.close(fig)
-        x1 = phases[0].trace.com[:, 0] - phases[0].trace.com[0, 0]
-        t1c = min(t1, len(x1) - 1)   # phases 1-3 are the same run until S1
-        before = float(x1[t1c])
+        # phases 1-3 are the same run until S1
+        before = walked_before(phases[0], t1, t1)
         w = int(round(1.0 / cfg.control_dt))   # the last second before S1
-        last_s = float(x1[t1c] - x1[max(t1c - w, 0)])
+        last_s = walked_before(phases[0], t1, w)
         row = {"seed": seed, "t_s1": t1 * cfg.control_dt, "t_s2": t2 * cfg.control_dt,
                **{k: round(float(v), 4) for k, v in r.terms.items()},
                "before_s1": round(before, 4), "last_s_before_s1": round(last_s, 4),

@@ -75,6 +75,9 @@ class FitnessSpec:
             after the cycle S1 would come: ``walk_min`` scaled to the time left, so one
             that walks ``walk_min`` and then stands whatever the stimuli does not pass
             (False = only the whole distance counts).
+        walk_at_s1: the ``switch`` stage's first phase also asks the animat to be walking
+            in the second before the cycle S1 would come, at least ``walk_min / T`` per
+            second, so one still standing when S1 comes does not pass (False = no check).
     """
 
     name: str = "locomotion"
@@ -100,6 +103,7 @@ class FitnessSpec:
     s1_window: tuple[int, int] = (200, 400)
     s2_gap: tuple[int, int] = (150, 300)
     walk_through: bool = False
+    walk_at_s1: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "s1_window", tuple(int(v) for v in self.s1_window))
@@ -121,9 +125,10 @@ class FitnessSpec:
             raise ValueError(f"FitnessSpec.stable_power must be >= 0, got {self.stable_power!r}")
         if not 0.0 <= self.lift_min <= 1.0:
             raise ValueError(f"FitnessSpec.lift_min must be in [0, 1], got {self.lift_min!r}")
-        if not isinstance(self.walk_through, bool):
-            raise ValueError(
-                f"FitnessSpec.walk_through must be true or false, got {self.walk_through!r}")
+        for name in ("walk_through", "walk_at_s1"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"FitnessSpec.{name} must be true or false, "
+                                 f"got {getattr(self, name)!r}")
         if not isinstance(self.tripod, bool):
             raise ValueError(f"FitnessSpec.tripod must be true or false, got {self.tripod!r}")
         if not 0.0 < self.tripod_tol <= 0.25:

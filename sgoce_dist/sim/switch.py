@@ -8,7 +8,10 @@ network cannot learn to predict them:
    ``f1 >= walk_min`` and, with ``walk_through``, when it also walks on after ``t1``:
    forward displacement from ``t1`` at least ``walk_min (T - t1) / T`` (an animat that
    walks ``walk_min`` and then stands, stimulus or not, does not pass; scored
-   ``min(f1 / walk_min, that displacement / walk_min (T - t1) / T)``).
+   ``min(f1 / walk_min, that displacement / walk_min (T - t1) / T)``); with
+   ``walk_at_s1``, when it is also walking in the second before ``t1``: at least
+   ``walk_min / T`` per second, the pace that passes (a late starter, still standing
+   when S1 comes, would pass phase 2 by never starting; scored with that ratio too).
 2. **stop**: a pulse S1 on ``command.0`` at ``t1``; ``f2 = integral from t1 of
    (k s(t) - |v(t)|) dt`` (the boolean stage's reward), scored ``c2 = clip((f2 + P1) /
    (P1 + k (T - t1) dt), 0, 1)`` with ``P1`` the path the same individual walked after
@@ -75,6 +78,16 @@ def _after(res: SimResult, t: int, dt: float) -> tuple[float, float, float]:
     return float(tr.stable[t:].sum() * dt), path, fwd
 
 
+def walked_before(res: SimResult, t: int, w: int) -> float:
+    """Forward displacement (m) over the ``w`` cycles before cycle ``t`` (the trace's last
+    cycle if it ended earlier)."""
+    x = res.trace.com[:, 0]
+    if not len(x):
+        return 0.0
+    tc = min(t, len(x) - 1)
+    return float(x[tc] - x[max(tc - w, 0)])
+
+
 def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int,
                     seeds: Sequence[int], config: SimConfig, f: FitnessSpec,
                     observer: Callable[[Any], None] | None = None) -> list[SimResult]:
@@ -101,6 +114,11 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
             terms[i]["walk_on"] = fwd1
             if need > 0:
                 score, fail = min(score, fwd1 / need), fail or fwd1 < need
+        if f.walk_at_s1:  # and be walking when S1 would come
+            w = int(round(1.0 / dt))
+            before, need = walked_before(r, times[i][0], w), f.walk_min * w / T
+            terms[i]["walk_at_s1"] = before
+            score, fail = min(score, before / need), fail or before < need
         if r.failed or fail:
             out[i] = _done(r, terms[i], score)
         else:

@@ -129,6 +129,57 @@ def test_walk_through_fails_phase_one_for_a_walker_that_stands_before_s1(monkeyp
         FitnessSpec("switch", walk_through=1)
 
 
+def test_walk_at_s1_fails_phase_one_for_a_late_starter(monkeypatch):
+    """Fake physics: standing until 1 s after S1 would come, then 0.15 m/s to the end.
+    With ``walk_through`` alone it passes phase 1 (it walks on after t1) and the stop
+    (S1 finds it standing). With ``walk_at_s1`` it must also cover walk_min / T per
+    second over the second before t1: it covered 0, so phase 1 fails, scored 0. A walker
+    that starts 1.5 s before t1 covers 0.15 m there and passes (need 0.03 m)."""
+    import dataclasses as dc
+
+    import sgoce_dist.sim.switch as sw
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    T, dt = 1000, 0.01
+    t1, _ = stimulus_times(5, F)
+
+    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
+        out = []
+        for speed in nets:
+            x = np.cumsum(speed * dt)
+            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
+            tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.1, float(x[-1]))
+            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
+        return out, [None] * len(nets)
+
+    monkeypatch.setattr(sw, "evaluate_branched", fake)
+    late = np.where(np.arange(T) >= t1 + 100, 0.15, 0.0)
+    early = np.where(np.arange(T) >= t1 - 150, 0.15, 0.0)
+    through = dc.replace(F, walk_through=True)
+    a = evaluate_switch([late], Environment(), T, [5], SimConfig(), through)[0]
+    assert a.terms["stage"] >= 2.0 and "walk_at_s1" not in a.terms
+    both = dc.replace(through, walk_at_s1=True)
+    a, b = evaluate_switch([late, early], Environment(), T, [5, 5], SimConfig(), both)
+    assert a.terms["stage"] == 1.0 and a.terms["walk_at_s1"] == 0.0 and a.total == 0.0
+    assert b.terms["stage"] >= 2.0
+    assert b.terms["walk_at_s1"] == pytest.approx(0.15 * dt * 100, abs=1e-9)
+    with pytest.raises(ValueError, match="walk_at_s1 must be true or false"):
+        FitnessSpec("switch", walk_at_s1="yes")
+
+
+def test_walked_before_is_the_displacement_over_the_last_w_cycles():
+    from sgoce_dist.sim.switch import walked_before
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    x = np.arange(10.0)
+    com = np.stack([x, np.zeros(10), np.zeros(10)], axis=1)
+    r = SimResult({}, 0.0, False, "", Trace(0.01, np.zeros((6, 10), bool), com,
+                                             np.ones(10, bool), 0.0, 9.0))
+    assert walked_before(r, 6, 2) == 2.0      # x[6] - x[4]
+    assert walked_before(r, 3, 5) == 3.0      # from the start
+    assert walked_before(r, 50, 4) == 4.0     # past the end: the last cycle
+
+
 def test_one_schedule_per_network_in_a_batch_equals_each_alone():
     """Phases 2 and 3 batch their networks although each has its own stimulus times."""
     from sgoce_dist.sim.evaluate import evaluate_batch
