@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from ..clihelp import parser
-from ..coordinator.monitor import same_bits
+from ..coordinator.monitor_champion import same_bits
 from ..coordinator.viz_records import EvalRecord, LogSummary, ScanProgress, scan
 
 
