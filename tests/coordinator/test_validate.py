@@ -42,3 +42,22 @@ def test_a_pipeline_lists_its_stages(capsys):
     assert "stage 1 (cpg): experiment demo-oscillation" in out and "seed 2" in out
     assert "stage 2 (walk): experiment locomotion-stable" in out
     assert cli_validate.main([str(path), "--budget", "5"]) == 2
+
+
+def _runnable(path: Path) -> bool:
+    """An experiment or pipeline file (arena files hold only [[environment]] tables)."""
+    import tomllib
+
+    d = tomllib.loads(path.read_text())
+    return "experiment" in d or "stage" in d or "pipeline" in d
+
+
+EXPERIMENTS = sorted(p for p in (REPO / "experiments").glob("*.toml") if _runnable(p))
+
+
+def test_every_committed_experiment_validates(capsys):
+    """Every experiment and pipeline in experiments/ still builds (setup, frozen modules,
+    evaluator) with the code as it is now; the arena files are not experiments."""
+    assert len(EXPERIMENTS) > 30
+    bad = [p.name for p in EXPERIMENTS if cli_validate.main([str(p)]) != 0]
+    assert not bad, capsys.readouterr().err
