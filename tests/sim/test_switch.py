@@ -90,6 +90,24 @@ def test_an_ideal_switcher_passes_all_three_phases(monkeypatch):
     assert r.terms["c3"] == 1.0 and r.total == 3.0
 
 
+def _speed_profiles(monkeypatch, T: int, dt: float) -> None:
+    """Fake physics for every phase: each "network" is its (T,) forward speed profile
+    (m/s), whatever the stimuli; always stable."""
+    import sgoce_dist.sim.switch as sw
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
+        out = []
+        for speed in nets:
+            x = np.cumsum(speed * dt)
+            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
+            tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.1, float(x[-1]))
+            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
+        return out, [None] * len(nets)
+
+    monkeypatch.setattr(sw, "evaluate_branched", fake)
+
+
 def test_walk_through_fails_phase_one_for_a_walker_that_stands_before_s1(monkeypatch):
     """Fake physics: 0.35 m in the first 2 s, then standing (stimulus or not). It passes
     the plain first phase (0.35 >= walk_min) and even the stop (it stands, stable, after
@@ -98,21 +116,8 @@ def test_walk_through_fails_phase_one_for_a_walker_that_stands_before_s1(monkeyp
     nothing after t1). A steady walker passes either way."""
     import dataclasses as dc
 
-    import sgoce_dist.sim.switch as sw
-    from sgoce_dist.sim.trace import SimResult, Trace
-
     T, dt = 1000, 0.01
-
-    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
-        out = []
-        for speed in nets:   # the "network" is its speed profile
-            x = np.cumsum(speed * dt)
-            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
-            tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.1, float(x[-1]))
-            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
-        return out, [None] * len(nets)
-
-    monkeypatch.setattr(sw, "evaluate_branched", fake)
+    _speed_profiles(monkeypatch, T, dt)
     stands = np.where(np.arange(T) < 200, 0.175, 0.0)
     steady = np.full(T, 0.15)
     plain = evaluate_switch([stands, steady], Environment(), T, [5, 6], SimConfig(), F)
@@ -137,22 +142,9 @@ def test_walk_at_s1_fails_phase_one_for_a_late_starter(monkeypatch):
     that starts 1.5 s before t1 covers 0.15 m there and passes (need 0.03 m)."""
     import dataclasses as dc
 
-    import sgoce_dist.sim.switch as sw
-    from sgoce_dist.sim.trace import SimResult, Trace
-
     T, dt = 1000, 0.01
     t1, _ = stimulus_times(5, F)
-
-    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
-        out = []
-        for speed in nets:
-            x = np.cumsum(speed * dt)
-            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
-            tr = Trace(dt, np.zeros((6, T), bool), com, np.ones(T, bool), 0.1, float(x[-1]))
-            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
-        return out, [None] * len(nets)
-
-    monkeypatch.setattr(sw, "evaluate_branched", fake)
+    _speed_profiles(monkeypatch, T, dt)
     late = np.where(np.arange(T) >= t1 + 100, 0.15, 0.0)
     early = np.where(np.arange(T) >= t1 - 150, 0.15, 0.0)
     through = dc.replace(F, walk_through=True)
