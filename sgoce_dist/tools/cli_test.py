@@ -9,13 +9,14 @@ committed champion). ``FILE.toml`` holds ``[[environment]]`` tables, each an are
 experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``,
 ``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
 ``duration_cycles``; ``--envs training`` takes the run's own training environments;
-``--duration-cycles`` overrides both durations. Each
-arena is simulated alone with the run's (or the genome's) experiment (setup,
-frozen modules, fitness, physics), on noise seed ``--seed``. Per arena it prints whether
-the goal was reached (centre between the antenna tips within the goal radius), whether the
-torso hit an obstacle, the time it took, the closest approach, the distance walked, the
-stable fraction, the falls and the fitness; it writes
-``test.json`` and ``trajectories.png`` (every arena on one page) into ``--out``.
+``--duration-cycles`` overrides both durations. Each arena is simulated alone with the
+run's (or the genome's) experiment (setup, frozen modules, fitness, physics), on noise
+seed ``--seed``. Per arena it prints whether the goal was reached (centre between the
+antenna tips within the goal radius), whether the torso hit an obstacle, the time it
+took, the closest approach, the distance walked, the stable fraction, the falls and the
+fitness; it writes ``test.json`` and ``trajectories.png`` (every arena on one page) into
+``--out``. Several ``--seed`` values run each in turn, each into ``--out``/seed-<N>, and
+end with one line of the counts per seed.
 Exit status: 0, or 2 for bad arguments.
 
 Like ``replay`` and ``export``, it needs the simulator, imported lazily in :func:`main`.
@@ -64,7 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "beside it)")
     p.add_argument("--set", action="append", metavar="SECTION.KEY=VALUE",
                    help="override an experiment value, as for evolve (genome files only)")
-    p.add_argument("--seed", type=int, default=1001, help="noise seed (default 1001)")
+    p.add_argument("--seed", type=int, nargs="+", default=[1001],
+                   help="noise seed(s) (default 1001); several: each in turn")
     p.add_argument("--duration-cycles", type=int, default=None, metavar="N",
                    help="simulate N cycles (10 ms each) per arena, over the arena file's "
                    "duration_cycles and the run's own (a longer t_max, as the paper tried "
@@ -170,9 +172,6 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         arenas = [dict(e, name=e.get("name", f"env{i}")) for i, e in enumerate(envs)]
         duration = None
-    from ..sim.figures import trajectories_page
-    from ..sim.gait import analyse
-    from ..sim.resim import environment_of, resimulate, trace_of
     from ..sim.runner import plan_from_evaluator
 
     ev = dict(exp["evaluator"])
@@ -187,11 +186,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sgoce test: {args.envs}: {exc}", file=sys.stderr)
         return 2
     out = args.out or folder / f"test-{'training' if training else Path(args.envs).stem}"
+    counts = []
+    for seed in args.seed:
+        where = out if len(args.seed) == 1 else out / f"seed-{seed}"
+        counts.append(_one_seed(args.log, exp, ev, arenas, genome, seed, where, title, which,
+                                ident))
+    if len(args.seed) > 1 and counts[0][1]:
+        print(f"reached without collision on noise seeds {', '.join(map(str, args.seed))}: "
+              f"{', '.join(str(ok) for ok, _ in counts)} of {counts[0][1]} arenas")
+    return 0
+
+
+def _one_seed(log: str, exp: dict, ev: dict, arenas: list[dict], genome, seed: int,
+              out: Path, title: str, which: str, ident) -> tuple[int, int]:
+    """Every arena on noise seed ``seed``: printed, ``test.json`` and ``trajectories.png``
+    into ``out``; (arenas with a goal reached without collision, arenas with a goal)."""
+    from ..sim.figures import trajectories_page
+    from ..sim.gait import analyse
+    from ..sim.resim import environment_of, resimulate, trace_of
+
     out.mkdir(parents=True, exist_ok=True)
     rows, panels = [], []
     for arena in arenas:
         e = {**exp, "evaluator": {**ev, "environments": [arena]}}
-        res = resimulate(e, genome, args.seed, poses=False)
+        res = resimulate(e, genome, seed, poses=False)
         terms = res["terms"]
         env_res = res["envs"][0] if res["envs"] else None
         trace = trace_of(env_res) if env_res else None
@@ -219,15 +237,15 @@ def main(argv: list[str] | None = None) -> int:
     ok = sum(r["reached"] and not r["collided"] for r in goals)
     if goals:
         print(f"{ok} of {len(goals)} arenas with a goal: reached without collision "
-              f"({which}, noise seed {args.seed})")
-    (out / "test.json").write_text(json.dumps({"log": args.log, "eval_id": ident,
-                                               "seed": args.seed, "arenas": rows}, indent=1))
+              f"({which}, noise seed {seed})")
+    (out / "test.json").write_text(json.dumps({"log": log, "eval_id": ident,
+                                               "seed": seed, "arenas": rows}, indent=1))
     trajectories_page(panels, out / "trajectories.png",
-                      f"{title}: {ok}/{len(goals)} reached "
+                      f"{title}, noise seed {seed}: {ok}/{len(goals)} reached "
                       "(line: centre of mass; reached: the point between the antenna tips "
                       "within the goal radius)")
     print(f"wrote {out}/test.json and {out}/trajectories.png")
-    return 0
+    return ok, len(goals)
 
 
 if __name__ == "__main__":

@@ -134,3 +134,24 @@ def test_a_genome_file_is_tested_as_its_run_would_be(workdir):
                        ([str(tmp_path / "run"), "--set", "evaluator.noise=0"], "--set")):
         r = sgoce("test", *args, "--envs", str(tmp_path / "arenas.toml"))
         assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_several_noise_seeds_are_each_the_run_of_that_seed_alone(workdir):
+    tmp_path = workdir
+
+    def test_json(out):
+        return json.loads((out / "test.json").read_text())
+
+    run, envs = str(tmp_path / "run"), str(tmp_path / "arenas.toml")
+    r = sgoce("test", run, "--envs", envs, "--seed", "7", "8", "--out", str(tmp_path / "both"))
+    assert r.returncode == 0, r.stderr
+    for seed in (7, 8):
+        alone = sgoce("test", run, "--envs", envs, "--seed", str(seed), "--out",
+                      str(tmp_path / f"alone{seed}"))
+        assert alone.returncode == 0, alone.stderr
+        got = test_json(tmp_path / "both" / f"seed-{seed}")
+        assert got["seed"] == seed
+        assert got["arenas"] == test_json(tmp_path / f"alone{seed}")["arenas"]
+        assert (tmp_path / "both" / f"seed-{seed}" / "trajectories.png").is_file()
+    assert r.stdout.strip().splitlines()[-1] == (
+        "reached without collision on noise seeds 7, 8: 1, 1 of 3 arenas")
