@@ -15,7 +15,9 @@ phases without stopping a walk. Writes ``<out>/switch_s<seed>.png`` and ``switch
         [--seeds 1001 1002 1003] [--genome FILE]
 
 ``--genome`` tests another genome of the run's experiment instead of its champion (e.g.
-``robust.genome`` from ``pick_robust.py``).
+``robust.genome`` from ``pick_robust.py``). ``--experiment EXP.toml`` in place of the run
+tests ``--genome`` under that experiment's evaluation (e.g. a committed champion under a
+stricter one; default ``--out``: ``<genome name>-switch`` here).
 """
 
 from __future__ import annotations
@@ -31,7 +33,9 @@ from champion_report import logged_run  # noqa: E402
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run", type=Path)
+    p.add_argument("run", type=Path, nargs="?", default=None)
+    p.add_argument("--experiment", type=Path, default=None,
+                   help="with --genome, instead of a run: the experiment to test it under")
     p.add_argument("--out", type=Path, default=None)
     p.add_argument("--seeds", type=int, nargs="+", default=[1001, 1002, 1003])
     p.add_argument("--genome", type=Path, default=None,
@@ -48,12 +52,21 @@ def main(argv: list[str] | None = None) -> int:
     from sgoce_dist.sim.runner import sim_plan
     from sgoce_dist.sim.switch import evaluate_switch, schedules, stimulus_times, walked_before
 
-    exp, _wall = logged_run(args.run)
-    genome = args.genome or args.run / "champion.genome"
+    if (args.run is None) == (args.experiment is None) or (args.experiment and not args.genome):
+        p.error("give a run folder, or --experiment EXP.toml with --genome FILE")
+    if args.experiment is not None:
+        from sgoce_dist.config import load_experiment
+
+        exp, genome = load_experiment(args.experiment, {}), args.genome
+        default_out = Path(f"{genome.stem}-switch")
+    else:
+        exp, _wall = logged_run(args.run)
+        genome = args.genome or args.run / "champion.genome"
+        default_out = args.run / "switch"
     net = experiment_spec(exp).develop(parse_genome(genome.read_text())).network
     plan = sim_plan(exp)
     env, f, cfg, T = plan.envs[0], plan.fitness, plan.config, plan.duration
-    out = args.out or args.run / "switch"
+    out = args.out or default_out
     out.mkdir(parents=True, exist_ok=True)
     rows = []
     for seed in args.seeds:
