@@ -23,7 +23,7 @@ import pick_robust  # noqa: E402
 import switch_commit  # noqa: E402
 import switch_phases  # noqa: E402
 
-TEST_SEEDS = [str(s) for s in range(1001, 1014)]
+TEST_SEEDS = [str(s) for s in pick_robust.TEST_SEEDS]   # the convention pick_robust guards
 VALIDATION_SEEDS = [str(s) for s in range(2001, 2006)]
 
 
