@@ -36,6 +36,16 @@ def run_seed(run: Path) -> int:
                 if topic == "/run")
 
 
+def pick_command(robust: dict) -> str:
+    """The ``pick_robust.py`` options that made ``robust`` (``robust.json``)."""
+    if "top" not in robust:                 # written before the options below existed
+        return f"experiments/pick_robust.py --top {len(robust['candidates'])}"
+    return (f"experiments/pick_robust.py --top {robust['top']}"
+            + " --champion" * robust["champion"]
+            + f" --tie-rounds {robust['tie_rounds']}" * bool(robust["tie_rounds"])
+            + f" --tie-tol {robust.get('tie_tol', 0.0):g}" * bool(robust.get("tie_tol")))
+
+
 def entry_of(run: Path, genome: str) -> dict:
     """The ``index.json`` entry of ``run``'s pick, committed as ``genome``."""
     exp, _wall = logged_run(run)
@@ -47,8 +57,11 @@ def entry_of(run: Path, genome: str) -> dict:
             "seed": run_seed(run), "frozen": walker, "base": walker,
             "budget_events": int(ev["budget"]),
             "evolution": {k: ev[k] for k in EVOLUTION_KEYS if k in ev},
-            "picked": {"by": f"experiments/pick_robust.py --top {len(robust['candidates'])}",
-                       "validation_seeds": robust["seeds"], "slot": robust["pick"]["slot"]},
+            "picked": {"by": pick_command(robust),
+                       "validation_seeds": robust["seeds"], "slot": robust["pick"]["slot"]}
+            | ({"scored_on_seeds": len(robust["pick"]["validation"]),
+                "logged_champion": bool(robust["pick"].get("champion"))}
+               if "top" in robust else {}),
             "noise_seeds": [r["seed"] for r in phases],
             "stage_reached": [int(r["stage"]) for r in phases],
             "c2": [round(r.get("c2", 0.0), 4) for r in phases],

@@ -2,8 +2,10 @@
 
 1. the logged champion, all three phases on the test noise seeds 1001-1013
    (``switch_phases.py RUN``: ``RUN/switch/``);
-2. the pick: the best mean on validation seeds 2001-2005 among the 40 best distinct
-   genomes of the final population (``pick_robust.py RUN --top 40``: ``RUN/robust.*``);
+2. the pick: the best mean on validation seeds 2001-2005 among the logged champion and
+   the 40 best distinct genomes of the final population, a tie at the best (within 1 %)
+   broken on up to three more blocks of five seeds, 2006-2020 (``pick_robust.py RUN --top
+   40 --champion --tie-rounds 3 --tie-tol 0.01``: ``RUN/robust.*``);
 3. the pick on the test seeds (``switch_phases.py RUN --genome RUN/robust.genome``:
    ``RUN/robust_phases/``);
 4. with ``--commit NAME``, the pick committed as ``experiments/champions/NAME.genome``
@@ -38,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     run = str(a.run)
     rc = (switch_phases.main([run, "--seeds", *TEST_SEEDS])
-          or pick_robust.main([run, "--top", "40", "--seeds", *VALIDATION_SEEDS])
+          or pick_robust.main([run, "--top", "40", "--champion", "--tie-rounds", "3",
+                                "--tie-tol", "0.01", "--seeds", *VALIDATION_SEEDS])
           or switch_phases.main([run, "--genome", f"{run}/robust.genome", "--out",
                                  f"{run}/robust_phases", "--seeds", *TEST_SEEDS]))
     if rc or a.commit is None:

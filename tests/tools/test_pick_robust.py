@@ -1,0 +1,95 @@
+"""``experiments/pick_robust.py``: the validation pick and its tie rounds, on fake scores."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def pr():
+    spec = importlib.util.spec_from_file_location(
+        "pick_robust", REPO / "experiments" / "pick_robust.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def table(scores: dict[tuple[int, int], float], calls: list):
+    """An evaluate() reading fitness (candidate, seed) from ``scores``; logs each call."""
+    def evaluate(idx, seeds):
+        calls.append((list(idx), list(seeds)))
+        return [[scores[j, s] for s in seeds] for j in idx]
+    return evaluate
+
+
+def test_seed_blocks_follow_on(pr):
+    assert pr.seed_blocks([2001, 2002, 2003, 2004, 2005], 2) == [
+        [2001, 2002, 2003, 2004, 2005], [2006, 2007, 2008, 2009, 2010],
+        [2011, 2012, 2013, 2014, 2015]]
+    assert pr.seed_blocks([7], 0) == [[7]]
+
+
+def test_a_clear_best_needs_one_block(pr):
+    scores = {(j, s): v for j, v in enumerate([2.0, 2.5, 1.0]) for s in (1, 2, 3, 4)}
+    calls = []
+    best, fits = pr.successive_pick(3, table(scores, calls), pr.seed_blocks([1, 2], 1))
+    assert best == 1
+    assert calls == [([0, 1, 2], [1, 2])]          # no tie: the second block is not run
+    assert fits == [[2.0, 2.0], [2.5, 2.5], [1.0, 1.0]]
+
+
+def test_a_tie_is_broken_by_the_next_block_not_by_rank(pr):
+    # candidates 0 and 2 tie at 3.0 on seeds 1-2; on seeds 3-4, 0 scores 3.0 and 2.0
+    # (mean of four 2.75) and 2 scores 3.0 twice (mean 3.0): 2 wins, though 0 ranks first.
+    s = {(0, 1): 3.0, (0, 2): 3.0, (0, 3): 3.0, (0, 4): 2.0,
+         (1, 1): 2.9, (1, 2): 3.0,
+         (2, 1): 3.0, (2, 2): 3.0, (2, 3): 3.0, (2, 4): 3.0}
+    calls = []
+    best, fits = pr.successive_pick(3, table(s, calls), pr.seed_blocks([1, 2], 1))
+    assert best == 2
+    assert calls == [([0, 1, 2], [1, 2]), ([0, 2], [3, 4])]
+    assert fits[1] == [2.9, 3.0]
+
+
+def test_without_rounds_a_tie_goes_to_the_better_rank(pr):
+    s = {(j, k): 3.0 for j in range(3) for k in (1, 2)}
+    best, _ = pr.successive_pick(3, table(s, []), pr.seed_blocks([1, 2], 0))
+    assert best == 0
+    s[0, 2] = 2.0                                   # the min sees it, so does the mean
+    assert pr.successive_pick(3, table(s, []), [[1, 2]], score="min")[0] == 1
+
+
+def test_the_logged_champion_leads_the_candidates(pr, tmp_path):
+    pop = [{"slot": 5, "fitness": 2.0, "genome": "a"}, {"slot": 6, "fitness": 2.5, "genome": "b"},
+           {"slot": 7, "fitness": 2.5, "genome": "b"}, {"slot": 8, "fitness": 1.0, "genome": "c"},
+           {"slot": 9, "fitness": float("nan"), "genome": "d"}]
+    (tmp_path / "population.json").write_text(json.dumps({"individuals": pop}))
+    (tmp_path / "champion.json").write_text(json.dumps({"fitness": 3.0}))
+    (tmp_path / "champion.genome").write_text("z")
+    assert [c["genome"] for c in pr.candidates(tmp_path, 2, False)] == ["b", "a"]
+    got = pr.candidates(tmp_path, 2, True)
+    assert [(c["genome"], c["slot"]) for c in got] == [("z", None), ("b", 6), ("a", 5)]
+    (tmp_path / "champion.genome").write_text("a\n")      # still in the population
+    got = pr.candidates(tmp_path, 2, True)
+    assert [(c["genome"], c["slot"]) for c in got] == [("a\n", 5), ("b", 6), ("c", 8)]
+
+
+def test_a_tolerance_ties_near_scores_and_the_last_block_decides(pr):
+    # after seeds 1-2: 0 scores 2.88, 1 scores 2.90 (within 1 % of it), 2 scores 2.0.
+    # Exact ties: 1 wins at once. With tol 0.01 both go on; on seeds 3-4, 0 scores 3.0
+    # twice (mean 2.94) and 1 scores 2.8 twice (mean 2.85): 0 wins.
+    s = {(0, 1): 2.76, (0, 2): 3.0, (1, 1): 2.8, (1, 2): 3.0, (2, 1): 2.0, (2, 2): 2.0,
+         (0, 3): 3.0, (0, 4): 3.0, (1, 3): 2.8, (1, 4): 2.8}
+    blocks = pr.seed_blocks([1, 2], 1)
+    calls = []
+    assert pr.successive_pick(3, table(s, calls), blocks)[0] == 1
+    assert calls == [([0, 1, 2], [1, 2])]
+    calls = []
+    assert pr.successive_pick(3, table(s, calls), blocks, tol=0.01)[0] == 0
+    assert calls == [([0, 1, 2], [1, 2]), ([0, 1], [3, 4])]
