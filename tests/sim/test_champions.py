@@ -91,6 +91,6 @@ def test_every_switch_champion_passes_its_phases_as_recorded(entry):
     g = parse_genome((ROOT / entry["genome"]).read_text())
     terms = resimulate(d, g, entry["noise_seeds"][0], poses=False)["terms"]
     assert int(terms["stage"]) == entry["stage_reached"][0]
-    assert terms["c2"] == pytest.approx(entry["c2"][0], abs=1e-3)
+    assert terms.get("c2", 0.0) == pytest.approx(entry["c2"][0], abs=1e-3)
     assert terms.get("c3", 0.0) == pytest.approx(entry["c3"][0], abs=1e-3)
     assert bool(terms["success"]) == entry["success"][0]
