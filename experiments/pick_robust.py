@@ -108,6 +108,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tie-tol", type=float, default=0.0, metavar="TOL",
                    help="scores within TOL x |best| of the best tie (default 0: equal)")
     args = p.parse_args(argv)
+    need = ["population.json"] + ["champion.json", "champion.genome"] * args.champion
+    if missing := [f for f in need if not (args.run / f).is_file()]:
+        print(f"pick_robust: {args.run} has no {', '.join(missing)}", file=sys.stderr)
+        return 2
     blocks = seed_blocks(args.seeds, args.tie_rounds)
     if clash := sorted({s for b in blocks for s in b} & set(TEST_SEEDS)):
         print(f"pick_robust: validation seeds {clash} are test seeds (1001-1013)",

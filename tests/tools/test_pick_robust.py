@@ -93,3 +93,11 @@ def test_a_tolerance_ties_near_scores_and_the_last_block_decides(pr):
     calls = []
     assert pr.successive_pick(3, table(s, calls), blocks, tol=0.01)[0] == 0
     assert calls == [([0, 1, 2], [1, 2]), ([0, 1], [3, 4])]
+
+
+def test_a_run_without_its_files_is_one_line(pr, tmp_path, capsys):
+    (tmp_path / "population.json").write_text(json.dumps({"individuals": []}))
+    assert pr.main([str(tmp_path), "--champion"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"pick_robust: {tmp_path} has no champion.json, champion.genome"]
+    assert pr.main([str(tmp_path / "nothing")]) == 2
