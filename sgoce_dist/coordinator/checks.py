@@ -86,6 +86,12 @@ def check_evaluator(experiment: dict) -> str | None:
         return None
     if ev.get("kind") != "sim":
         return None
+    return ask_simulator(ev)
+
+
+def ask_simulator(ev: dict) -> str | None:
+    """The simulator's answer on a ``sim`` evaluator table (None: accepted), from a child
+    process (:func:`sgoce_dist.sim.runner.evaluator_problem` there)."""
     try:
         r = subprocess.run([sys.executable, "-m", "sgoce_dist.sim.runner"], input=json.dumps(ev),
                            capture_output=True, text=True, timeout=120)

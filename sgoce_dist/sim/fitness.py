@@ -18,6 +18,7 @@ from sgoce_dist.sim.trace import Recording
 
 FITNESS_NAMES = ("locomotion", "speed", "goal", "obstacle", "switch")
 OBSTACLE_COSTS = ("paper", "closest")
+STOP_SCORES = ("sum", "share")
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,10 @@ class FitnessSpec:
         walk_at_s1: the ``switch`` stage's first phase also asks the animat to be walking
             in the second before the cycle S1 would come, at least ``walk_min / T`` per
             second, so one still standing when S1 comes does not pass (False = no check).
+        stop_score: how the ``switch`` stage scores its second phase: ``sum`` (the boolean
+            stage's reward normalised by the animat's own phase-1 walk) or ``share`` (the
+            share of that walk the stop removes, times the stable fraction), see
+            :mod:`sgoce_dist.sim.switch`.
     """
 
     name: str = "locomotion"
@@ -104,6 +109,7 @@ class FitnessSpec:
     s2_gap: tuple[int, int] = (150, 300)
     walk_through: bool = False
     walk_at_s1: bool = False
+    stop_score: str = "sum"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "s1_window", tuple(int(v) for v in self.s1_window))
@@ -115,6 +121,9 @@ class FitnessSpec:
         if self.obstacle_cost not in OBSTACLE_COSTS:
             raise ValueError(f"FitnessSpec.obstacle_cost must be one of {OBSTACLE_COSTS}, "
                              f"got {self.obstacle_cost!r}")
+        if self.stop_score not in STOP_SCORES:
+            raise ValueError(f"FitnessSpec.stop_score must be one of {STOP_SCORES}, "
+                             f"got {self.stop_score!r}")
         if self.name not in FITNESS_NAMES:
             raise ValueError(f"unknown fitness {self.name!r}; expected one of {FITNESS_NAMES}")
         if not 0.0 <= self.stability <= 1.0:

@@ -224,6 +224,15 @@ def evaluate_genome(experiment: Mapping[str, Any], genome: Genome, seed: int) ->
     return evaluate_genomes(experiment, [genome], [seed])[0]
 
 
+def evaluator_problem(ev: Any) -> str | None:
+    """Why the simulator refuses an ``[evaluator]`` table, in one line (None: accepted)."""
+    try:
+        plan_from_evaluator(ev)
+    except Exception as exc:
+        return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return None
+
+
 def check_main() -> int:
     """``python -m sgoce_dist.sim.runner`` with an ``[evaluator]`` table as JSON on stdin:
     exit 0 if the simulator accepts it, else print why (one line) and exit 2. The
@@ -232,9 +241,11 @@ def check_main() -> int:
     import sys
 
     try:
-        plan_from_evaluator(json.load(sys.stdin))
-    except Exception as exc:
-        print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
+        problem = evaluator_problem(json.load(sys.stdin))
+    except ValueError as exc:
+        problem = f"the [evaluator] table is not JSON: {exc}"
+    if problem:
+        print(problem)
         return 2
     return 0
 

@@ -17,7 +17,13 @@ network cannot learn to predict them:
    (P1 + k (T - t1) dt), 0, 1)`` with ``P1`` the path the same individual walked after
    ``t1`` in phase 1, at least ``walk_min (T - t1) / T`` (1: never moved again and
    always stable; about 0: walked on as if nothing happened; every slowing-down in
-   between counts). Passed when ``c2 >= pass_score``.
+   between counts). With ``stop_score = "share"``: ``c2 = clip(1 - path / P1, 0, 1) *
+   stable_after / (T - t1) dt``, the share of its own walk the stop removes, weighted by
+   stability. The default's stability term is added to the share, so an animat that
+   ignores S1 earns ``k ∫s dt / (P1 + k (T - t1) dt)``, largest for the slowest walker
+   that passes phase 1 (0.23 for a 0.3 m crawl): a crawl that ignores both stimuli is a
+   local optimum. Under ``share`` ignoring S1 scores 0 at any pace. Passed when ``c2 >=
+   pass_score``.
 3. **resume**: S1 at ``t1``, then a pulse S2 on ``command.1`` at ``t2 = t1 + gap``;
    ``f3 = integral from t2 of v dt`` (forward displacement after S2), scored ``c3 =
    clip(f3 / (walk_min (T - t2) / T), 0, 1)`` (1: as fast as a passing walker). Passed
@@ -76,6 +82,16 @@ def _after(res: SimResult, t: int, dt: float) -> tuple[float, float, float]:
     path = float(np.sum(np.hypot(*np.diff(com, axis=0).T))) if len(com) > 1 else 0.0
     fwd = float(com[-1, 0] - com[0, 0]) if len(com) else 0.0
     return float(tr.stable[t:].sum() * dt), path, fwd
+
+
+def stop_score(f2: float, path: float, stable: float, p1: float, span: float,
+               f: FitnessSpec) -> float:
+    """Phase 2's score ``c2`` in [0, 1] from the stop reward ``f2``, the path walked after
+    S1 (m), the stable time after S1 (s), the phase-1 path ``p1`` and the time after S1
+    ``span`` (s); ``f.stop_score`` picks the rule (module docstring)."""
+    if f.stop_score == "share":
+        return float(np.clip(1.0 - path / p1, 0, 1) * np.clip(stable / span, 0, 1))
+    return float(np.clip((f2 + p1) / (p1 + f.k * span), 0, 1))
 
 
 def walked_before(res: SimResult, t: int, w: int) -> float:
@@ -142,7 +158,7 @@ def evaluate_switch(nets: Sequence[NetworkSpec], env: Environment, duration: int
                 stable, path, _ = _after(r, t1, dt)
                 f2 = f.k * stable - path
                 p1 = max(walked[i], f.walk_min * (T - t1) / T)  # what it walked unstimulated
-                c = float(np.clip((f2 + p1) / (p1 + f.k * (T - t1) * dt), 0, 1))
+                c = stop_score(f2, path, stable, p1, (T - t1) * dt, f)
                 terms[i].update(stop=f2, c2=c)
             else:
                 _, _, f3 = _after(r, t2, dt)

@@ -272,7 +272,7 @@ def test_replacement_with_the_same_id_is_its_own_worker(procs, tmp_path):
 
 
 def test_sigterm_worker_hands_back_and_finishes_within_its_drain_time(procs, tmp_path):
-    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.2)
+    exp = write_experiment(tmp_path / "e.toml", kind="sleep", seconds=0.1)
     coord, ep, mcap = start_coord(procs, tmp_path, exp, "leave", 60, "--deadline", "30")
     wa = procs.worker(ep, "leave", "wa", tmp_path / "wa.log", "--drain-s", "5")
     procs.worker(ep, "leave", "wb", tmp_path / "wb.log")

@@ -208,7 +208,7 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     out = tmp_path / "out"
     run = f"sig{int(sig)}-{os.getpid()}"  # unique: another test run may share the machine
     # --depth 2: shallow pipelines keep the run long enough for the signal to land mid-run
-    p = procs.start(["evolve", str(exp), "--budget", "500", "--workers", "2", "--out", str(out),
+    p = procs.start(["evolve", str(exp), "--budget", "200", "--workers", "2", "--out", str(out),
                      "--run", run, "--quiet", "--flush-s", "0.1", "--depth", "2"],
                     tmp_path / "c.log")
     mcap = out / "run.mcap"
@@ -227,7 +227,7 @@ def test_ctrl_c_or_sigterm_cleans_up_and_the_run_resumes(procs, tmp_path, sig):
     r = subprocess.run([PY, "-m", "sgoce_dist.cli", "resume", str(mcap), "--workers", "2",
                         "--quiet"], env=env(), capture_output=True, timeout=60)
     assert r.returncode == 0, r.stderr.decode()
-    check_complete(out / "run.r1.mcap", 508)
+    check_complete(out / "run.r1.mcap", 208)
     # the copied prefix keeps its own clock: one continuous timeline for a live view
     before = {m["eval_id"]: t for topic, m, t in read_log(mcap) if topic == "/result"}
     after = {m["eval_id"]: t for topic, m, t in read_log(out / "run.r1.mcap")

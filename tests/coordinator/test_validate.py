@@ -55,9 +55,28 @@ def _runnable(path: Path) -> bool:
 EXPERIMENTS = sorted(p for p in (REPO / "experiments").glob("*.toml") if _runnable(p))
 
 
-def test_every_committed_experiment_validates(capsys):
+def test_the_simulator_child_and_the_in_process_check_give_one_answer():
+    """The child process the coordinator asks and the check it runs agree: accepted, or
+    the same one line naming the bad key."""
+    from sgoce_dist.coordinator.checks import ask_simulator
+    from sgoce_dist.sim.runner import evaluator_problem
+
+    ok = {"kind": "sim", "fitness": "switch", "stop_score": "share"}
+    bad = {"kind": "sim", "fitness": "switch", "stop_scores": "share"}
+    assert ask_simulator(ok) is None and evaluator_problem(ok) is None
+    said = ask_simulator(bad)
+    assert said == evaluator_problem(bad) and "unknown key(s) ['stop_scores']" in said
+
+
+def test_every_committed_experiment_validates(capsys, monkeypatch):
     """Every experiment and pipeline in experiments/ still builds (setup, frozen modules,
-    evaluator) with the code as it is now; the arena files are not experiments."""
+    evaluator) with the code as it is now; the arena files are not experiments. The
+    simulator's check runs in this process (the test above: the child's answer is the
+    same), one child process an experiment being most of this test's time."""
+    from sgoce_dist.coordinator import checks
+    from sgoce_dist.sim.runner import evaluator_problem
+
+    monkeypatch.setattr(checks, "ask_simulator", evaluator_problem)
     assert len(EXPERIMENTS) > 30
     bad = [p.name for p in EXPERIMENTS if cli_validate.main([str(p)]) != 0]
     assert not bad, capsys.readouterr().err

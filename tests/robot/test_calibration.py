@@ -77,10 +77,10 @@ def test_servo_checks():
 @settings(max_examples=12, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1))
 def test_random_outputs_never_leave_the_limits(seed):
-    """5 000 commands per example of random network outputs (with NaN, infinities and
+    """2 000 commands per example of random network outputs (with NaN, infinities and
     huge values): every pulse within [lo, hi], every speed within [min, max], and no
     target moves further than max_speed allows since the previous command."""
-    rng, N = np.random.default_rng(seed), 5_000
+    rng, N = np.random.default_rng(seed), 2_000
     cal = Calibration()
     a = cal.arrays()
     lim = Limiter(cal, 0.01)

@@ -80,6 +80,9 @@ def test_a_blocked_driver_trips_the_watchdog_and_the_safe_pose():
         drv = RecordingDriver()
         g = _guard(drv)
         threading.Timer(0.2 + 0.0033 * k, drv.block.set).start()
+        # the port unblocks once the watchdog has aborted the trial (not after 5 s)
+        threading.Thread(target=lambda g=g, drv=drv: g.abort.wait(10) and drv.release.set(),
+                         daemon=True).start()
         try:
             t0 = time.monotonic()
             r = run_trial(drv, InlineNet(), robot_experiment(), champion_wire(), 1,

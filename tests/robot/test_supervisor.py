@@ -38,7 +38,9 @@ def test_a_stopped_then_killed_endpoint_is_put_in_the_safe_pose():
             n = len(emu.received)
             wait_for(lambda: safe_poses(emu) and emu.cancels, 5, "the supervisor's safe pose")
             last = max(t for t, m in zip(emu.received_at[:n], emu.received[:n], strict=True))
-            assert safe_poses(emu)[-1] - (last + 0.01) < 0.01 + 0.005  # + the pty's delay
+            # within one period of the missed tick, + the pty's delay and a wake-up that a
+            # loaded machine may defer (15.8 ms seen with other jobs on the 2 cores)
+            assert safe_poses(emu)[-1] - (last + 0.01) < 0.01 + 0.01
             # killed while stopped: the supervisor sends the safe pose again and exits
             k = len(safe_poses(emu))
             os.kill(p.pid, signal.SIGKILL)

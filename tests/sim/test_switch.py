@@ -159,6 +159,62 @@ def test_walk_at_s1_fails_phase_one_for_a_late_starter(monkeypatch):
         FitnessSpec("switch", walk_at_s1="yes")
 
 
+def _slowing(monkeypatch, T: int, dt: float) -> None:
+    """Fake physics: each "network" is ``(speed, factor, stable)``: it walks at ``speed``
+    m/s, at ``factor`` times that from S1 on when S1 comes, stable from S1 on in the
+    cycles ``stable`` marks (stable before)."""
+    import sgoce_dist.sim.switch as sw
+    from sgoce_dist.sim.trace import SimResult, Trace
+
+    def fake(nets, env, sched, duration, seeds, config, fit, resume, snap_at):
+        scheds = [sched] * len(nets) if isinstance(sched, sw.InputSchedule) else sched
+        out = []
+        for (speed, factor, stable), sc in zip(nets, scheds, strict=True):
+            t1 = next((c for c, v in sc.changes if v == (1.0, 0.0)), T)
+            v = np.full(T, speed * dt)
+            v[t1:] *= factor
+            s = np.ones(T, bool)
+            s[t1:] = stable[t1:]
+            x = np.cumsum(v)
+            com = np.stack([x, np.zeros(T), np.full(T, 0.06)], axis=1)
+            tr = Trace(dt, np.zeros((6, T), bool), com, s, speed, float(x[-1]))
+            out.append(SimResult({"x": float(x[-1])}, float(x[-1]), False, "", tr))
+        return out, [None] * len(nets)
+
+    monkeypatch.setattr(sw, "evaluate_branched", fake)
+
+
+def test_share_stop_score_pays_nothing_for_ignoring_s1_at_any_pace(monkeypatch):
+    """Ignoring S1, the default stop score is k * stable / (P1 + k * stable): a crawl at
+    0.035 m/s earns more than a brisk 0.15 m/s walk. The share score is 1 - path / P1
+    times the stable fraction after S1: 0 for both, 0.5 for halving the pace, 0.6 for a
+    full stop stable 60 % of the time."""
+    import dataclasses as dc
+
+    T, dt = 1000, 0.01
+    _slowing(monkeypatch, T, dt)
+    t1, _ = stimulus_times(5, F)
+    span = (T - t1) * dt
+    ok = np.ones(T, bool)
+    shaky = np.arange(T) % 5 < 3  # stable 3 cycles in 5
+    nets = [(0.035, 1.0, ok), (0.15, 1.0, ok), (0.15, 0.5, ok), (0.15, 0.0, shaky)]
+    through = dc.replace(F, walk_through=True)
+    crawl, brisk, half, _ = evaluate_switch(nets, Environment(), T, [5] * 4, SimConfig(),
+                                            through)
+    for r, speed in ((crawl, 0.035), (brisk, 0.15)):
+        p1 = max(speed * span, F.walk_min * (T - t1) / T)
+        assert r.terms["c2"] == pytest.approx(F.k * span / (p1 + F.k * span))
+    assert crawl.terms["c2"] > 3 * brisk.terms["c2"]
+    share = dc.replace(through, stop_score="share")
+    crawl, brisk, half, stop = evaluate_switch(nets, Environment(), T, [5] * 4,
+                                               SimConfig(), share)
+    assert crawl.terms["c2"] == brisk.terms["c2"] == 0.0 and crawl.total == 1.0
+    assert half.terms["c2"] == pytest.approx(0.5)
+    assert stop.terms["c2"] == pytest.approx(shaky[t1:].mean()) and stop.terms["stage"] == 2
+    with pytest.raises(ValueError, match="stop_score must be one of"):
+        FitnessSpec("switch", stop_score="ratio")
+
+
 def test_walked_before_is_the_displacement_over_the_last_w_cycles():
     from sgoce_dist.sim.switch import walked_before
     from sgoce_dist.sim.trace import SimResult, Trace
