@@ -42,17 +42,18 @@ signal) exits at once; the coordinator re-issues what was lost when the token va
 from __future__ import annotations
 
 import logging
-import multiprocessing
 import os
 import queue
 import socket
 import threading
 import time
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from typing import Any
 
 from .. import protocol as P
-from .evaluators import CPU_KINDS, make_batch_evaluator, pool_evaluate
+from .answers import Answers
+from .configs import Configs
+from .evaluators import make_batch_evaluator, pool_evaluate
 from .leave import Leaving
 from .presence import COORDINATOR, REACH_CHECK_S, Presence
 
@@ -65,7 +66,7 @@ def default_worker_id() -> str:
     return f"w-{host}-{os.getpid()}"
 
 
-class Worker(Presence, Leaving):
+class Worker(Answers, Configs, Presence, Leaving):
     def __init__(self, *, run: str | None = None, connect: list[str] | None = None,
                  listen: list[str] | None = None, slots: int = 1, wid: str | None = None,
                  kind: str = "sim", pool: str = "auto", lease_ms: int | None = None,
@@ -124,47 +125,6 @@ class Worker(Presence, Leaving):
         """The runs this worker serves now."""
         return sorted(self._tokens)
 
-    def _fetch_config(self, run: str, h: str) -> dict | None:
-        key = P.key_config(run, h)
-        try:
-            replies = self._session.get(key, timeout=self.config_timeout_s)
-            for reply in replies:
-                if reply.ok is None:
-                    continue
-                msg = P.decode(reply.ok.payload.to_bytes(), "config")
-                if not msg:
-                    self.rejections.add(msg, key)
-                    continue
-                if msg["hash"] != h:
-                    self.rejections.add(P.Rejection("hash_mismatch",
-                                                    f"asked {h}, got {msg['hash']}"))
-                    continue
-                return msg["experiment"]
-        except Exception as e:
-            log.warning("worker %s: config %s fetch failed: %s", self.wid, h[:12], e)
-        return None
-
-    def _executor_for(self, h: str, experiment: dict) -> Executor | None:
-        """None = evaluate inline in the main loop (instant evaluators)."""
-        ekind = (experiment.get("evaluator") or {}).get("kind", "sim")
-        mode = self.pool_mode
-        if mode == "auto":
-            if ekind == "null":
-                return None
-            mode = "process" if (ekind in CPU_KINDS and self.slots > 1) else "thread"
-        if mode == "inline":
-            return None
-        key = f"{mode}"
-        ex = self.executors.get(key)
-        if ex is None:
-            if mode == "process":
-                ex = ProcessPoolExecutor(self.slots,
-                                         mp_context=multiprocessing.get_context("spawn"))
-            else:
-                ex = ThreadPoolExecutor(self.slots, thread_name_prefix="eval")
-            self.executors[key] = ex
-        return ex
-
     # -------------------------------------------------------------- request handling
     def _wake(self) -> None:
         self.inbox.put(None)
@@ -202,20 +162,11 @@ class Worker(Presence, Leaving):
         self._coords.add(coord)
         t_recv = time.time()
         h = msg["config"]
-        exp = self.configs.get(h)
-        if exp is None:
-            exp = self._fetch_config(run, h)
-            if exp is None:
-                self._nack(coord, msg["items"], f"config {h[:12]} unavailable")
-                return
-            self.configs[h] = exp
-        ev = self.evaluators.get(h)
-        if ev is None:
-            try:
-                ev = self.evaluators[h] = self.make_evaluator(exp)
-            except Exception as e:
-                self._nack(coord, msg["items"], f"cannot build evaluator: {e}"[:500])
-                return
+        got = self._evaluator_for(run, h)
+        if isinstance(got, str):
+            self._nack(coord, msg["items"], got)
+            return
+        exp, ev = got
         ex = self._executor_for(h, exp)
         items = self._live(msg["items"], t_recv)
         if ex is None:
@@ -243,57 +194,6 @@ class Worker(Presence, Leaving):
                 self._running[fut] = (coord, chunk)
             fut.add_done_callback(self._pool_done(coord, chunk, t_recv))
 
-    @staticmethod
-    def _timed(ev: Any, genomes: list, seeds: list, deadline: float) -> tuple:
-        t0 = time.time()
-        if t0 > deadline:  # waited in the queue past its deadline: nobody waits for it
-            return None, t0, t0
-        rs = ev(genomes, seeds)
-        return rs, t0, time.time()
-
-    def _live(self, items: list[dict], now: float) -> list[dict]:
-        """The items whose deadline has not passed (the others are dropped, see
-        :meth:`_expired`)."""
-        live = [it for it in items if it["deadline"] >= now]
-        if len(live) < len(items):
-            self._expired([it for it in items if it["deadline"] < now], now)
-        return live
-
-    def _expired(self, items: list[dict], now: float) -> None:
-        """Drop evaluations past their deadline without evaluating or answering them:
-        the coordinator has already re-issued them (a late answer would only be
-        discarded). Deadlines are the coordinator's wall clock, so a worker whose clock
-        runs ahead drops work it could still have done: the warning says by how much."""
-        self.dropped += len(items)
-        late = now - min(it["deadline"] for it in items)
-        log.warning("worker %s: dropped %d evaluations %.1f s past their deadline (%d so "
-                    "far; if this repeats, check that this machine's clock agrees with the "
-                    "coordinator's)", self.wid, len(items), late, self.dropped)
-
-    def _pool_done(self, coord: tuple[str, str], chunk: list[dict], t_recv: float):
-        def cb(fut: Future) -> None:
-            if fut.cancelled():  # _hand_back cancelled it (and nacks it)
-                return
-            with self._lock:
-                held = self._running.pop(fut, None)
-            if held is None:  # handed back after the drain: its result comes too late
-                self._wake()
-                return
-            try:
-                rs, t0, t1 = fut.result()
-            except Exception as e:  # a crashed pool process: report, coordinator decides
-                self._nack(coord, chunk, f"pool error: {e}"[:500])
-                self._wake()
-                return
-            if rs is None:  # started after its deadline
-                self._expired(chunk, t0)
-                self._wake()
-                return
-            for it, r in zip(chunk, rs, strict=True):
-                self._emit(coord, it["eval_id"], it["attempt"], r, t_recv, t0, t1)
-            self._wake()
-        return cb
-
     def _refuse(self, msg: dict) -> str:
         """Why this request is not taken ("" = taken); the robot endpoint refuses a second
         coordinator and requests while its e-stop is latched."""
@@ -302,47 +202,6 @@ class Worker(Presence, Leaving):
     def _on_session(self, session: Any) -> list:
         """Extra declarations once the session is open (undeclared at exit)."""
         return []
-
-    def _emit(self, coord: tuple[str, str], eid: int, att: int, r: dict, t_recv: float,
-              t0: float, t1: float) -> None:
-        item = {"eval_id": eid, "attempt": att, "fitness": r["fitness"], "terms": r["terms"],
-                "failed": r["failed"], "reason": r["reason"],
-                "t_recv": t_recv, "t_start": t0, "t_end": t1}
-        for k in ("trace", "info"):  # optional (protocol 1.2): a robot's own record
-            if k in r:
-                item[k] = r[k]
-        self.outbox.put((coord, "res", item))
-
-    def _nack(self, coord: tuple[str, str], items: list[dict], reason: str,
-              leaving: bool = False) -> None:
-        log.warning("worker %s: nack %d evaluations: %s", self.wid, len(items), reason)
-        for it in items:
-            self.outbox.put((coord, "nack" if not leaving else "leave",
-                             {"eval_id": it["eval_id"], "attempt": it["attempt"],
-                              "reason": reason}))
-
-    def _flush(self) -> None:
-        batches: dict[tuple[tuple[str, str], str], list[dict]] = {}
-        while True:
-            try:
-                coord, k, item = self.outbox.get_nowait()
-            except queue.Empty:
-                break
-            batches.setdefault((coord, k), []).append(item)
-        for ((run, coord), k), items in batches.items():
-            for i in range(0, len(items), P.MAX_ITEMS):
-                chunk = items[i:i + P.MAX_ITEMS]
-                if k == "res":
-                    self.n_done += len(chunk)
-                    m = P.make_eval_result(run, coord, self.wid, chunk)
-                else:
-                    m = P.make_eval_nack(run, coord, self.wid, chunk,
-                                         leaving=k == "leave")
-                try:
-                    self._session.put(P.key_results(run, coord), P.pack(m),
-                                      congestion_control=self._block)
-                except Exception as e:
-                    log.warning("worker %s: cannot send results: %s", self.wid, e)
 
     # -------------------------------------------------------------- main loop
     def serve(self) -> int:

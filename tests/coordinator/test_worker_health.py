@@ -183,7 +183,7 @@ def test_a_big_answer_is_integrated_in_parts_with_dispatches_between():
     """A worker holding one full batch answers it in one message: the credits its first
     RESULT_CHUNK results free go out before the rest is integrated, so the worker is
     never left waiting for the whole answer's breeding."""
-    from sgoce_dist.coordinator.node import RESULT_CHUNK
+    from sgoce_dist.coordinator.intake import RESULT_CHUNK
 
     c = Coordinator({"experiment": {"name": "t"}}, evolver=_Ask(200), run=RUN, cid=CID,
                     runtime=RuntimeConfig(depth=64, max_depth=64, batch_max=64, topup=0.25),
