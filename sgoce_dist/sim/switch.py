@@ -89,8 +89,9 @@ def stop_score(f2: float, path: float, stable: float, p1: float, span: float,
     """Phase 2's score ``c2`` in [0, 1] from the stop reward ``f2``, the path walked after
     S1 (m), the stable time after S1 (s), the phase-1 path ``p1`` and the time after S1
     ``span`` (s); ``f.stop_score`` picks the rule (module docstring)."""
-    if f.stop_score == "share":
-        return float(np.clip(1.0 - path / p1, 0, 1) * np.clip(stable / span, 0, 1))
+    if f.stop_score == "share":  # p1 > 0 unless walk_min = 0 and it never walked
+        kept = path / p1 if p1 > 0 else float(path > 0)
+        return float(np.clip(1.0 - kept, 0, 1) * np.clip(stable / span, 0, 1))
     return float(np.clip((f2 + p1) / (p1 + f.k * span), 0, 1))
 
 
