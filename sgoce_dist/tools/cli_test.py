@@ -10,13 +10,15 @@ experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``
 ``triangles``, ``polygons``, ``walls``, ``terrain_seed``) and optionally a top-level
 ``duration_cycles``; ``--envs training`` takes the run's own training environments;
 ``--duration-cycles`` overrides both durations. Each arena is simulated alone with the
-run's (or the genome's) experiment (setup, frozen modules, fitness, physics), on noise
-seed ``--seed``. Per arena it prints whether the goal was reached (centre between the
-antenna tips within the goal radius), whether the torso hit an obstacle, the time it
-took, the closest approach, the distance walked, the stable fraction, the falls and the
-fitness; it writes ``test.json`` and ``trajectories.png`` (every arena on one page) into
-``--out``. Several ``--seed`` values run each in turn, each into ``--out``/seed-<N>, and
-end with one line of the counts per seed.
+run's (or the genome's) experiment (setup, frozen modules, fitness, physics), once, on
+noise seed ``--seed``: a run that scored each evaluation on several noise draws
+(``repeats``) is tested one draw at a time, so that reached and collided are one
+simulation's, not a mean of several. Per arena it prints whether the goal was reached
+(centre between the antenna tips within the goal radius), whether the torso hit an
+obstacle, the time it took, the closest approach, the distance walked, the stable
+fraction, the falls and the fitness; it writes ``test.json`` and ``trajectories.png``
+(every arena on one page) into ``--out``. Several ``--seed`` values run each in turn,
+each into ``--out``/seed-<N>, and end with one line of the counts per seed.
 Exit status: 0, or 2 for bad arguments.
 
 Like ``replay`` and ``export``, it needs the simulator, imported lazily in :func:`main`.
@@ -176,6 +178,10 @@ def main(argv: list[str] | None = None) -> int:
 
     ev = dict(exp["evaluator"])
     ev.pop("environment", None)
+    if ev.pop("repeats", 1) != 1:  # one simulation per arena and noise seed (docstring)
+        print("sgoce test: the run scored each evaluation on several noise draws "
+              "(repeats); each test below is one draw", file=sys.stderr)
+    ev.pop("repeat_score", None)
     if args.duration_cycles is not None:
         duration = args.duration_cycles
     if duration is not None:

@@ -155,3 +155,23 @@ def test_several_noise_seeds_are_each_the_run_of_that_seed_alone(workdir):
         assert (tmp_path / "both" / f"seed-{seed}" / "trajectories.png").is_file()
     assert r.stdout.strip().splitlines()[-1] == (
         "reached without collision on noise seeds 7, 8: 1, 1 of 3 arenas")
+
+
+def test_a_run_scored_on_several_noise_draws_is_tested_one_draw_at_a_time(workdir):
+    """With ``repeats = 2`` an evaluation's terms are means of two draws (``reached`` 0.5
+    would read as reached); the harness simulates each arena once, on the seed given."""
+    tmp_path = workdir
+    (tmp_path / "twice.toml").write_text(EXP.replace(
+        "noise = 0.1", 'noise = 0.1\nrepeats = 2\nrepeat_score = "min"'))
+    args = ("--envs", str(tmp_path / "arenas.toml"), "--seed", "7")
+    once = sgoce("test", str(tmp_path / "run"), *args, "--out", str(tmp_path / "once"))
+    assert once.returncode == 0, once.stderr
+    r = sgoce("test", str(tmp_path / "run" / "champion.genome"), "--experiment",
+              str(tmp_path / "twice.toml"), *args, "--out", str(tmp_path / "twice"))
+    assert r.returncode == 0, r.stderr
+    assert "one draw" in r.stderr
+
+    def rows(out):
+        return json.loads((out / "test.json").read_text())["arenas"]
+
+    assert rows(tmp_path / "twice") == rows(tmp_path / "once")
