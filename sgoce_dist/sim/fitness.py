@@ -39,6 +39,9 @@ class FitnessSpec:
             goal stage's cost with a collision charged as if the animat had stayed where it
             hit until ``t_max``; the stability gate applies to it as to ``goal``'s (see
             :mod:`sgoce_dist.sim.goals`).
+        miss_cost: added to the ``closest`` cost of an arena whose goal is not reached
+            (missed or collided), s·m: at ``t_max * goal_radius`` or more, every reach
+            costs less than every miss, however near (0 = no charge).
         stability: share of ``locomotion``'s distance paid only while stable: ``x`` counts
             ``(1 - stability + stability * s_bar)`` with ``s_bar`` the stable fraction of
             the cycles (0 = the paper's fitness; 1 = distance times stable fraction).
@@ -93,6 +96,7 @@ class FitnessSpec:
     goal_radius: float = 0.1
     stable_weight: float = 1.0
     obstacle_cost: str = "paper"
+    miss_cost: float = 0.0
     stability: float = 0.0
     stable_min: float = 0.0
     stable_power: float = 2.0
@@ -149,6 +153,8 @@ class FitnessSpec:
         if not self.distance_min >= 0.0:
             raise ValueError(
                 f"FitnessSpec.distance_min must be >= 0, got {self.distance_min!r}")
+        if not self.miss_cost >= 0.0:
+            raise ValueError(f"FitnessSpec.miss_cost must be >= 0, got {self.miss_cost!r}")
         if not self.walk_weight >= 0.0:
             raise ValueError(
                 f"FitnessSpec.walk_weight must be >= 0, got {self.walk_weight!r}")

@@ -92,7 +92,8 @@ def obstacle_closest(rec: Recording, f: FitnessSpec, source: np.ndarray
     every step that gets closer to the source, round an obstacle too, lowers the cost
     (the paper's score pays standing still, which its stable walker never did: up to
     ``t_max`` of stable time against about 1 for reaching the goal). With the stability
-    gate (``f.stable_min`` > 0) the cost is divided by it as for ``goal``. Terms:
+    gate (``f.stable_min`` > 0) the cost is divided by it as for ``goal``. An arena whose
+    goal is not reached costs ``f.miss_cost`` more (before the gate divides). Terms:
     ``t_end``, ``d_min``, ``reached`` (0/1, within the goal radius without a
     collision), ``collided``, ``cost``, and ``stable``, ``gate`` with the gate on.
     """
@@ -101,7 +102,7 @@ def obstacle_closest(rec: Recording, f: FitnessSpec, source: np.ndarray
     collided = bool(rec.collision.any())
     reached = d_min <= f.goal_radius and not collided
     t_end = rec.cycles * rec.dt
-    cost = (t_end if reached else rec.duration * rec.dt) * d_min
+    cost = t_end * d_min if reached else rec.duration * rec.dt * d_min + f.miss_cost
     terms = {"t_end": t_end, "d_min": d_min, "reached": float(reached),
              "collided": float(collided), "cost": cost}
     return terms, _gated(rec, f, terms, cost)

@@ -77,3 +77,22 @@ def test_the_paper_score_is_the_default_and_a_bad_cost_name_is_refused():
     assert total == pytest.approx((0.6 + 2.0) / 2.0 + 2.0)
     with pytest.raises(ValueError, match="obstacle_cost"):
         FitnessSpec("obstacle", obstacle_cost="nearest")
+
+
+def test_a_miss_costs_miss_cost_more_so_every_reach_beats_every_near_miss():
+    """t_max = 2 s, radius 0.1, miss_cost = t_max * radius = 0.2. Reaching on the last
+    cycle costs 2 s * 0.1 m = 0.2; passing 0.105 m from the source 2 * 0.105 + 0.2; a
+    collision 2 * 0.5 + 0.2. Without the charge the near miss (0.21) is almost a reach."""
+    f = FitnessSpec("obstacle", obstacle_cost="closest", goal_radius=0.1, miss_cost=0.2)
+    late = _walk(np.linspace(0.0045, 0.9, 200), 200)
+    near = _walk(np.linspace(0.0045, 0.895, 200), 200)
+    hit = _walk(np.linspace(0.01, 0.5, 50), 200, collide=True)
+    assert score(late, f, SOURCE)[1] == pytest.approx(-0.2)
+    assert score(near, f, SOURCE)[1] == pytest.approx(-(2.0 * 0.105 + 0.2))
+    assert score(hit, f, SOURCE)[1] == pytest.approx(-(2.0 * 0.5 + 0.2))
+    assert score(near, CLOSEST, SOURCE)[1] == pytest.approx(-2.0 * 0.105)
+    gated = FitnessSpec("obstacle", obstacle_cost="closest", miss_cost=0.2, stable_min=0.8)
+    half = _walk(np.linspace(0.0045, 0.895, 200), 200, stable=np.arange(200) % 2 == 0)
+    assert score(half, gated, SOURCE)[1] == pytest.approx(-(0.21 + 0.2) / (0.5 / 0.8) ** 2)
+    with pytest.raises(ValueError, match="miss_cost"):
+        FitnessSpec("obstacle", obstacle_cost="closest", miss_cost=-1.0)
