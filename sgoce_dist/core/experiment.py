@@ -229,11 +229,12 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
             kwargs["grammar"] = grammar_by_name(str(setup_d.pop("grammar")))
         except ValueError as exc:
             raise ExperimentError(f"[setup].grammar: {exc}") from exc
-    if "mirrored" in setup_d:
-        mirrored = setup_d.pop("mirrored")
-        if not isinstance(mirrored, bool):
-            raise ExperimentError(f"[setup].mirrored must be true or false, got {mirrored!r}")
-        kwargs["mirrored"] = mirrored
+    for flag in ("mirrored", "separate"):  # the avoidance module's shape (setups.py)
+        if flag in setup_d:
+            value = setup_d.pop(flag)
+            if not isinstance(value, bool):
+                raise ExperimentError(f"[setup].{flag} must be true or false, got {value!r}")
+            kwargs[flag] = value
     for key in [k for k in setup_d if not k.endswith("_index")]:
         index = int(setup_d.pop(f"{key}_index", 6))
         kwargs[key] = _frozen_tree(str(setup_d.pop(key)), key, index)

@@ -184,12 +184,12 @@ def switch_setup(locomotion: Tree | None = None, *, waits: int = 2
 
 
 def _sensor_module(index: int, kind: str, k_next: int, draw_weight: float, waits: int,
-                   first_program: int, mirrored: bool = True):
+                   first_program: int, mirrored: bool = True, k_right: int | None = None):
     """Two mirrored precursors at (-+1, cy) with sensors ``<kind>.left/right`` at (-+2, cy)
     (local (0, 1), outwards) and their ``DRAW(sensor)[WAIT..[JP k_next]]`` subprograms.
     ``mirrored=False``: the right precursor has the left one's handedness (the sensors
     stay where they are), so one subprogram grows a translated copy on the right, not a
-    mirror image."""
+    mirror image. ``k_right``: the right precursor jumps there instead of ``k_next``."""
     cy = index * MODULE_SPACING
     precs, sensors, progs = [], [], []
     for j, (side, s) in enumerate((("left", 1), ("right", -1))):
@@ -200,7 +200,8 @@ def _sensor_module(index: int, kind: str, k_next: int, draw_weight: float, waits
             p = dataclasses.replace(p, h=1)
         precs.append(p)
         sensors.append(sen)
-        progs.append(_draw_then(p, sen.pos, draw_weight, waits, k_next))
+        k = k_next if side == "left" or k_right is None else k_right
+        progs.append(_draw_then(p, sen.pos, draw_weight, waits, k))
     return precs, sensors, progs
 
 
@@ -225,8 +226,8 @@ def goal_seeking_setup(locomotion: Tree | None = None, *, waits: int = 1,
 
 def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree | None = None,
                              *, waits: tuple[int, int] = (1, 3),
-                             draw_weight: float = DEFAULT_DRAW_WEIGHT, mirrored: bool = True
-                             ) -> tuple[Setup, GenomeTemplate]:
+                             draw_weight: float = DEFAULT_DRAW_WEIGHT, mirrored: bool = True,
+                             separate: bool = False) -> tuple[Setup, GenomeTemplate]:
     """Figure 22: module 1 (goal seeking: ``odour.left/right``, precursors 6, 7) and
     module 2 (obstacle avoidance: ``antenna.left/right``, precursors 8, 9); GROW2/DRAW2
     allowed from modules 1 and 2 into module 0 only (Module 3 -> Module 2 forbidden);
@@ -234,22 +235,31 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     8-9 ``DRAW[WAIT[WAIT[WAIT[JP(k=12)]]]]``, 10 frozen locomotion, 11 frozen goal
     seeking, 12 evolves under GRAM3. ``mirrored=False`` gives precursor 9 precursor 8's
     handedness: a mirrored pair answers both antennae touching at once (a flat face
-    square ahead) symmetrically, with no turn."""
+    square ahead) symmetrically, with no turn. ``separate=True``: precursor 9 jumps to a
+    subprogram 13 of its own, evolved under GRAM3 beside 12, so each side of the module
+    grows its own network."""
     sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
-    p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8, mirrored)
+    p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8, mirrored,
+                                    13 if separate else None)
     setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
                                          _module(2, "avoidance")),
                   (*sensors, *s2, *s3), tuple(motors), (*precs, *p2, *p3),
                   inter=((1, 0), (2, 0)),
                   description="Figure 22: obstacle avoidance (GRAM3); 2 -> 1 forbidden")
     fixed = [_jp(10)] * 6 + progs2 + progs3 + [locomotion, goal_seeking, None]
+    jumps = {"left": 12, "right": 13 if separate else 12}
     names = (tuple(f"precursor {leg}: JP 10" for leg in LEGS)
              + tuple(f"goal precursor {s}: DRAW odour.{s}; WAIT x{waits[0]}; JP 11"
                      for s in ("left", "right"))
-             + tuple(f"avoidance precursor {s}: DRAW antenna.{s}; WAIT x{waits[1]}; JP 12"
-                     for s in ("left", "right"))
-             + ("locomotion (frozen)", "goal seeking (frozen)", "obstacle avoidance (evolved)"))
+             + tuple(f"avoidance precursor {s}: DRAW antenna.{s}; WAIT x{waits[1]}; "
+                     f"JP {k}" for s, k in jumps.items())
+             + ("locomotion (frozen)", "goal seeking (frozen)"))
+    if separate:
+        fixed.append(None)
+        names += ("obstacle avoidance, left (evolved)", "obstacle avoidance, right (evolved)")
+        return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3), (13, GRAM3)), (10, 11), names)
+    names += ("obstacle avoidance (evolved)",)
     return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3),), (10, 11), names)
 
 

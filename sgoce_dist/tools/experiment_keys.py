@@ -130,7 +130,10 @@ def generate() -> str:
                    ("mirrored", "`true`", "obstacle avoidance only: `false` gives the "
                     "avoidance module's right precursor the left one's handedness, so its "
                     "one subprogram grows a translated copy, not a mirror image (an "
-                    "asymmetric answer to both antennae touching)")])
+                    "asymmetric answer to both antennae touching)"),
+                   ("separate", "`false`", "obstacle avoidance only: `true` gives the "
+                    "avoidance module's right precursor a subprogram of its own (13), evolved "
+                    "beside the left one's (12), so each side grows its own network")])
     run_rows = [("budget", "`1000`", "offspring events of a run (`--budget`)"),
                 ("seed", "`0`", "the run's seed (`--seed`): every random draw derives from it"),
                 ("initial_genomes_file", "`[]`", "genome files that take the first slots of "

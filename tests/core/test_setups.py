@@ -208,6 +208,33 @@ def test_an_unmirrored_avoidance_module_grows_translated_copies():
     assert asymmetric == 5
 
 
+def test_separate_avoidance_halves_grow_the_mirrored_module_from_one_tree_twice():
+    """separate = true: precursor 9 jumps to subprogram 13, evolved under GRAM3 beside 12.
+    Given the same tree in both, it grows exactly the mirrored module's network; given
+    two different trees, the module is no longer mirror symmetric."""
+    one, tpl1 = obstacle_avoidance_setup(LOCO, GOAL)
+    two, tpl2 = obstacle_avoidance_setup(LOCO, GOAL, separate=True)
+    assert tpl2.evolved == ((12, GRAM3), (13, GRAM3)) and tpl1.evolved == ((12, GRAM3),)
+    assert [t.to_text().split("JP")[-1] for t in tpl2.fixed[8:10]] == ["(k=12)]]]]",
+                                                                       "(k=13)]]]]"]
+    assert two.precursors == one.precursors and two.sensors == one.sensors
+    rng = np.random.default_rng(9)
+    asymmetric = 0
+    for _ in range(4):
+        t, u = GRAM3.generate(rng), GRAM3.generate(rng)
+        a = develop(tpl1.genome(t), one, NOPRUNE).network
+        b = develop(tpl2.genome([t, t]), two, NOPRUNE).network
+        for f in ("tau", "bias", "pre", "post", "weight", "positions", "module"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+        d = develop(tpl2.genome([t, u]), two, NOPRUNE)
+        try:
+            assert_mirror_symmetric(d, {0: 3, 1: 4, 2: 5, 3: 0, 4: 1, 5: 2,
+                                        **MIRRORS["obstacle_avoidance"]})
+        except AssertionError:
+            asymmetric += 1
+    assert asymmetric == 4
+
+
 def test_switch_setup_layout():
     setup, tpl = switch_setup(LOCO)
     assert [s.name for s in setup.sensors][-2:] == ["command.0", "command.1"]
