@@ -155,6 +155,9 @@ class FitnessSpec:
                 f"FitnessSpec.distance_min must be >= 0, got {self.distance_min!r}")
         if not self.miss_cost >= 0.0:
             raise ValueError(f"FitnessSpec.miss_cost must be >= 0, got {self.miss_cost!r}")
+        if self.miss_cost and self.obstacle_cost != "closest":
+            raise ValueError("FitnessSpec.miss_cost applies to obstacle_cost = \"closest\" "
+                             "only")
         if not self.walk_weight >= 0.0:
             raise ValueError(
                 f"FitnessSpec.walk_weight must be >= 0, got {self.walk_weight!r}")

@@ -55,6 +55,10 @@ def test_parse_build_and_hash_is_key_order_free() -> None:
      "[setup].mirrored must be true or false"),
     (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nmirrored = false'),
      "mirrored"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nseparate = true'),
+     "separate"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nseparate = 1'),
+     "[setup].separate must be true or false"),
     ("not toml ][", "invalid TOML"),
 ])
 def test_broken_configs_name_what_is_wrong(text: str, needle: str) -> None:

@@ -96,3 +96,5 @@ def test_a_miss_costs_miss_cost_more_so_every_reach_beats_every_near_miss():
     assert score(half, gated, SOURCE)[1] == pytest.approx(-(0.21 + 0.2) / (0.5 / 0.8) ** 2)
     with pytest.raises(ValueError, match="miss_cost"):
         FitnessSpec("obstacle", obstacle_cost="closest", miss_cost=-1.0)
+    with pytest.raises(ValueError, match="closest"):  # the paper's score has no misses
+        FitnessSpec("obstacle", miss_cost=0.2)
