@@ -74,9 +74,12 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
     os.kill(wa.pid, signal.SIGCONT)
     assert coord.wait(timeout=40) == 0, log_text(coord)
     f = check_complete(mcap, 258)
-    ev = [(label(m["worker"]), m["event"]) for t, m in f["records"] if t == "/worker"]
-    assert ("wa", "left") in ev
-    assert any(a >= 2 for _, _, a in dispatched(f["records"]))
+    left = [m for t, m in f["records"] if t == "/worker" and m["event"] == "left"
+            and label(m["worker"]) == "wa"]
+    assert left, "the stopped worker never left"
+    # what wa held when it left was re-issued (it may hold nothing if it was stopped
+    # between a batch's results and the next one)
+    assert len([d for d in dispatched(f["records"]) if d[2] >= 2]) >= left[0]["in_flight"]
     assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
 
 
