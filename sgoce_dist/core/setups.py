@@ -200,7 +200,7 @@ def _sensor_module(index: int, kind: str, k_next: int, draw_weight: float, waits
             p = dataclasses.replace(p, h=1)
         precs.append(p)
         sensors.append(sen)
-        k = k_next if side == "left" or k_right is None else k_right
+        k = k_right if side == "right" and k_right is not None else k_next
         progs.append(_draw_then(p, sen.pos, draw_weight, waits, k))
     return precs, sensors, progs
 
@@ -240,27 +240,28 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     grows its own network."""
     sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
+    right = 13 if separate else 12          # the right avoidance precursor's subprogram
     p3, s3, progs3 = _sensor_module(2, "antenna", 12, draw_weight, waits[1], 8, mirrored,
-                                    13 if separate else None)
+                                    right)
     setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
                                          _module(2, "avoidance")),
                   (*sensors, *s2, *s3), tuple(motors), (*precs, *p2, *p3),
                   inter=((1, 0), (2, 0)),
                   description="Figure 22: obstacle avoidance (GRAM3); 2 -> 1 forbidden")
     fixed = [_jp(10)] * 6 + progs2 + progs3 + [locomotion, goal_seeking, None]
-    jumps = {"left": 12, "right": 13 if separate else 12}
     names = (tuple(f"precursor {leg}: JP 10" for leg in LEGS)
              + tuple(f"goal precursor {s}: DRAW odour.{s}; WAIT x{waits[0]}; JP 11"
                      for s in ("left", "right"))
              + tuple(f"avoidance precursor {s}: DRAW antenna.{s}; WAIT x{waits[1]}; "
-                     f"JP {k}" for s, k in jumps.items())
+                     f"JP {k}" for s, k in (("left", 12), ("right", right)))
              + ("locomotion (frozen)", "goal seeking (frozen)"))
     if separate:
         fixed.append(None)
         names += ("obstacle avoidance, left (evolved)", "obstacle avoidance, right (evolved)")
-        return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3), (13, GRAM3)), (10, 11), names)
-    names += ("obstacle avoidance (evolved)",)
-    return setup, GenomeTemplate(tuple(fixed), ((12, GRAM3),), (10, 11), names)
+    else:
+        names += ("obstacle avoidance (evolved)",)
+    evolved = tuple((k, GRAM3) for k in sorted({12, right}))
+    return setup, GenomeTemplate(tuple(fixed), evolved, (10, 11), names)
 
 
 SECT_MOTORS = ("HP", "VP", "HS", "VS")

@@ -79,7 +79,7 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
     assert left, "the stopped worker never left"
     # what wa held when it left was re-issued (it may hold nothing if it was stopped
     # between a batch's results and the next one)
-    assert len([d for d in dispatched(f["records"]) if d[2] >= 2]) >= left[0]["in_flight"]
+    assert len([d for d in dispatched(f["records"]) if d[2] >= 2]) == left[0]["in_flight"]
     assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
 
 
