@@ -7,7 +7,8 @@ arenas: reached without collision, per noise seed) or the boolean-command stage'
 ``speed_report.json`` (``experiments/speed_command.py --out``, passed with ``--speed``).
 
     .venv/bin/python experiments/stage_table.py runs/goalp/s0 runs/goalp/s1 ...
-        [--speed docs/figures/speed_pace_s0 ...] [--commit PREFIX --heldout FILE]
+        [--speed docs/figures/speed_pace_s0 ...] [--outcomes]
+        [--commit PREFIX --heldout FILE]
 
 ``--commit PREFIX`` writes each run's champion as
 ``experiments/champions/<PREFIX>_seed<S>.genome`` with an ``index.json`` entry holding what
@@ -66,6 +67,26 @@ def tested(run: Path) -> dict[str, list[tuple[int, int, int]]]:
     return out
 
 
+def outcomes(run: Path, envs: str = "training") -> str:
+    """What the runs under ``test-<envs>-<seed>`` ended in: reached without collision,
+    collided (per arena) and missed (by how much: the closest approach), all noise seeds
+    together."""
+    arenas = [a for f in sorted(run.glob(f"test-{envs}-*/test.json"))
+              for a in json.loads(f.read_text())["arenas"] if a.get("goal")]
+    reached = sum(a["reached"] and not a["collided"] for a in arenas)
+    hit: dict[str, int] = {}
+    for a in arenas:
+        if a["collided"]:
+            hit[a["arena"]] = hit.get(a["arena"], 0) + 1
+    missed = sorted(a["d_min"] for a in arenas if not a["reached"] and not a["collided"])
+    near = sum(d <= 0.2 for d in missed)
+    far = sum(d >= 0.8 for d in missed)
+    where = ", ".join(f"{k} {v}" for k, v in sorted(hit.items()))
+    return (f"{len(arenas)} runs: {reached} reached, {sum(hit.values())} collided"
+            f"{f' ({where})' if where else ''}, {len(missed)} missed ({near} by 0.2 m or "
+            f"less, {far} by 0.8 m or more)")
+
+
 def run_header(run: Path) -> dict:
     """The run's ``/run`` header (seed, budget, experiment...)."""
     from sgoce_dist.coordinator.log import latest_log, read_log
@@ -115,6 +136,9 @@ def main() -> int:
                         "each report names)")
     p.add_argument("--commit", metavar="PREFIX", default=None,
                    help="commit each champion as experiments/champions/PREFIX_seed<S>.genome")
+    p.add_argument("--outcomes", action="store_true",
+                   help="also print each run's training outcomes: collisions per arena, "
+                        "misses by closest approach")
     p.add_argument("--heldout", default=None, metavar="FILE",
                    help="with --commit: the held-out arena file the test-heldout-* ran")
     a = p.parse_args()
@@ -122,6 +146,7 @@ def main() -> int:
     for d in a.speed:
         rep = json.loads((d / "speed_report.json").read_text())
         reports[Path(rep["folder"]).resolve()] = rep
+    ends: list[str] = []
     print("| run | evaluations | wall | new module (interneurons, connections) | tests |")
     print("|---|---|---|---|---|")
     for run in a.runs:
@@ -137,8 +162,12 @@ def main() -> int:
             found = f"training success on {sum(ok)} of {len(ok)} noise seeds"
         print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | {grown} | "
               f"{found or '-'} |")
+        if a.outcomes:
+            ends.append(f"{run}: {outcomes(run)}")
         if a.commit:
             commit(run, exp, a.commit, size, a.heldout)
+    if ends:
+        print("\n" + "\n".join(ends))
     return 0
 
 
