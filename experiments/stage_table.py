@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -74,11 +75,8 @@ def outcomes(run: Path, envs: str = "training") -> str:
     arenas = [a for f in sorted(run.glob(f"test-{envs}-*/test.json"))
               for a in json.loads(f.read_text())["arenas"] if a.get("goal")]
     reached = sum(a["reached"] and not a["collided"] for a in arenas)
-    hit: dict[str, int] = {}
-    for a in arenas:
-        if a["collided"]:
-            hit[a["arena"]] = hit.get(a["arena"], 0) + 1
-    missed = sorted(a["d_min"] for a in arenas if not a["reached"] and not a["collided"])
+    hit = Counter(a["arena"] for a in arenas if a["collided"])
+    missed = [a["d_min"] for a in arenas if not a["reached"] and not a["collided"]]
     near = sum(d <= 0.2 for d in missed)
     far = sum(d >= 0.8 for d in missed)
     where = ", ".join(f"{k} {v}" for k, v in sorted(hit.items()))
