@@ -142,24 +142,41 @@ def evaluate_arenas(specs: Sequence[NetworkSpec], envs: Sequence[Environment],
     for all of them when the batch is small), so the per-cycle Python is paid once for
     several environments. The observer sees environment 0's animats first.
     """
+    return evaluate_grid(specs, [[e] * len(specs) for e in envs], schedule, duration_cycles,
+                         seeds, config, fitness, observer)
+
+
+def evaluate_grid(specs: Sequence[NetworkSpec], grid: Sequence[Sequence[Environment]],
+                  schedule: InputSchedule | Sequence[InputSchedule],
+                  duration_cycles: int, seeds: Sequence[int],
+                  config: SimConfig | None = None,
+                  fitness: str | FitnessSpec = "locomotion",
+                  observer: Callable[[mujoco.MjData], None] | None = None
+                  ) -> list[list[SimResult]]:
+    """:func:`evaluate_arenas` where each network has arenas of its own: ``grid[i][b]`` is
+    network ``b``'s ``i``-th environment (arenas drawn per evaluation); per ``i``, one
+    result per network, each bit-identical to that environment simulated alone."""
     cfg = config or SimConfig()
     fit = as_fitness(fitness)
-    specs, envs = list(specs), list(envs)
+    specs, grid = list(specs), [list(row) for row in grid]
     if len(seeds) != len(specs):
         raise ValueError(f"evaluate_batch got {len(seeds)} seeds for {len(specs)} networks")
+    if any(len(row) != len(specs) for row in grid):
+        raise ValueError(f"evaluate_grid needs one environment per network ({len(specs)}) "
+                         "in each row")
     if duration_cycles < 1:
         raise ValueError(f"duration_cycles must be >= 1, got {duration_cycles}")
     if cfg.substeps < 1:
         raise ValueError(f"substeps must be >= 1, got {cfg.substeps}")
-    if fit.name in ("goal", "obstacle") and not all(e.sources for e in envs):
+    if fit.name in ("goal", "obstacle") and not all(e.sources for row in grid for e in row):
         raise ValueError(f"fitness {fit.name!r} needs an environment with an odour source")
     if not specs:
-        return [[] for _ in envs]
+        return [[] for _ in grid]
     commands = _commands(schedule, len(specs), duration_cycles)
     per = max(1, MAX_ROWS // len(specs))
     out: list[list[SimResult]] = []
-    for k in range(0, len(envs), per):
-        out += _run_envs(specs, envs[k:k + per], commands, list(seeds), cfg, fit, observer)[0]
+    for k in range(0, len(grid), per):
+        out += _run_envs(specs, grid[k:k + per], commands, list(seeds), cfg, fit, observer)[0]
     return out
 
 
@@ -180,8 +197,8 @@ def evaluate_branched(specs: Sequence[NetworkSpec], env: Environment,
     if not specs:
         return [], []
     commands = _commands(schedule, len(specs), duration_cycles)
-    res, branches = _run_envs(list(specs), [env], commands, list(seeds), cfg, fit, None,
-                              list(resume), np.asarray(snap_at, np.int64))
+    res, branches = _run_envs(list(specs), [[env] * len(specs)], commands, list(seeds), cfg,
+                              fit, None, list(resume), np.asarray(snap_at, np.int64))
     return res[0], branches
 
 
@@ -195,41 +212,45 @@ def _commands(schedule: InputSchedule | Sequence[InputSchedule], n: int,
     return np.stack([s.table(int(duration_cycles)) for s in schedule], axis=1)
 
 
-def _run_envs(specs: list[NetworkSpec], envs: list[Environment], commands: np.ndarray,
+def _run_envs(specs: list[NetworkSpec], grid: list[list[Environment]], commands: np.ndarray,
               seeds: list[int], cfg: SimConfig, fit: FitnessSpec,
               observer: Callable[[mujoco.MjData], None] | None,
               resume: list[Branch | None] | None = None, snap_at: np.ndarray | None = None
               ) -> tuple[list[list[SimResult]], list[Branch | None]]:
-    """One closed loop of ``specs`` in each of ``envs`` (rows environment-major), and the
-    rows' branches (:func:`~sgoce_dist.sim.loop.run_loop`'s ``resume``, ``snap_at``)."""
-    n = len(specs)
-    built = [compiled(e, cfg.body) for e in envs]
-    model, lay = built[0]
-    for m, la in built[1:]:
+    """One closed loop of ``specs``, network ``b`` in each ``grid[i][b]`` (rows
+    environment-major: row ``i * n + b``), and the rows' branches
+    (:func:`~sgoce_dist.sim.loop.run_loop`'s ``resume``, ``snap_at``)."""
+    n, slots = len(specs), len(grid)
+    rows = [e for row in grid for e in row]
+    unique = list(dict.fromkeys(rows))
+    built = {e: compiled(e, cfg.body) for e in unique}
+    model, lay = built[unique[0]]
+    for m, la in built.values():
         if la != lay or m.nu != model.nu or m.nsensordata != model.nsensordata:
             raise ValueError("environments of one evaluation must give the same sensors "
                              "and actuators")
-    net = CTRNN(specs * len(envs), dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds * len(envs))
-    wiring = Wiring(*_wiring(specs * len(envs), model, net.max_inputs, net.max_motors))
-    models = [m for m, _ in built for _ in specs]
-    datas = [_start(m, e, cfg.body) if resume is None or resume[j % n] is None else None
-             for (m, _), e in zip(built, envs, strict=True) for j in range(n)]
+    net = CTRNN(specs * slots, dt=cfg.neural_dt, noise=cfg.noise, seeds=seeds * slots)
+    wiring = Wiring(*_wiring(specs * slots, model, net.max_inputs, net.max_motors))
+    models = [built[e][0] for e in rows]
+    datas = [_start(models[r], e, cfg.body) if resume is None or resume[r % n] is None
+             else None for r, e in enumerate(rows)]
     if observer is not None:
         for d in datas:
             if d is not None:
                 observer(d)
-    resume = None if resume is None else resume * len(envs)  # per row, as the networks
-    snap_at = None if snap_at is None else np.tile(snap_at, len(envs))
-    cmd = commands if commands.ndim == 2 else np.concatenate([commands] * len(envs), axis=1)
-    goals = [np.array([e.sources[0].x, e.sources[0].y]) if e.sources else None for e in envs]
+    resume = None if resume is None else resume * slots  # per row, as the networks
+    snap_at = None if snap_at is None else np.tile(snap_at, slots)
+    cmd = commands if commands.ndim == 2 else np.concatenate([commands] * slots, axis=1)
+    goals = [np.array([e.sources[0].x, e.sources[0].y]) if e.sources else None for e in rows]
     source = None
     if any(g is not None for g in goals):
-        source = np.repeat([g if g is not None else (np.nan, np.nan) for g in goals], n, axis=0)
-    arena = envs[0] if len(envs) == 1 else Arenas(envs, np.repeat(np.arange(len(envs)), n))
+        source = np.array([g if g is not None else (np.nan, np.nan) for g in goals])
+    index = {e: k for k, e in enumerate(unique)}
+    arena = unique[0] if len(unique) == 1 else Arenas(unique, np.array([index[e] for e in rows]))
     loop = run_loop(models, lay, datas, net, wiring, arena, cmd, cfg, fit, source, observer,
                     resume, snap_at)
-    return [[_result(loop, i * n + b, lay, e, cfg, fit, cmd, goals[i]) for b in range(n)]
-            for i, e in enumerate(envs)], loop.branches
+    return [[_result(loop, r, lay, rows[r], cfg, fit, cmd, goals[r])
+             for r in range(i * n, (i + 1) * n)] for i in range(slots)], loop.branches
 
 
 def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: SimConfig,

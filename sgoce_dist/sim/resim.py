@@ -111,7 +111,7 @@ def resimulate(experiment: Mapping[str, Any], genome: Genome | Mapping, seed: in
         fitness, terms = float(r.fitness), {str(k): float(v) for k, v in r.terms.items()}
         failed, reason = bool(r.failed), str(r.reason)[:1000]
         # one entry per environment and repeat (environment-major; repeat 0 = ``seed``)
-        envs = [env for env in plan.envs for _ in range(plan.repeats)]
+        envs = [env for env in plan.arenas(int(seed)) for _ in range(plan.repeats)]
         for i, (env, sr) in enumerate(zip(envs, results, strict=True)):
             e = {**_env_wire(env), "total": float(sr.total), "failed": bool(sr.failed),
                  "reason": sr.reason, "trace": sr.trace.to_wire()}
@@ -138,9 +138,11 @@ def trace_of(env_result: Mapping) -> Any:
     return Trace.from_wire(dict(env_result["trace"]))
 
 
-def environment_of(experiment: Mapping[str, Any], index: int = 0) -> Environment:
-    """The experiment's ``index``-th environment (for the trajectory figure)."""
-    return sim_plan(experiment).envs[index]
+def environment_of(experiment: Mapping[str, Any], index: int = 0, seed: int = 0
+                   ) -> Environment:
+    """The experiment's ``index``-th environment in the evaluation with seed ``seed``
+    (arenas drawn per evaluation differ by seed; for the trajectory figure)."""
+    return sim_plan(experiment).arenas(int(seed))[index]
 
 
 def serve(requests: Any, results: Any) -> None:

@@ -19,7 +19,11 @@ CTRNN, one MjData each; results identical to one at a time). The ``[evaluator]``
 * ``repeats`` (default 1): simulations per environment, each with its own bias-noise seed
   (the first is the evaluation's seed, the others derived from it: :func:`repeat_seeds`),
   combined by ``repeat_score`` = ``mean`` (default) | ``min``: one noisy simulation
-  flatters the genome that selection keeps.
+  flatters the genome that selection keeps;
+* ``arena_mirror`` (default false), ``arena_jitter`` (m, default 0): the ``environments``
+  drawn per evaluation from its seed, each mirrored with probability 1/2 and its obstacles
+  moved (:mod:`sgoce_dist.sim.arena_draw`); every repeat of an evaluation sees the same
+  arenas.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from sgoce_dist.core.evolve import EvalResult
 from sgoce_dist.core.experiment import ExperimentError, canonical
 from sgoce_dist.core.runner import experiment_spec
 from sgoce_dist.core.tree import Genome
+from sgoce_dist.sim.arena_draw import ArenaDraw, drawn_arenas
 from sgoce_dist.sim.environment import (
     Circle,
     Environment,
@@ -46,7 +51,7 @@ from sgoce_dist.sim.environment import (
     triangle,
     walls,
 )
-from sgoce_dist.sim.evaluate import SimConfig, evaluate_arenas
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_grid
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
 from sgoce_dist.sim.profiles import apply_profile
@@ -58,15 +63,16 @@ _FIT = {f.name for f in dataclasses.fields(FitnessSpec)} - {"name"}
 _SIM = {f.name for f in dataclasses.fields(SimConfig)} - {"body"}
 _OWN = {"kind", "fitness", "duration_cycles", "schedule", "environment", "environments",
         "terrain_seed", "terrain_amplitude", "body", "profile", "body_model", "repeats",
-        "repeat_score"}
+        "repeat_score", "arena_mirror", "arena_jitter"}
 REPEAT_SCORES = ("mean", "min")
 
 
 @dataclasses.dataclass(frozen=True)
 class SimPlan:
     """Everything but the network: environments, schedule, duration, config, fitness,
-    and how many noise seeds each environment is simulated with (``repeats``) and how
-    their totals combine (``repeat_score``)."""
+    how many noise seeds each environment is simulated with (``repeats``) and how
+    their totals combine (``repeat_score``), and how the environments are drawn per
+    evaluation (``draw``)."""
 
     envs: tuple[Environment, ...]
     schedule: InputSchedule
@@ -75,6 +81,11 @@ class SimPlan:
     fitness: FitnessSpec
     repeats: int = 1
     repeat_score: str = "mean"
+    draw: ArenaDraw = ArenaDraw()
+
+    def arenas(self, seed: int) -> tuple[Environment, ...]:
+        """The environments of the evaluation with seed ``seed``."""
+        return drawn_arenas(self.envs, seed, self.draw)
 
 
 def repeat_seeds(seed: int, repeats: int) -> list[int]:
@@ -144,10 +155,16 @@ def plan_from_evaluator(ev: Mapping[str, Any]) -> SimPlan:
             raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
         if how not in REPEAT_SCORES:
             raise ValueError(f"repeat_score {how!r}: expected one of {REPEAT_SCORES}")
+        draw = ArenaDraw(ev.get("arena_mirror", False), ev.get("arena_jitter", 0.0))
+        if draw.active and "environments" not in ev:
+            raise ValueError("arena_mirror and arena_jitter draw the environments list; "
+                             "this evaluator has none")
+        if draw.active and fit.task.phased:
+            raise ValueError(f"fitness {fit.name!r} does not draw arenas per evaluation")
     except (TypeError, ValueError, KeyError) as exc:
         raise ExperimentError(f"[evaluator]: {exc}") from exc
     return SimPlan(envs, schedule, int(ev.get("duration_cycles", 1000)), cfg, fit,
-                   repeats, how)
+                   repeats, how, draw)
 
 
 @functools.lru_cache(maxsize=16)
@@ -197,8 +214,9 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
                      ) -> list[list[SimResult]]:
     """Develop and simulate genomes; per genome, one :class:`SimResult` per environment
     and repeat (environment-major: environment 0's ``repeats`` noise seeds first; the
-    first repeat of each uses the genome's own seed). ``observer`` is passed to
-    :func:`~sgoce_dist.sim.evaluate.evaluate_arenas`."""
+    first repeat of each uses the genome's own seed; the environments drawn from it,
+    :meth:`SimPlan.arenas`). ``observer`` is passed to
+    :func:`~sgoce_dist.sim.evaluate.evaluate_grid`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
     k = plan.repeats
     nets = [spec.develop(g).network for g in genomes for _ in range(k)]
@@ -207,8 +225,10 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
         per_env = [evaluate_switch(nets, env, plan.duration, run_seeds, plan.config,
                                    plan.fitness, observer) for env in plan.envs]
     else:
-        per_env = evaluate_arenas(nets, plan.envs, plan.schedule, plan.duration, run_seeds,
-                                  plan.config, plan.fitness, observer)
+        drawn = [plan.arenas(seed) for seed in seeds for _ in range(k)]  # per network
+        grid = [[d[e] for d in drawn] for e in range(len(plan.envs))]
+        per_env = evaluate_grid(nets, grid, plan.schedule, plan.duration, run_seeds,
+                                plan.config, plan.fitness, observer)
     return [[per_env[e][i * k + j] for e in range(len(plan.envs)) for j in range(k)]
             for i in range(len(genomes))]
 

@@ -101,7 +101,7 @@ def write_pngs(res: dict, experiment: dict, out: Path, prefix: str, title: str) 
     if not res.get("envs"):
         raise ReplayError(f"nothing to draw: {res.get('reason') or 'no trace'}")
     trace = trace_of(res["envs"][0])
-    env = environment_of(experiment, 0)
+    env = environment_of(experiment, 0, int(res.get("seed", 0)))
     out.mkdir(parents=True, exist_ok=True)
     return [figures.gait_raster(trace, out / f"{prefix}raster.png", title=f"{title}: gait"),
             figures.distance_plot(trace, out / f"{prefix}distance.png",

@@ -13,12 +13,14 @@ experiment's ``environments`` list (``name``, ``source``, ``circles``, ``boxes``
 run's (or the genome's) experiment (setup, frozen modules, fitness, physics), once, on
 noise seed ``--seed``: a run that scored each evaluation on several noise draws
 (``repeats``) is tested one draw at a time, so that reached and collided are one
-simulation's, not a mean of several. Per arena it prints whether the goal was reached
-(centre between the antenna tips within the goal radius), whether the torso hit an
-obstacle, the time it took, the closest approach, the distance walked, the stable
-fraction, the falls and the fitness; it writes ``test.json`` and ``trajectories.png``
-(every arena on one page) into ``--out``. Several ``--seed`` values run each in turn,
-each into ``--out``/seed-<N>, and end with one line of the counts per seed.
+simulation's, not a mean of several; a run that drew its arenas per evaluation
+(``arena_mirror``, ``arena_jitter``) is tested in the arenas as written. Per arena it
+prints whether the goal was reached (centre between the antenna tips within the goal
+radius), whether the torso hit an obstacle, the time it took, the closest approach, the
+distance walked, the stable fraction, the falls and the fitness; it writes ``test.json``
+and ``trajectories.png`` (every arena on one page) into ``--out``. Several ``--seed``
+values run each in turn, each into ``--out``/seed-<N>, and end with one line of the counts
+per seed.
 Exit status: 0, or 2 for bad arguments.
 
 Like ``replay`` and ``export``, it needs the simulator, imported lazily in :func:`main`.
@@ -182,6 +184,9 @@ def main(argv: list[str] | None = None) -> int:
         print("sgoce test: the run scored each evaluation on several noise draws "
               "(repeats); each test below is one draw", file=sys.stderr)
     ev.pop("repeat_score", None)
+    if any([ev.pop("arena_mirror", False), ev.pop("arena_jitter", 0.0)]):
+        print("sgoce test: the run drew its arenas per evaluation (mirrored, obstacles "
+              "moved); the tests below use each arena as written", file=sys.stderr)
     if args.duration_cycles is not None:
         duration = args.duration_cycles
     if duration is not None:

@@ -172,7 +172,11 @@ def generate() -> str:
            ("body", "`{}`", "a table of body overrides (below)"),
            ("repeats", "`1`", "simulations per environment, each with its own bias-noise "
             "seed (the first is the evaluation's)"),
-           ("repeat_score", '`"mean"`', "how the repeats' totals combine: `mean` or `min`")]
+           ("repeat_score", '`"mean"`', "how the repeats' totals combine: `mean` or `min`"),
+           ("arena_mirror", "`false`", "each of the `environments` mirrored (y -> -y) with "
+            "probability 1/2, drawn per evaluation from its seed"),
+           ("arena_jitter", "`0.0`", "each obstacle moved by up to this many m in x and y, "
+            "drawn per evaluation from its seed")]
     out += ["### kind `sim`", "", "The evaluation:", ""] + _table(own)
     out += ["Fitness constants:", ""] + _table(_dataclass_rows(FitnessSpec, skip={"name"}))
     out += ["Simulation settings (a `profile` sets several of them; explicit keys win):",
