@@ -175,3 +175,23 @@ def test_a_run_scored_on_several_noise_draws_is_tested_one_draw_at_a_time(workdi
         return json.loads((out / "test.json").read_text())["arenas"]
 
     assert rows(tmp_path / "twice") == rows(tmp_path / "once")
+
+
+def test_a_run_that_drew_its_arenas_is_tested_in_the_arenas_as_written(workdir):
+    """With ``arena_mirror`` and ``arena_jitter`` every evaluation moves the obstacles;
+    the harness tests the arenas the file names, so the wall stays where it is written."""
+    tmp_path = workdir
+    (tmp_path / "drawn.toml").write_text(EXP.replace(
+        "noise = 0.1", "noise = 0.1\narena_mirror = true\narena_jitter = 0.3"))
+    args = ("--envs", str(tmp_path / "arenas.toml"), "--seed", "7")
+    plain = sgoce("test", str(tmp_path / "run"), *args, "--out", str(tmp_path / "plain"))
+    assert plain.returncode == 0, plain.stderr
+    r = sgoce("test", str(tmp_path / "run" / "champion.genome"), "--experiment",
+              str(tmp_path / "drawn.toml"), *args, "--out", str(tmp_path / "drawn"))
+    assert r.returncode == 0, r.stderr
+    assert "as written" in r.stderr
+
+    def rows(out):
+        return json.loads((out / "test.json").read_text())["arenas"]
+
+    assert rows(tmp_path / "drawn") == rows(tmp_path / "plain")
