@@ -128,7 +128,8 @@ def evaluate_batch(specs: Sequence[NetworkSpec], env: Environment,
                            observer)[0]
 
 
-def evaluate_arenas(specs: Sequence[NetworkSpec], envs: Sequence[Environment],
+def evaluate_arenas(specs: Sequence[NetworkSpec],
+                    envs: Sequence[Environment | Sequence[Environment]],
                     schedule: InputSchedule | Sequence[InputSchedule],
                     duration_cycles: int, seeds: Sequence[int],
                     config: SimConfig | None = None,
@@ -138,32 +139,21 @@ def evaluate_arenas(specs: Sequence[NetworkSpec], envs: Sequence[Environment],
     """:func:`evaluate_batch` of the same networks in each of ``envs``: per environment,
     one result per network, each bit-identical to that environment simulated alone.
 
+    An entry of ``envs`` is one environment for every network, or a sequence of one
+    environment per network (arenas drawn per evaluation: network ``b`` in ``envs[i][b]``).
     The environments share closed loops of at most :data:`MAX_ROWS` animats (one loop
     for all of them when the batch is small), so the per-cycle Python is paid once for
     several environments. The observer sees environment 0's animats first.
     """
-    return evaluate_grid(specs, [[e] * len(specs) for e in envs], schedule, duration_cycles,
-                         seeds, config, fitness, observer)
-
-
-def evaluate_grid(specs: Sequence[NetworkSpec], grid: Sequence[Sequence[Environment]],
-                  schedule: InputSchedule | Sequence[InputSchedule],
-                  duration_cycles: int, seeds: Sequence[int],
-                  config: SimConfig | None = None,
-                  fitness: str | FitnessSpec = "locomotion",
-                  observer: Callable[[mujoco.MjData], None] | None = None
-                  ) -> list[list[SimResult]]:
-    """:func:`evaluate_arenas` where each network has arenas of its own: ``grid[i][b]`` is
-    network ``b``'s ``i``-th environment (arenas drawn per evaluation); per ``i``, one
-    result per network, each bit-identical to that environment simulated alone."""
     cfg = config or SimConfig()
     fit = as_fitness(fitness)
-    specs, grid = list(specs), [list(row) for row in grid]
+    specs = list(specs)
+    grid = [[e] * len(specs) if isinstance(e, Environment) else list(e) for e in envs]
     if len(seeds) != len(specs):
         raise ValueError(f"evaluate_batch got {len(seeds)} seeds for {len(specs)} networks")
     if any(len(row) != len(specs) for row in grid):
-        raise ValueError(f"evaluate_grid needs one environment per network ({len(specs)}) "
-                         "in each row")
+        raise ValueError(f"evaluate_arenas needs one environment per network ({len(specs)}) "
+                         "where an entry is a sequence")
     if duration_cycles < 1:
         raise ValueError(f"duration_cycles must be >= 1, got {duration_cycles}")
     if cfg.substeps < 1:

@@ -51,7 +51,7 @@ from sgoce_dist.sim.environment import (
     triangle,
     walls,
 )
-from sgoce_dist.sim.evaluate import SimConfig, evaluate_grid
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_arenas
 from sgoce_dist.sim.fitness import FitnessSpec
 from sgoce_dist.sim.model import BodyConfig
 from sgoce_dist.sim.profiles import apply_profile
@@ -216,7 +216,7 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
     and repeat (environment-major: environment 0's ``repeats`` noise seeds first; the
     first repeat of each uses the genome's own seed; the environments drawn from it,
     :meth:`SimPlan.arenas`). ``observer`` is passed to
-    :func:`~sgoce_dist.sim.evaluate.evaluate_grid`."""
+    :func:`~sgoce_dist.sim.evaluate.evaluate_arenas`."""
     spec, plan = experiment_spec(experiment), sim_plan(experiment)
     k = plan.repeats
     nets = [spec.develop(g).network for g in genomes for _ in range(k)]
@@ -227,8 +227,8 @@ def simulate_genomes(experiment: Mapping[str, Any], genomes: Sequence[Genome],
     else:
         drawn = [plan.arenas(seed) for seed in seeds for _ in range(k)]  # per network
         grid = [[d[e] for d in drawn] for e in range(len(plan.envs))]
-        per_env = evaluate_grid(nets, grid, plan.schedule, plan.duration, run_seeds,
-                                plan.config, plan.fitness, observer)
+        per_env = evaluate_arenas(nets, grid, plan.schedule, plan.duration, run_seeds,
+                                  plan.config, plan.fitness, observer)
     return [[per_env[e][i * k + j] for e in range(len(plan.envs)) for j in range(k)]
             for i in range(len(genomes))]
 

@@ -157,41 +157,33 @@ def test_several_noise_seeds_are_each_the_run_of_that_seed_alone(workdir):
         "reached without collision on noise seeds 7, 8: 1, 1 of 3 arenas")
 
 
-def test_a_run_scored_on_several_noise_draws_is_tested_one_draw_at_a_time(workdir):
-    """With ``repeats = 2`` an evaluation's terms are means of two draws (``reached`` 0.5
-    would read as reached); the harness simulates each arena once, on the seed given."""
-    tmp_path = workdir
-    (tmp_path / "twice.toml").write_text(EXP.replace(
-        "noise = 0.1", 'noise = 0.1\nrepeats = 2\nrepeat_score = "min"'))
+def _as_the_plain_run(tmp_path, extra: str, name: str) -> str:
+    """``sgoce test`` of the run's champion under ``EXP`` with ``extra`` evaluator lines
+    gives the rows of the plain run's test; returns the second test's stderr."""
+    (tmp_path / f"{name}.toml").write_text(EXP.replace("noise = 0.1", "noise = 0.1\n" + extra))
     args = ("--envs", str(tmp_path / "arenas.toml"), "--seed", "7")
-    once = sgoce("test", str(tmp_path / "run"), *args, "--out", str(tmp_path / "once"))
-    assert once.returncode == 0, once.stderr
+    plain = sgoce("test", str(tmp_path / "run"), *args, "--out", str(tmp_path / "plain"))
+    assert plain.returncode == 0, plain.stderr
     r = sgoce("test", str(tmp_path / "run" / "champion.genome"), "--experiment",
-              str(tmp_path / "twice.toml"), *args, "--out", str(tmp_path / "twice"))
+              str(tmp_path / f"{name}.toml"), *args, "--out", str(tmp_path / name))
     assert r.returncode == 0, r.stderr
-    assert "one draw" in r.stderr
 
     def rows(out):
         return json.loads((out / "test.json").read_text())["arenas"]
 
-    assert rows(tmp_path / "twice") == rows(tmp_path / "once")
+    assert rows(tmp_path / name) == rows(tmp_path / "plain")
+    return r.stderr
+
+
+def test_a_run_scored_on_several_noise_draws_is_tested_one_draw_at_a_time(workdir):
+    """With ``repeats = 2`` an evaluation's terms are means of two draws (``reached`` 0.5
+    would read as reached); the harness simulates each arena once, on the seed given."""
+    assert "one draw" in _as_the_plain_run(workdir, 'repeats = 2\nrepeat_score = "min"',
+                                           "twice")
 
 
 def test_a_run_that_drew_its_arenas_is_tested_in_the_arenas_as_written(workdir):
     """With ``arena_mirror`` and ``arena_jitter`` every evaluation moves the obstacles;
     the harness tests the arenas the file names, so the wall stays where it is written."""
-    tmp_path = workdir
-    (tmp_path / "drawn.toml").write_text(EXP.replace(
-        "noise = 0.1", "noise = 0.1\narena_mirror = true\narena_jitter = 0.3"))
-    args = ("--envs", str(tmp_path / "arenas.toml"), "--seed", "7")
-    plain = sgoce("test", str(tmp_path / "run"), *args, "--out", str(tmp_path / "plain"))
-    assert plain.returncode == 0, plain.stderr
-    r = sgoce("test", str(tmp_path / "run" / "champion.genome"), "--experiment",
-              str(tmp_path / "drawn.toml"), *args, "--out", str(tmp_path / "drawn"))
-    assert r.returncode == 0, r.stderr
-    assert "as written" in r.stderr
-
-    def rows(out):
-        return json.loads((out / "test.json").read_text())["arenas"]
-
-    assert rows(tmp_path / "drawn") == rows(tmp_path / "plain")
+    assert "as written" in _as_the_plain_run(
+        workdir, "arena_mirror = true\narena_jitter = 0.3", "drawn")

@@ -9,7 +9,7 @@ from sgoce_dist.core.experiment import ExperimentError, parse_experiment
 from sgoce_dist.core.runner import experiment_spec
 from sgoce_dist.sim.arena_draw import ArenaDraw, drawn_arena, drawn_arenas, mirrored
 from sgoce_dist.sim.environment import Circle, Environment, OdourSource, box, polygon, triangle
-from sgoce_dist.sim.evaluate import SimConfig, evaluate_batch, evaluate_grid
+from sgoce_dist.sim.evaluate import SimConfig, evaluate_arenas, evaluate_batch
 from sgoce_dist.sim.reference import sized_network, tripod_cpg
 from sgoce_dist.sim.resim import resimulate
 from sgoce_dist.sim.runner import evaluate_genome, evaluate_genomes, plan_from_evaluator
@@ -84,7 +84,7 @@ def test_networks_in_arenas_of_their_own_share_a_loop_bit_for_bit() -> None:
             [Environment(sources=(OdourSource(0.8, 0.0),), obstacles=(Circle(0.3, 0.6, 0.1),)),
              Environment(sources=(OdourSource(0.5, 1.5),))]]
     cfg, sched = SimConfig(noise=0.1), InputSchedule(())
-    together = evaluate_grid(specs, grid, sched, 300, [5, 6], cfg, "obstacle")
+    together = evaluate_arenas(specs, grid, sched, 300, [5, 6], cfg, "obstacle")
     for i, row in enumerate(grid):
         for b, env in enumerate(row):
             alone = evaluate_batch([specs[b]], env, sched, 300, [[5, 6][b]], cfg, "obstacle")[0]
@@ -92,7 +92,7 @@ def test_networks_in_arenas_of_their_own_share_a_loop_bit_for_bit() -> None:
             assert (alone.terms, alone.total, alone.reason) == (got.terms, got.total, got.reason)
             np.testing.assert_array_equal(alone.trace.com, got.trace.com)
     with pytest.raises(ValueError, match="one environment per network"):
-        evaluate_grid(specs, [[ARENA]], sched, 10, [5, 6], cfg, "obstacle")
+        evaluate_arenas(specs, [[ARENA]], sched, 10, [5, 6], cfg, "obstacle")
 
 
 DRAWN = """
