@@ -13,9 +13,9 @@ GRAM3 ``GROW2`` may draw; the others show what a longer link would do.
         [--write-mirrored DIR]
 
 ``--all`` adds every module-0 cell in reach with w = +8 and -8 (60 more probes, 20 s
-on two seeds); without it, the named probes (5 s). ``--write-mirrored DIR`` writes each named probe as a
-mirrored avoidance module on the circles experiment, driven by the antennae (bias -4),
-as ``DIR/<name>.genome``, for ``sgoce test GENOME --experiment
+on two seeds); without it, the named probes (5 s). ``--write-mirrored DIR`` writes each
+named probe as a mirrored avoidance module on the circles experiment, driven by the
+antennae (bias -4), as ``DIR/<name>.genome``, for ``sgoce test GENOME --experiment
 experiments/obstacle_avoidance_circles.toml --envs training``.
 """
 
