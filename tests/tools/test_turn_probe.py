@@ -1,0 +1,63 @@
+"""``experiments/turn_probe.py``: a hand-written module 3 grows the links it names."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sgoce_dist.core.experiment import build_experiment
+from sgoce_dist.core.grammar import parse_genome
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def tp():
+    spec = importlib.util.spec_from_file_location(
+        "turn_probe", REPO / "experiments" / "turn_probe.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def module_links(spec, text: str) -> dict[str, list[tuple[tuple[float, float], float]]]:
+    """Per module-3 neuron (by its precursor's side): (target position, weight) of its
+    outgoing links."""
+    dev = spec.develop(parse_genome(text))
+    net, n = dev.network, len(dev.network.tau)
+    out: dict[str, list] = {}
+    for i in np.nonzero(net.module[:n] == 2)[0]:
+        side = spec.setup.precursors[dev.lineage[i]].name.rsplit(".", 1)[1]
+        out[side] = sorted((tuple(np.round(net.positions[int(net.post[c])], 2)),
+                            float(net.weight[c])) for c in np.nonzero(net.pre == i)[0])
+    return out
+
+
+def test_the_left_half_links_where_it_aims_and_the_right_stays_off(tp):
+    spec = build_experiment(tp.load(tp.SEPARATE))
+    left = next(p for p in spec.setup.precursors if p.name == "precursor.antenna.left")
+    links = [(tp.CELLS[c], w) for c, w in tp.NAMED["hold R1 R2, L2 inner -8"]]
+    text = tp.with_module(tp.SEPARATE, {"12": tp.module_tree(left, 4.0, links),
+                                        "13": tp.OFF})
+    got = module_links(spec, text)
+    # UP.R1 and UP.R2 are the right legs' UP motoneurons: (1 + 1.5, 1.5) and (2.5, 0)
+    assert got["left"] == sorted([((2.5, 1.5), -8.0), ((2.5, 0.0), -8.0),
+                                  ((-0.36, -0.08), -8.0)])
+    assert got.get("right", []) == []
+    dev = spec.develop(parse_genome(text))
+    m3 = np.nonzero(dev.network.module[:len(dev.network.tau)] == 2)[0]
+    bias = {spec.setup.precursors[dev.lineage[i]].name: float(dev.network.bias[i]) for i in m3}
+    assert bias == {"precursor.antenna.left": 4.0}   # the right half, without links, is pruned
+
+
+def test_a_mirrored_module_grows_the_mirror_image_on_the_right(tp):
+    spec = build_experiment(tp.load(tp.CIRCLES))
+    left = next(p for p in spec.setup.precursors if p.name == "precursor.antenna.left")
+    links = [(tp.CELLS[c], w) for c, w in tp.NAMED["hold R1 R2"]]
+    got = module_links(spec, tp.with_module(tp.CIRCLES, {"12": tp.module_tree(left, -4.0,
+                                                                              links)}))
+    assert got["left"] == sorted([((2.5, 1.5), -8.0), ((2.5, 0.0), -8.0)])
+    assert got["right"] == sorted([((-2.5, 1.5), -8.0), ((-2.5, 0.0), -8.0)])
