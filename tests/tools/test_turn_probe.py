@@ -2,25 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from sgoce_dist.core.experiment import build_experiment
 from sgoce_dist.core.grammar import parse_genome
 
-REPO = Path(__file__).resolve().parents[2]
+from .scripts import experiment_script
 
 
 @pytest.fixture(scope="module")
 def tp():
-    spec = importlib.util.spec_from_file_location(
-        "turn_probe", REPO / "experiments" / "turn_probe.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return experiment_script("turn_probe")
 
 
 def module_links(spec, text: str) -> dict[str, list[tuple[tuple[float, float], float]]]:
