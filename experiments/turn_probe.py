@@ -17,12 +17,23 @@ on two seeds); without it, the named probes (5 s). ``--write-mirrored DIR`` writ
 named probe as a mirrored avoidance module on the circles experiment, driven by the
 antennae (bias -4), as ``DIR/<name>.genome``, for ``sgoce test GENOME --experiment
 experiments/obstacle_avoidance_circles.toml --envs training``.
+
+``--reflexes DIR`` writes the reflexes of ``REFLEXES`` the same way on the circles
+experiment whose module 3 may also link into GRAD2 (``into_goal``), some of them
+inhibiting GRAD2's cells on the touching side, and tests each with ``sgoce test`` on the
+five training arenas and on the same arenas with the source moved 30 m ahead, where
+GRAD2 smells almost nothing (15 s): reached and collided, summed over ``--seeds``
+(about 10 s per reflex and seed).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import json
 import math
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -36,8 +47,10 @@ from sgoce_dist.sim.resim import resimulate, trace_of
 ROOT = Path(__file__).resolve().parent
 SEPARATE = ROOT / "obstacle_avoidance_separate.toml"
 CIRCLES = ROOT / "obstacle_avoidance_circles.toml"
+INTO_GOAL = ROOT / "obstacle_avoidance_circles_into_goal.toml"
 BASE = {SEPARATE: ROOT / "champions/obstacle_separate_seed1.genome",
-        CIRCLES: ROOT / "champions/obstacle_circles_seed0.genome"}
+        CIRCLES: ROOT / "champions/obstacle_circles_seed0.genome",
+        INTO_GOAL: ROOT / "champions/obstacle_circles_seed0.genome"}
 OFF = "SIMULT3[SETBIAS(b=-4.0) DEFTAU SIMULT4[NOLINK NOLINK NOLINK NOLINK]]"
 REACH = 2.0
 """The largest r of a GROW2 under the default instruction ranges."""
@@ -54,6 +67,32 @@ NAMED = {"hold R1": [("UP.R1", -8.0)], "hold R2": [("UP.R2", -8.0)],
          "R3 inner +3.64": [("R3 inner", 3.64)],
          "hold R1 R2": [("UP.R1", -8.0), ("UP.R2", -8.0)],
          "hold R1 R2, L2 inner -8": [("UP.R1", -8.0), ("UP.R2", -8.0), ("L2 inner", -8.0)]}
+GOAL_CELLS = {"G.L outer": (-1.31, 10.66), "G.L inner": (-0.21, 9.35),
+              "G.R outer": (1.31, 10.66), "G.R inner": (0.21, 9.35)}
+"""GRAD2's cells (module 1, in its layer: 10 units above module 0's) after pruning that
+module 3 can link to: ``odour.left`` feeds the ``G.L`` cells, ``odour.right`` the ``G.R``
+ones; ``G.L outer`` drives ``PS.L2``, ``G.L inner`` inhibits ``G.R inner`` and GRAD2's
+right precursor cell. GRAD2's precursor cells (+-1, 10) cannot be reached: module 0's
+middle-leg precursor cells sit at the same place in their layer, and the tie goes to
+module 0 (``L2 cell``)."""
+CELLS["L2 cell"] = (-1.0, 0.0)
+LAYER = {**{c: (x, y + 20.0) for c, (x, y) in CELLS.items()},
+         **{c: (x, y + 10.0) for c, (x, y) in GOAL_CELLS.items()}}
+"""Every named cell's position as seen from module 3's layer (20 units above module 0's),
+the point a GROW2 of module 3 aims at (the projections between modules are translations)."""
+GRAD2_OFF = [("G.L outer", -8.0), ("G.L inner", -8.0)]
+REFLEXES = {"hold R1 R2": [("UP.R1", -8.0), ("UP.R2", -8.0)],
+            "hold R1": [("UP.R1", -8.0)],
+            "GRAD2 left off": GRAD2_OFF,
+            "hold R1, GRAD2 left off": [("UP.R1", -8.0), *GRAD2_OFF],
+            "hold R1 R2, GRAD2 left off": [("UP.R1", -8.0), ("UP.R2", -8.0), *GRAD2_OFF],
+            "hold R1, GRAD2 left off, L2 cell -8": [("UP.R1", -8.0), *GRAD2_OFF,
+                                                    ("L2 cell", -8.0)],
+            "GRAD2 left off, L2 cell -8": [*GRAD2_OFF, ("L2 cell", -8.0)],
+            "GRAD2 left off, G.R inner +8": [*GRAD2_OFF, ("G.R inner", 8.0)],
+            "GRAD2 left off, L2 inner -8, L2 cell -8": [*GRAD2_OFF, ("L2 inner", -8.0),
+                                                         ("L2 cell", -8.0)]}
+"""Contact reflexes of the left half (mirrored on the right), for ``--reflexes``."""
 
 
 def load(path: Path, overrides: dict | None = None) -> dict:
@@ -61,11 +100,13 @@ def load(path: Path, overrides: dict | None = None) -> dict:
                             overrides=overrides)
 
 
-def module_tree(precursor, bias: float, links: list[tuple[tuple[float, float], float]]) -> str:
-    """A GRAM3 neuron with ``GROW2`` links aimed at module-0 points (its module is 2)."""
+def module_tree(precursor, bias: float, links: list[tuple[tuple[float, float], float]],
+                layer: bool = False) -> str:
+    """A GRAM3 neuron with ``GROW2`` links aimed at module-0 points (its module is 2), or
+    with ``layer`` at points of module 3's own layer (``LAYER``)."""
     out = []
     for (x, y), w in links:
-        a, r = aim(precursor, (x, y + 20.0))
+        a, r = aim(precursor, (x, y) if layer else (x, y + 20.0))
         out.append(f"GROW2(a={a!r},r={r!r},w={w!r})")
     out += ["NOLINK"] * (4 - len(out))
     return f"SIMULT3[SETBIAS(b={bias!r}) DEFTAU SIMULT4[{' '.join(out)}]]"
@@ -87,12 +128,58 @@ def walk(d: dict, genome: Genome, seed: int) -> tuple[list[int], float, float]:
     return heads, float(np.linalg.norm(com[-1, :2] - com[0, :2])), float(tr.stable.mean())
 
 
+def test_reflexes(folder: Path, seeds: list[int]) -> None:
+    """``--reflexes``: each of ``REFLEXES`` as a mirrored module on ``INTO_GOAL``, with the
+    sources where they are and moved 30 m ahead; printed as reached and collided."""
+    from sgoce_dist.tools.cli_test import main as sgoce_test
+
+    folder.mkdir(parents=True, exist_ok=True)
+    d = load(INTO_GOAL)
+    lp = next(p for p in build_experiment(d).setup.precursors
+              if p.name == "precursor.antenna.left")
+    far = folder / "sources_30m_ahead.toml"
+    far.write_text("duration_cycles = 1500\n" + "".join(
+        f"[[environment]]\nname = {e['name']!r}\nsource = [30.0, 0.0]\n"
+        + "".join(f"{k} = {json.dumps(e[k])}\n" for k in ("circles", "walls") if k in e)
+        for e in d["evaluator"]["environments"]))
+    n = len(d["evaluator"]["environments"]) * len(seeds)
+    print(f"mirrored reflexes on {INTO_GOAL.name}, noise seeds {seeds} ({n} runs a set)")
+    print("reflex (left half; the right mirrored) | in reach | training: reached, collided"
+          " | sources 30 m ahead: collided, walked m")
+    for name, links in REFLEXES.items():
+        text = with_module(INTO_GOAL, {"12": module_tree(
+            lp, -4.0, [(LAYER[c], w) for c, w in links], layer=True)})
+        parse_genome(text)
+        genome = folder / (name.replace(",", "").replace(" ", "_") + ".genome")
+        genome.write_text(text)
+        rows = {}
+        for envs in ("training", str(far)):
+            with tempfile.TemporaryDirectory() as out, \
+                    contextlib.redirect_stdout(io.StringIO()):
+                sgoce_test([str(genome), "--experiment", str(INTO_GOAL), "--envs", envs,
+                            "--out", out, "--seed", *map(str, seeds)])
+                rows[envs] = [a for s in seeds for a in json.loads(
+                    (Path(out) / f"seed-{s}" / "test.json").read_text())["arenas"]]
+        train, ahead = rows["training"], rows[str(far)]
+        home = (lp.pos[0], lp.pos[1])
+        reach = all(math.dist(LAYER[c], home) <= REACH for c, _ in links)
+        print(f"{name} | {'yes' if reach else 'no'} | "
+              f"{sum(a['reached'] and not a['collided'] for a in train)}, "
+              f"{sum(a['collided'] for a in train)} | {sum(a['collided'] for a in ahead)}, "
+              f"{sum(a['distance'] for a in ahead) / len(ahead):.2f}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[1001, 1002])
     ap.add_argument("--all", action="store_true", help="every module-0 cell in reach, +-8")
     ap.add_argument("--write-mirrored", type=Path, metavar="DIR")
+    ap.add_argument("--reflexes", type=Path, metavar="DIR",
+                    help="test the contact reflexes on the into_goal experiment")
     args = ap.parse_args(argv)
+    if args.reflexes:
+        test_reflexes(args.reflexes, args.seeds)
+        return 0
     empty = {"evaluator": {"environments": [{"name": "empty", "source": [30.0, 0.0]}],
                            "duration_cycles": 600}}
     d = load(SEPARATE, empty)

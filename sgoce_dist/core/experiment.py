@@ -28,7 +28,7 @@ from .development import Development, develop
 from .evolve import EAConfig, Evolver
 from .grammar import GRAM1, GRAM2, GrammarError, grammar_by_name, parse_genome
 from .operators import GenomeSpec
-from .setups import SETUPS, GenomeTemplate
+from .setups import MODULE_SPACING, SETUPS, GenomeTemplate
 from .substrate import DevConfig, Setup
 from .tree import Genome, Tree, TreeError, parse_tree
 
@@ -229,12 +229,19 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
             kwargs["grammar"] = grammar_by_name(str(setup_d.pop("grammar")))
         except ValueError as exc:
             raise ExperimentError(f"[setup].grammar: {exc}") from exc
-    for flag in ("mirrored", "separate"):  # the avoidance module's shape (setups.py)
+    for flag in ("mirrored", "separate", "into_goal"):  # the avoidance module's shape (setups.py)
         if flag in setup_d:
             value = setup_d.pop(flag)
             if not isinstance(value, bool):
                 raise ExperimentError(f"[setup].{flag} must be true or false, got {value!r}")
             kwargs[flag] = value
+    if "reach" in setup_d:  # the avoidance module's longest GROW2
+        value = setup_d.pop("reach")
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                0 < value <= MODULE_SPACING):
+            raise ExperimentError(f"[setup].reach must be a number in (0, "
+                                  f"{MODULE_SPACING:g}], got {value!r}")
+        kwargs["reach"] = float(value)
     for key in [k for k in setup_d if not k.endswith("_index")]:
         index = int(setup_d.pop(f"{key}_index", 6))
         kwargs[key] = _frozen_tree(str(setup_d.pop(key)), key, index)

@@ -33,6 +33,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from .grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar
+from .instructions import ANGLE, LINK_R, WEIGHT, ParamSpec
 from .substrate import Module, Motoneuron, Precursor, SensorCell, Setup
 from .templates import GenomeTemplate
 from .tree import Genome, Tree, parse_tree
@@ -227,7 +228,8 @@ def goal_seeking_setup(locomotion: Tree | None = None, *, waits: int = 1,
 def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree | None = None,
                              *, waits: tuple[int, int] = (1, 3),
                              draw_weight: float = DEFAULT_DRAW_WEIGHT, mirrored: bool = True,
-                             separate: bool = False) -> tuple[Setup, GenomeTemplate]:
+                             separate: bool = False, into_goal: bool = False,
+                             reach: float = LINK_R.hi) -> tuple[Setup, GenomeTemplate]:
     """Figure 22: module 1 (goal seeking: ``odour.left/right``, precursors 6, 7) and
     module 2 (obstacle avoidance: ``antenna.left/right``, precursors 8, 9); GROW2/DRAW2
     allowed from modules 1 and 2 into module 0 only (Module 3 -> Module 2 forbidden);
@@ -237,7 +239,10 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     handedness: a mirrored pair answers both antennae touching at once (a flat face
     square ahead) symmetrically, with no turn. ``separate=True``: precursor 9 jumps to a
     subprogram 13 of its own, evolved under GRAM3 beside 12, so each side of the module
-    grows its own network."""
+    grows its own network. ``into_goal=True`` also lets module 3's GROW2/DRAW2 reach the
+    goal-seeking module (the nearest cell of the two wins), which the paper forbids.
+    ``reach``: the longest ``GROW2`` of the avoidance module (GRAM3's ``r`` range, 2 by
+    default: module 3's precursors then reach no leg motoneuron of the other side)."""
     sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
     right = 13 if separate else 12          # the right avoidance precursor's subprogram
@@ -246,8 +251,9 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     setup = Setup("obstacle_avoidance", (_module(0, "locomotion"), _module(1, "goal"),
                                          _module(2, "avoidance")),
                   (*sensors, *s2, *s3), tuple(motors), (*precs, *p2, *p3),
-                  inter=((1, 0), (2, 0)),
-                  description="Figure 22: obstacle avoidance (GRAM3); 2 -> 1 forbidden")
+                  inter=((1, 0), (2, 0), (2, 1)) if into_goal else ((1, 0), (2, 0)),
+                  description="Figure 22: obstacle avoidance (GRAM3); 2 -> 1 "
+                  + ("allowed" if into_goal else "forbidden"))
     fixed = [_jp(10)] * 6 + progs2 + progs3 + [locomotion, goal_seeking, None]
     names = (tuple(f"precursor {leg}: JP 10" for leg in LEGS)
              + tuple(f"goal precursor {s}: DRAW odour.{s}; WAIT x{waits[0]}; JP 11"
@@ -260,7 +266,10 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
         names += ("obstacle avoidance, left (evolved)", "obstacle avoidance, right (evolved)")
     else:
         names += ("obstacle avoidance (evolved)",)
-    evolved = tuple((k, GRAM3) for k in sorted({12, right}))
+    gram3 = GRAM3 if reach == LINK_R.hi else dataclasses.replace(
+        GRAM3, name=f"GRAM3(r<={reach:g})",
+        params={"GROW2": (ANGLE, ParamSpec("r", 0.0, float(reach)), WEIGHT)})
+    evolved = tuple((k, gram3) for k in sorted({12, right}))
     return setup, GenomeTemplate(tuple(fixed), evolved, (10, 11), names)
 
 

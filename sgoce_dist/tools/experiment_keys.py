@@ -133,7 +133,14 @@ def generate() -> str:
                     "asymmetric answer to both antennae touching)"),
                    ("separate", "`false`", "obstacle avoidance only: `true` gives the "
                     "avoidance module's right precursor a subprogram of its own (13), evolved "
-                    "beside the left one's (12), so each side grows its own network")])
+                    "beside the left one's (12), so each side grows its own network"),
+                   ("into_goal", "`false`", "obstacle avoidance only: `true` lets the "
+                    "avoidance module's GROW2 links end in the goal-seeking module as well "
+                    "as in the locomotion module (the nearest cell wins), which the paper "
+                    "forbids"),
+                   ("reach", "`2`", "obstacle avoidance only: the longest GROW2 of the "
+                    "avoidance module (its grammar's `r` range, in substrate units; at 2 "
+                    "its precursors reach no leg motoneuron of the other side)")])
     run_rows = [("budget", "`1000`", "offspring events of a run (`--budget`)"),
                 ("seed", "`0`", "the run's seed (`--seed`): every random draw derives from it"),
                 ("initial_genomes_file", "`[]`", "genome files that take the first slots of "

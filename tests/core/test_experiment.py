@@ -59,6 +59,18 @@ def test_parse_build_and_hash_is_key_order_free() -> None:
      "separate"),
     (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nseparate = 1'),
      "[setup].separate must be true or false"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\ninto_goal = "yes"'),
+     "[setup].into_goal must be true or false"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\ninto_goal = true'),
+     "into_goal"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nreach = 0'),
+     "[setup].reach must be a number in (0, 10]"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nreach = true'),
+     "[setup].reach must be a number"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nreach = "far"'),
+     "[setup].reach must be a number"),
+    (MIN.replace('builder = "locomotion"', 'builder = "locomotion"\nreach = 4'),
+     "reach"),
     ("not toml ][", "invalid TOML"),
 ])
 def test_broken_configs_name_what_is_wrong(text: str, needle: str) -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sgoce_dist.core.development import develop
-from sgoce_dist.core.grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT
+from sgoce_dist.core.grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, GrammarError
 from sgoce_dist.core.setups import (
     LEGS,
     MUSCLES,
@@ -180,6 +180,25 @@ def test_obstacle_avoidance_never_connects_module_2_into_module_1():
                 assert mod[p] == 2  # nothing grows into module 2 from other modules
 
 
+def test_into_goal_lets_module_2_grow_into_module_1_and_nothing_into_module_2():
+    """into_goal = true adds the pair (2, 1): module 3's GROW2/DRAW2 may end in GRAD2's
+    cells as well as in module 0's; still nothing of another module links into it."""
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL, into_goal=True)
+    assert setup.inter == ((1, 0), (2, 0), (2, 1)) and setup.allows(2, 1)
+    assert setup.precursors == obstacle_avoidance_setup(LOCO, GOAL)[0].precursors
+    rng = np.random.default_rng(5)
+    into = set()
+    for _ in range(10):
+        d = develop(tpl.random_genome(rng), setup, NOPRUNE)
+        mod = d.network.module
+        for p, q, _ in _net_links(d):
+            if p < d.network.n_neurons and mod[p] == 2:
+                into.add(int(mod[q]))
+            if mod[q] == 2 and p < d.network.n_neurons:
+                assert mod[p] == 2
+    assert into == {0, 1}   # GRAM3 grows no links inside its own module
+
+
 def test_an_unmirrored_avoidance_module_grows_translated_copies():
     """mirrored = false: precursor 9 takes precursor 8's handedness; the antennae stay
     where they are and are still drawn into their own precursor's cells; the module is
@@ -260,3 +279,23 @@ def test_every_setup_is_mirror_symmetric(name):
     lineage = {0: 3, 1: 4, 2: 5, 3: 0, 4: 1, 5: 2, **MIRRORS[name]}
     for _ in range(5):
         assert_mirror_symmetric(develop(tpl.random_genome(rng), setup, NOPRUNE), lineage)
+
+
+def test_reach_widens_only_the_avoidance_modules_grow2_range():
+    """reach = 4: GRAM3's GROW2 may draw r in [0, 4] (random trees use the whole range);
+    a link of r = 3.8 (the other side's front-leg motoneuron) is a GRAM3(r<=4) program and
+    not a GRAM3 one; the rest of the setup is unchanged."""
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL, reach=4.0)
+    base, tpl0 = obstacle_avoidance_setup(LOCO, GOAL)
+    assert setup == base and tpl0.evolved[0][1] is GRAM3
+    gram = tpl.evolved[0][1]
+    assert gram.name == "GRAM3(r<=4)" and gram.rules == GRAM3.rules
+    rng = np.random.default_rng(3)
+    trees = [gram.generate(rng) for _ in range(40)]
+    rs = [p[1] for t in trees for op, p in zip(t.ops, t.params, strict=True) if op == "GROW2"]
+    assert rs and min(rs) >= 0.0 and max(rs) <= 4.0 and max(rs) > 2.0
+    far = parse_tree("SIMULT3[DEFBIAS DEFTAU SIMULT4[GROW2(a=0.5,r=3.8,w=-8) NOLINK NOLINK "
+                     "NOLINK]]")
+    gram.annotate(far)
+    with pytest.raises(GrammarError):
+        GRAM3.annotate(far)

@@ -54,3 +54,30 @@ def test_a_mirrored_module_grows_the_mirror_image_on_the_right(tp):
                                                                               links)}))
     assert got["left"] == sorted([((2.5, 1.5), -8.0), ((2.5, 0.0), -8.0)])
     assert got["right"] == sorted([((-2.5, 1.5), -8.0), ((-2.5, 0.0), -8.0)])
+
+
+def test_a_reflex_into_grad2_lands_on_its_cells_only_where_the_setup_allows(tp):
+    """"hold R1, GRAD2 left off, L2 cell -8" aims at UP.R1, two G.L cells of GRAD2 and a
+    module-0 cell: on the into_goal experiment the left half links to exactly those, the
+    right half to their mirror images (UP.L1, the G.R cells, the R2 cell); on the circles
+    experiment, where module 3 may reach module 0 only, no link of module 3 ends in
+    module 1."""
+    links = tp.REFLEXES["hold R1, GRAD2 left off, L2 cell -8"]
+    for exp, allowed in ((tp.INTO_GOAL, True), (tp.CIRCLES, False)):
+        spec = build_experiment(tp.load(exp))
+        left = next(p for p in spec.setup.precursors if p.name == "precursor.antenna.left")
+        text = tp.with_module(exp, {"12": tp.module_tree(
+            left, -4.0, [(tp.LAYER[c], w) for c, w in links], layer=True)})
+        dev = spec.develop(parse_genome(text))
+        net = dev.network
+        m3 = [c for c in range(len(net.pre)) if net.pre[c] < len(net.tau)
+              and net.module[net.pre[c]] == 2]
+        if not allowed:
+            assert all(net.module[net.post[c]] == 0 for c in m3)
+            continue
+        got = module_links(spec, text)
+        goal = [(tp.GOAL_CELLS[c], -8.0) for c in ("G.L outer", "G.L inner")]
+        # UP.R1 at (1 + 1.5, 1.5); the L2 cell is module 0's left middle precursor (-1, 0)
+        assert got["left"] == sorted([((2.5, 1.5), -8.0), ((-1.0, 0.0), -8.0), *goal])
+        assert got["right"] == sorted([((-2.5, 1.5), -8.0), ((1.0, 0.0), -8.0),
+                                       *[((-x, y), w) for (x, y), w in goal]])
