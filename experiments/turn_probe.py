@@ -142,6 +142,14 @@ def test_reflexes(folder: Path, seeds: list[int]) -> None:
         f"[[environment]]\nname = {e['name']!r}\nsource = [30.0, 0.0]\n"
         + "".join(f"{k} = {json.dumps(e[k])}\n" for k in ("circles", "walls") if k in e)
         for e in d["evaluator"]["environments"]))
+    base = parse_genome(with_module(INTO_GOAL, {"12": OFF}))
+    near = load(INTO_GOAL, {"evaluator": {"environments": [{"name": "near",
+                                                            "source": [1.0, 1.0]}],
+                                          "duration_cycles": 600}})
+    for s in seeds:
+        heads, walked, stable = walk(near, base, s)
+        print(f"GRAD2 alone (module 3 off), source at (1, 1) m, noise seed {s}: headings "
+              f"at 1-5 s {heads} deg, walked {walked:.2f} m, stable {stable:.2f}")
     n = len(d["evaluator"]["environments"]) * len(seeds)
     print(f"mirrored reflexes on {INTO_GOAL.name}, noise seeds {seeds} ({n} runs a set)")
     print("reflex (left half; the right mirrored) | in reach | training: reached, collided"
