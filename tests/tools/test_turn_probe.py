@@ -81,3 +81,13 @@ def test_a_reflex_into_grad2_lands_on_its_cells_only_where_the_setup_allows(tp):
         assert got["left"] == sorted([((2.5, 1.5), -8.0), ((-1.0, 0.0), -8.0), *goal])
         assert got["right"] == sorted([((-2.5, 1.5), -8.0), ((1.0, 0.0), -8.0),
                                        *[((-x, y), w) for (x, y), w in goal]])
+
+
+def test_the_committed_reflex_baseline_is_the_one_turn_probe_writes(tp):
+    """experiments/baselines/obstacle_reflex_into_goal.genome (the seed of the seeded
+    runs) is ``--reflexes``' "hold R1, GRAD2 left off, L2 cell -8", byte for byte."""
+    spec = build_experiment(tp.load(tp.INTO_GOAL))
+    left = next(p for p in spec.setup.precursors if p.name == "precursor.antenna.left")
+    links = [(tp.LAYER[c], w) for c, w in tp.REFLEXES["hold R1, GRAD2 left off, L2 cell -8"]]
+    text = tp.with_module(tp.INTO_GOAL, {"12": tp.module_tree(left, -4.0, links, layer=True)})
+    assert (tp.ROOT / "baselines/obstacle_reflex_into_goal.genome").read_text() == text
