@@ -128,7 +128,7 @@ def walk(d: dict, genome: Genome, seed: int) -> tuple[list[int], float, float]:
     return heads, float(np.linalg.norm(com[-1, :2] - com[0, :2])), float(tr.stable.mean())
 
 
-def test_reflexes(folder: Path, seeds: list[int]) -> None:
+def run_reflexes(folder: Path, seeds: list[int]) -> None:
     """``--reflexes``: each of ``REFLEXES`` as a mirrored module on ``INTO_GOAL``, with the
     sources where they are and moved 30 m ahead; printed as reached and collided."""
     from sgoce_dist.tools.cli_test import main as sgoce_test
@@ -169,8 +169,7 @@ def test_reflexes(folder: Path, seeds: list[int]) -> None:
                 rows[envs] = [a for s in seeds for a in json.loads(
                     (Path(out) / f"seed-{s}" / "test.json").read_text())["arenas"]]
         train, ahead = rows["training"], rows[str(far)]
-        home = (lp.pos[0], lp.pos[1])
-        reach = all(math.dist(LAYER[c], home) <= REACH for c, _ in links)
+        reach = all(math.dist(LAYER[c], lp.pos) <= REACH for c, _ in links)
         print(f"{name} | {'yes' if reach else 'no'} | "
               f"{sum(a['reached'] and not a['collided'] for a in train)}, "
               f"{sum(a['collided'] for a in train)} | {sum(a['collided'] for a in ahead)}, "
@@ -186,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="test the contact reflexes on the into_goal experiment")
     args = ap.parse_args(argv)
     if args.reflexes:
-        test_reflexes(args.reflexes, args.seeds)
+        run_reflexes(args.reflexes, args.seeds)
         return 0
     empty = {"evaluator": {"environments": [{"name": "empty", "source": [30.0, 0.0]}],
                            "duration_cycles": 600}}
