@@ -77,9 +77,19 @@ def test_worker_sigstop_lease_expiry_then_sigcont(procs, tmp_path):
     left = [m for t, m in f["records"] if t == "/worker" and m["event"] == "left"
             and label(m["worker"]) == "wa"]
     assert left, "the stopped worker never left"
-    # what wa held when it left was re-issued (it may hold nothing if it was stopped
-    # between a batch's results and the next one)
-    assert len([d for d in dispatched(f["records"]) if d[2] >= 2]) == left[0]["in_flight"]
+    # what wa held when it left (it may hold nothing if it was stopped between a batch's
+    # results and the next one) was re-issued, or, if wa's own late answer after SIGCONT
+    # came before the re-issued attempt was sent, accepted from wa; nothing else was
+    recs = f["records"]
+    cut = next(i for i, (t, m) in enumerate(recs) if t == "/worker" and m is left[0])
+    sent = {e for w, e, a in dispatched(recs[:cut]) if w == "wa"}
+    answered = {m["eval_id"] for t, m in recs[:cut] if t == "/result"}
+    lost = sent - answered
+    assert len(lost) == left[0]["in_flight"]
+    again = {e for _, e, a in dispatched(recs) if a >= 2}
+    late = {m["eval_id"] for t, m in recs[cut:] if t == "/result"
+            and label(m["worker"]) == "wa" and m["attempt"] == 1} & lost
+    assert lost <= again | late and again <= lost
     assert f["summary"]["expired"] == 0       # detected by liveliness, not by deadline
 
 
