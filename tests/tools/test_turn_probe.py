@@ -91,3 +91,20 @@ def test_the_committed_reflex_baseline_is_the_one_turn_probe_writes(tp):
     links = [(tp.LAYER[c], w) for c, w in tp.REFLEXES["hold R1, GRAD2 left off, L2 cell -8"]]
     text = tp.with_module(tp.INTO_GOAL, {"12": tp.module_tree(left, -4.0, links, layer=True)})
     assert (tp.ROOT / "baselines/obstacle_reflex_into_goal.genome").read_text() == text
+
+
+def test_the_separate_halves_reflex_baseline_grows_the_mirrored_one(tp):
+    """obstacle_reflex_into_goal_separate.genome carries the mirrored baseline's tree in
+    both halves' subprograms (12, 13): with ``separate`` it grows exactly that network."""
+    base = tp.ROOT / "baselines/obstacle_reflex_into_goal.genome"
+    sep = tp.ROOT / "baselines/obstacle_reflex_into_goal_separate.genome"
+    tree = dict(ln.split(": ", 1) for ln in base.read_text().splitlines())["12"]
+    trees = dict(ln.split(": ", 1) for ln in sep.read_text().splitlines())
+    assert trees["12"] == trees["13"] == tree
+    one = build_experiment(tp.load(tp.ROOT / "obstacle_avoidance_circles_reach.toml"))
+    two = build_experiment(tp.load(tp.ROOT / "obstacle_avoidance_circles_reach.toml",
+                                   {"setup": {"separate": True}}))
+    a = one.develop(parse_genome(base.read_text())).network
+    b = two.develop(parse_genome(sep.read_text())).network
+    for f in ("tau", "bias", "pre", "post", "weight", "positions", "module"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
