@@ -56,8 +56,10 @@ REACH = 2.0
 """The largest r of a GROW2 under the default instruction ranges."""
 CELLS = {"UP.R1": (2.5, 1.5), "UP.R2": (2.5, 0.0), "UP.R3": (2.5, -1.5),
          "UP.L1": (-2.5, 1.5), "UP.L2": (-2.5, 0.0), "L2 inner": (-0.36, -0.08),
-         "L3 outer": (-1.45, -0.95), "L3 inner": (-0.75, -1.0), "R3 inner": (0.75, -1.0)}
-"""Module-0 cells by position (LOCO1's, after pruning; ``--all`` lists them all)."""
+         "L3 outer": (-1.45, -0.95), "L3 inner": (-0.75, -1.0), "R3 inner": (0.75, -1.0),
+         "L2 cell": (-1.0, 0.0)}
+"""Module-0 cells by position (LOCO1's, after pruning; ``--all`` lists them all); the L2
+cell is the left middle leg's precursor cell."""
 NAMED = {"hold R1": [("UP.R1", -8.0)], "hold R2": [("UP.R2", -8.0)],
          "hold L1": [("UP.L1", -8.0)], "hold L2": [("UP.L2", -8.0)],
          "lift L2": [("UP.L2", 8.0)],
@@ -75,7 +77,6 @@ ones; ``G.L outer`` drives ``PS.L2``, ``G.L inner`` inhibits ``G.R inner`` and G
 right precursor cell. GRAD2's precursor cells (+-1, 10) cannot be reached: module 0's
 middle-leg precursor cells sit at the same place in their layer, and the tie goes to
 module 0 (``L2 cell``)."""
-CELLS["L2 cell"] = (-1.0, 0.0)
 LAYER = {**{c: (x, y + 20.0) for c, (x, y) in CELLS.items()},
          **{c: (x, y + 10.0) for c, (x, y) in GOAL_CELLS.items()}}
 """Every named cell's position as seen from module 3's layer (20 units above module 0's),
