@@ -19,12 +19,16 @@ The validation seeds must not be the test seeds (1001-1013 by convention here): 
 is then tested on those as any champion (``sgoce test RUN/robust.genome --experiment
 EXP.toml``, ``switch_phases.py --genome``).
 
+``--set SECTION.KEY=VALUE`` changes the logged experiment for the validation only (as
+``sgoce evolve --set``): e.g. ``--set evaluator.miss_cost=3.0`` scores every missed goal
+so that reaching it counts more than passing close, when the run itself was not scored so.
+
 Writes ``RUN/robust.genome`` and ``RUN/robust.json`` (every candidate's logged fitness
 and validation fitnesses, the pick); prints one line per candidate.
 
     .venv/bin/python experiments/pick_robust.py runs/obstasym/s1_6k [--top 20]
         [--seeds 2001 2002 2003] [--score mean|min] [--champion] [--tie-rounds R]
-        [--tie-tol TOL]
+        [--tie-tol TOL] [--set evaluator.miss_cost=3.0]
 """
 
 from __future__ import annotations
@@ -107,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tie-rounds", type=int, default=0, metavar="R")
     p.add_argument("--tie-tol", type=float, default=0.0, metavar="TOL",
                    help="scores within TOL x |best| of the best tie (default 0: equal)")
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="change the logged experiment for the validation (repeatable)")
     args = p.parse_args(argv)
     need = ["population.json"] + ["champion.json", "champion.genome"] * args.champion
     if missing := [f for f in need if not (args.run / f).is_file()]:
@@ -117,10 +123,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pick_robust: validation seeds {clash} are test seeds (1001-1013)",
               file=sys.stderr)
         return 2
+    from sgoce_dist.config import parse_sets
+    from sgoce_dist.core.experiment import ExperimentError, with_overrides
     from sgoce_dist.core.grammar import parse_genome
-    from sgoce_dist.sim.runner import evaluate_genomes
+    from sgoce_dist.sim.runner import evaluate_genomes, evaluator_problem
 
     exp, _wall = logged_run(args.run)
+    try:
+        exp = with_overrides(exp, parse_sets(args.set))
+    except ExperimentError as exc:
+        print(f"pick_robust: {exc}", file=sys.stderr)
+        return 2
+    if args.set and (problem := evaluator_problem(exp["evaluator"])):
+        print(f"pick_robust: --set: {problem}", file=sys.stderr)
+        return 2
     ranked = candidates(args.run, args.top, args.champion)
     genomes = [parse_genome(i["genome"]) for i in ranked]
 
@@ -143,7 +159,7 @@ def main(argv: list[str] | None = None) -> int:
               + ", ".join(f"{f:.4f}" for f in fits[j]) + f" -> {args.score} {score:.4f}")
     (args.run / "robust.genome").write_text(ranked[best]["genome"])
     (args.run / "robust.json").write_text(json.dumps(
-        {"seeds": args.seeds, "score": args.score, "top": args.top,
+        {"seeds": args.seeds, "score": args.score, "top": args.top, "set": args.set,
          "champion": args.champion, "tie_rounds": args.tie_rounds, "tie_tol": args.tie_tol,
          "pick": rows[best], "candidates": rows}, indent=1))
     name = "the logged champion" if ranked[best].get("champion") else f"slot {rows[best]['slot']}"

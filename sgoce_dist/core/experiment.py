@@ -15,6 +15,7 @@ Reading files is I/O and lives in :func:`sgoce_dist.config.load_experiment`.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import hashlib
 import tomllib
@@ -93,6 +94,17 @@ def _merge(into: dict, values: Mapping[str, Any]) -> None:
             _merge(into[k], v)
         else:
             into[k] = dict(v) if isinstance(v, Mapping) else v
+
+
+def with_overrides(experiment: Mapping[str, Any],
+                   overrides: Mapping[str, Mapping[str, Any]]) -> dict:
+    """A validated copy of ``experiment`` (a parsed one, e.g. a run log's) with
+    ``{section: {key: value}}`` overrides merged in as :func:`parse_experiment` merges
+    them; ``experiment`` itself is left as it was."""
+    d = copy.deepcopy(dict(experiment))
+    for sec, values in overrides.items():
+        _merge(d.setdefault(sec, {}), values)
+    return validate_experiment(d)
 
 
 def parse_experiment(text: str, read: Callable[[str], str] | None = None,

@@ -14,6 +14,7 @@ from sgoce_dist.core.experiment import (
     evolver_from_experiment,
     experiment_hash,
     parse_experiment,
+    with_overrides,
 )
 from sgoce_dist.core.grammar import GRAM1, GRAMT
 
@@ -190,6 +191,17 @@ def test_overrides_merge_tables_key_by_key() -> None:
     assert d["evaluator"]["body"] == {"foot_travel": 0.04, "hip_z": 0.05}
     assert d["evaluator"]["noise"] == 0.1 and d["evolution"]["seed"] == 9
     assert d["evolution"]["pop_size"] == 12
+
+
+def test_overrides_on_a_parsed_experiment_leave_it_as_it_was() -> None:
+    text = MIN.replace('kind = "null"', 'kind = "null"\n[evaluator.body]\nfoot_travel = 0.04')
+    d = parse_experiment(text)
+    e = with_overrides(d, {"evaluator": {"body": {"hip_z": 0.05}}, "evolution": {"seed": 9}})
+    assert e["evaluator"]["body"] == {"foot_travel": 0.04, "hip_z": 0.05}
+    assert e["evolution"]["seed"] == 9 and e["evolution"]["pop_size"] == 12
+    assert d == parse_experiment(text)
+    with pytest.raises(ExperimentError, match="unknown section"):
+        with_overrides(d, {"evalutor": {"noise": 0.1}})
 
 
 def test_set_items_parse_as_toml_values() -> None:

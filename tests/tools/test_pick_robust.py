@@ -95,3 +95,61 @@ def test_a_run_without_its_files_is_one_line(pr, tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"pick_robust: {tmp_path} has no champion.json, champion.genome"]
     assert pr.main([str(tmp_path / "nothing")]) == 2
+
+
+SIM_EXP = """
+[experiment]
+name = "pick"
+[setup]
+builder = "locomotion"
+[evolution]
+pop_size = 4
+window = 4
+[evaluator]
+kind = "sim"
+fitness = "obstacle"
+obstacle_cost = "closest"
+duration_cycles = 40
+noise = 0.1
+environments = [{ name = "far", source = [3.0, 0.0] }]
+"""
+
+
+@pytest.fixture(scope="module")
+def sim_run(tmp_path_factory):
+    """A two-event run of a one-arena obstacle experiment whose goal no genome reaches in
+    0.4 s."""
+    import subprocess
+    import sys
+
+    from tests.coordinator.helpers import REPO, env
+
+    pytest.importorskip("mujoco")
+    d = tmp_path_factory.mktemp("pick_robust")
+    (d / "e.toml").write_text(SIM_EXP)
+    r = subprocess.run([sys.executable, "-m", "sgoce_dist.cli", "evolve", str(d / "e.toml"),
+                        "--budget", "2", "--out", str(d / "run"), "--workers", "1", "--quiet",
+                        "--no-figures"], capture_output=True, text=True, timeout=180,
+                       env=env(), cwd=REPO)
+    assert r.returncode == 0, r.stderr
+    return d / "run"
+
+
+def test_set_changes_the_validation_only(pr, sim_run, capsys):
+    """``--set evaluator.miss_cost=3`` charges the missed goal: every candidate's validation
+    fitness drops by exactly 3, the run's own files stay as they were."""
+    logged = (sim_run / "champion.json").read_text()
+    args = [str(sim_run), "--top", "2", "--seeds", "2001", "2002"]
+    assert pr.main(args) == 0
+    plain = json.loads((sim_run / "robust.json").read_text())["candidates"]
+    assert pr.main([*args, "--set", "evaluator.miss_cost=3.0"]) == 0
+    charged = json.loads((sim_run / "robust.json").read_text())
+    assert charged["set"] == ["evaluator.miss_cost=3.0"]
+    assert len(plain) == 2 and len(charged["candidates"]) == 2
+    for a, b in zip(plain, charged["candidates"], strict=True):
+        assert b["validation"] == pytest.approx([f - 3.0 for f in a["validation"]], abs=1e-9)
+    assert (sim_run / "champion.json").read_text() == logged
+    capsys.readouterr()
+    assert pr.main([*args, "--set", "evaluator.miss_cots=3.0"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("pick_robust: --set: ") and "miss_cots" in err[0]
