@@ -87,6 +87,17 @@ def experiment_file_of(exp: dict) -> str:
     raise ValueError(f"no experiments/*.toml is named {name!r}")
 
 
+def pick_command(robust: dict) -> str:
+    """The ``pick_robust.py`` options that made ``robust`` (``robust.json``)."""
+    if "top" not in robust:                 # written before the options below existed
+        return f"experiments/pick_robust.py --top {len(robust['candidates'])}"
+    return (f"experiments/pick_robust.py --top {robust['top']}"
+            + " --champion" * robust["champion"]
+            + f" --tie-rounds {robust['tie_rounds']}" * bool(robust["tie_rounds"])
+            + f" --tie-tol {robust.get('tie_tol', 0.0):g}" * bool(robust.get("tie_tol"))
+            + "".join(f" --set {item}" for item in robust.get("set", [])))
+
+
 def judge(run: Path, seeds: list[int]) -> dict:
     from sgoce_dist.core.grammar import parse_genome
     from sgoce_dist.core.runner import experiment_spec

@@ -8,12 +8,16 @@ arenas: reached without collision, per noise seed) or the boolean-command stage'
 
     .venv/bin/python experiments/stage_table.py runs/goalp/s0 runs/goalp/s1 ...
         [--speed docs/figures/speed_pace_s0 ...] [--outcomes]
-        [--commit PREFIX --heldout FILE]
+        [--commit PREFIX --heldout FILE] [--pick]
 
 ``--commit PREFIX`` writes each run's champion as
 ``experiments/champions/<PREFIX>_seed<S>.genome`` with an ``index.json`` entry holding what
 its tests found (goal and obstacle stages: arenas reached without collision per noise
 seed, training and held-out).
+
+``--pick`` takes each run's validation pick instead of its logged champion:
+``RUN/robust.genome`` and ``RUN/robust.json`` (``pick_robust.py RUN``), its tests under
+``RUN/robust/test-<envs>-<seed>/``; the entry says how it was picked.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from champion_report import (  # noqa: E402
     champion_file_of,
     experiment_file_of,
     logged_run,
+    pick_command,
 )
 
 STAGES = {"goal": "goal", "obstacle": "obstacle", "locomotion": "rough", "speed": "speed",
@@ -97,16 +102,17 @@ def run_header(run: Path) -> dict:
 
 
 def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
-           heldout: str | None) -> None:
-    """The champion and its index entry (see the module docstring)."""
+           heldout: str | None, pick: bool = False) -> None:
+    """The champion (or with ``pick`` the validation pick) and its index entry (see the
+    module docstring)."""
     root = Path(__file__).resolve().parent / "champions"
     header = run_header(run)
     seed = int(header["seed"])
     name = f"{prefix}_seed{seed}.genome"
-    (root / name).write_text((run / "champion.genome").read_text())
+    (root / name).write_text((run / ("robust.genome" if pick else "champion.genome")).read_text())
     seeded = exp["evolution"].get("initial_genomes") or [None]
     base = champion_file_of(exp["setup"].get("locomotion") or seeded[0])
-    found = tested(run)
+    found = tested(run / "robust" if pick else run)
     entry = {"stage": STAGES[exp["evaluator"].get("fitness", "locomotion")],
              "genome": f"experiments/champions/{name}", "experiment": experiment_file_of(exp),
              "seed": seed, "frozen": base, "base": base,
@@ -116,6 +122,11 @@ def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
                 {"new_module": {"interneurons": size[0], "connections": size[1]}})}
     if heldout:
         entry["heldout"] = heldout
+    if pick:
+        robust = json.loads((run / "robust.json").read_text())
+        entry["picked"] = {"by": pick_command(robust), "validation_seeds": robust["seeds"],
+                           "slot": robust["pick"]["slot"],
+                           "logged_champion": bool(robust["pick"].get("champion"))}
     if "goal_seeking" in exp["setup"]:
         entry["frozen_goal"] = champion_file_of(exp["setup"]["goal_seeking"])
     for envs, rows in found.items():
@@ -139,6 +150,9 @@ def main() -> int:
                         "misses by closest approach")
     p.add_argument("--heldout", default=None, metavar="FILE",
                    help="with --commit: the held-out arena file the test-heldout-* ran")
+    p.add_argument("--pick", action="store_true",
+                   help="each run's validation pick (RUN/robust.genome, its tests under "
+                        "RUN/robust/) instead of its champion")
     a = p.parse_args()
     reports = {}
     for d in a.speed:
@@ -150,10 +164,11 @@ def main() -> int:
     for run in a.runs:
         exp, wall = logged_run(run)
         summary = json.loads((run / "summary.json").read_text())
-        size = new_module(exp, (run / "champion.genome").read_text())
+        genome = run / ("robust.genome" if a.pick else "champion.genome")
+        size = new_module(exp, genome.read_text())
         grown = "-" if size is None else f"+{size[0]}, +{size[1]}"
         found = ", ".join(f"{envs} {' '.join(f'{ok}/{n}' for _, ok, n in v)}"
-                          for envs, v in tested(run).items())
+                          for envs, v in tested(run / "robust" if a.pick else run).items())
         rep = reports.get(run.resolve())
         if rep is not None:
             ok = [s["ok"] for s in rep["seeds"].values()]
@@ -161,9 +176,9 @@ def main() -> int:
         print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | {grown} | "
               f"{found or '-'} |")
         if a.outcomes:
-            ends.append(f"{run}: {outcomes(run)}")
+            ends.append(f"{run}: {outcomes(run / 'robust' if a.pick else run)}")
         if a.commit:
-            commit(run, exp, a.commit, size, a.heldout)
+            commit(run, exp, a.commit, size, a.heldout, a.pick)
     if ends:
         print("\n" + "\n".join(ends))
     return 0

@@ -23,6 +23,7 @@ from champion_report import (  # noqa: E402
     champion_file_of,
     experiment_file_of,
     logged_run,
+    pick_command,
 )
 
 EVOLUTION_KEYS = ("reevaluate", "champion_min_evals")
@@ -34,16 +35,6 @@ def run_seed(run: Path) -> int:
 
     return next(int(m["seed"]) for topic, m, _t in read_log(latest_log(run))
                 if topic == "/run")
-
-
-def pick_command(robust: dict) -> str:
-    """The ``pick_robust.py`` options that made ``robust`` (``robust.json``)."""
-    if "top" not in robust:                 # written before the options below existed
-        return f"experiments/pick_robust.py --top {len(robust['candidates'])}"
-    return (f"experiments/pick_robust.py --top {robust['top']}"
-            + " --champion" * robust["champion"]
-            + f" --tie-rounds {robust['tie_rounds']}" * bool(robust["tie_rounds"])
-            + f" --tie-tol {robust.get('tie_tol', 0.0):g}" * bool(robust.get("tie_tol")))
 
 
 def entry_of(run: Path, genome: str) -> dict:

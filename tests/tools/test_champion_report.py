@@ -1,0 +1,27 @@
+"""``experiments/champion_report.py``: the command line a pick's ``robust.json`` records."""
+
+from __future__ import annotations
+
+import sys
+
+import pytest
+
+from .scripts import REPO, experiment_script
+
+
+@pytest.fixture(scope="module")
+def cr():
+    sys.path.insert(0, str(REPO / "experiments"))
+    return experiment_script("champion_report")
+
+
+def test_pick_command_repeats_the_options_that_made_the_pick(cr):
+    old = {"candidates": [{}, {}, {}]}          # a robust.json from before the options
+    assert cr.pick_command(old) == "experiments/pick_robust.py --top 3"
+    plain = {"top": 20, "champion": False, "tie_rounds": 0, "tie_tol": 0.0}
+    assert cr.pick_command(plain) == "experiments/pick_robust.py --top 20"
+    full = {"top": 40, "champion": True, "tie_rounds": 3, "tie_tol": 0.01,
+            "set": ["evaluator.miss_cost=3.0", "evaluator.noise=0.2"]}
+    assert cr.pick_command(full) == (
+        "experiments/pick_robust.py --top 40 --champion --tie-rounds 3 --tie-tol 0.01"
+        " --set evaluator.miss_cost=3.0 --set evaluator.noise=0.2")
