@@ -13,7 +13,8 @@ arenas: reached without collision, per noise seed) or the boolean-command stage'
 ``--commit PREFIX`` writes each run's champion as
 ``experiments/champions/<PREFIX>_seed<S>.genome`` with an ``index.json`` entry holding what
 its tests found (goal and obstacle stages: arenas reached without collision per noise
-seed, training and held-out).
+seed, training and held-out); a run seeded with ``--init`` on a frozen walker names the
+genome files it was seeded with (``initial_genomes``).
 
 ``--pick`` takes each run's validation pick instead of its logged champion:
 ``RUN/robust.genome`` and ``RUN/robust.json`` (``pick_robust.py RUN``), its tests under
@@ -101,6 +102,16 @@ def run_header(run: Path) -> dict:
     raise ValueError(f"{log} has no /run header")
 
 
+def seed_file_of(text: str) -> str:
+    """The committed genome file (``experiments/champions/`` or ``experiments/baselines/``)
+    a run was seeded with (``--init``), or ``"inline"``."""
+    here = Path(__file__).resolve().parent
+    for f in sorted(f for d in ("champions", "baselines") for f in (here / d).glob("*.genome")):
+        if f.read_text() == text:
+            return str(f.relative_to(here.parent))
+    return "inline"
+
+
 def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
            heldout: str | None, pick: bool = False) -> None:
     """The champion (or with ``pick`` the validation pick) and its index entry (see the
@@ -122,6 +133,8 @@ def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
                 {"new_module": {"interneurons": size[0], "connections": size[1]}})}
     if heldout:
         entry["heldout"] = heldout
+    if exp["setup"].get("locomotion") and seeded[0] is not None:
+        entry["initial_genomes"] = [seed_file_of(t) for t in seeded]
     if pick:
         robust = json.loads((run / "robust.json").read_text())
         entry["picked"] = {"by": pick_command(robust), "validation_seeds": robust["seeds"],
