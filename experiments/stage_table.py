@@ -102,6 +102,12 @@ def run_header(run: Path) -> dict:
     raise ValueError(f"{log} has no /run header")
 
 
+def sources(run: Path, pick: bool) -> tuple[Path, Path]:
+    """The genome file and the folder of its ``test-<envs>-<seed>/`` tests: the logged
+    champion's, or with ``pick`` the validation pick's (see the module docstring)."""
+    return (run / "robust.genome", run / "robust") if pick else (run / "champion.genome", run)
+
+
 def seed_file_of(text: str) -> str:
     """The committed genome file (``experiments/champions/`` or ``experiments/baselines/``)
     a run was seeded with (``--init``), or ``"inline"``."""
@@ -120,10 +126,11 @@ def commit(run: Path, exp: dict, prefix: str, size: tuple[int, int] | None,
     header = run_header(run)
     seed = int(header["seed"])
     name = f"{prefix}_seed{seed}.genome"
-    (root / name).write_text((run / ("robust.genome" if pick else "champion.genome")).read_text())
+    genome, tests = sources(run, pick)
+    (root / name).write_text(genome.read_text())
     seeded = exp["evolution"].get("initial_genomes") or [None]
     base = champion_file_of(exp["setup"].get("locomotion") or seeded[0])
-    found = tested(run / "robust" if pick else run)
+    found = tested(tests)
     entry = {"stage": STAGES[exp["evaluator"].get("fitness", "locomotion")],
              "genome": f"experiments/champions/{name}", "experiment": experiment_file_of(exp),
              "seed": seed, "frozen": base, "base": base,
@@ -177,11 +184,11 @@ def main() -> int:
     for run in a.runs:
         exp, wall = logged_run(run)
         summary = json.loads((run / "summary.json").read_text())
-        genome = run / ("robust.genome" if a.pick else "champion.genome")
+        genome, tests = sources(run, a.pick)
         size = new_module(exp, genome.read_text())
         grown = "-" if size is None else f"+{size[0]}, +{size[1]}"
         found = ", ".join(f"{envs} {' '.join(f'{ok}/{n}' for _, ok, n in v)}"
-                          for envs, v in tested(run / "robust" if a.pick else run).items())
+                          for envs, v in tested(tests).items())
         rep = reports.get(run.resolve())
         if rep is not None:
             ok = [s["ok"] for s in rep["seeds"].values()]
@@ -189,7 +196,7 @@ def main() -> int:
         print(f"| {run} | {summary['integrated']} | {wall / 60:.0f} min | {grown} | "
               f"{found or '-'} |")
         if a.outcomes:
-            ends.append(f"{run}: {outcomes(run / 'robust' if a.pick else run)}")
+            ends.append(f"{run}: {outcomes(tests)}")
         if a.commit:
             commit(run, exp, a.commit, size, a.heldout, a.pick)
     if ends:

@@ -1,4 +1,4 @@
-"""``experiments/champion_report.py``: the command line a pick's ``robust.json`` records."""
+"""``experiments/champion_report.py`` and ``stage_table.py``: what a committed pick records."""
 
 from __future__ import annotations
 
@@ -25,3 +25,17 @@ def test_pick_command_repeats_the_options_that_made_the_pick(cr):
     assert cr.pick_command(full) == (
         "experiments/pick_robust.py --top 40 --champion --tie-rounds 3 --tie-tol 0.01"
         " --set evaluator.miss_cost=3.0 --set evaluator.noise=0.2")
+
+
+def test_a_seeded_run_names_the_committed_file_it_was_seeded_with():
+    st = experiment_script("stage_table")
+    base = REPO / "experiments" / "baselines" / "obstacle_reflex_into_goal.genome"
+    assert st.seed_file_of(base.read_text()) == (
+        "experiments/baselines/obstacle_reflex_into_goal.genome")
+    assert st.seed_file_of(base.read_text() + "\n") == "inline"
+
+
+def test_a_pick_is_read_from_its_own_files(tmp_path):
+    st = experiment_script("stage_table")
+    assert st.sources(tmp_path, False) == (tmp_path / "champion.genome", tmp_path)
+    assert st.sources(tmp_path, True) == (tmp_path / "robust.genome", tmp_path / "robust")
