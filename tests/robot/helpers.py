@@ -31,7 +31,8 @@ def champion_wire():
 
 class RecordingDriver(Driver):
     """A driver with no body: records commands and safe poses (with their times);
-    ``block`` makes :meth:`read` hang until released (a blocked serial port)."""
+    ``block`` makes :meth:`read` hang until released (a blocked serial port);
+    ``commanded`` is set by the first command."""
 
     def __init__(self):
         self.calibration = Calibration()
@@ -39,6 +40,7 @@ class RecordingDriver(Driver):
         self.safe_times: list[float] = []
         self.block = threading.Event()
         self.release = threading.Event()
+        self.commanded = threading.Event()
         self.reads = 0
 
     def read(self) -> Observation:
@@ -49,6 +51,7 @@ class RecordingDriver(Driver):
 
     def command(self, pulses, speeds) -> None:
         self.commands.append((time.monotonic(), np.array(pulses), np.array(speeds)))
+        self.commanded.set()
 
     def safe_pose(self) -> None:
         self.safe_times.append(time.monotonic())

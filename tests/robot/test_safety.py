@@ -74,12 +74,20 @@ class _NoPosition(PositionSource):
 
 def test_a_blocked_driver_trips_the_watchdog_and_the_safe_pose():
     """Three stalls at different phases: the safe pose within one period of the missed
-    tick (the median; a loaded shared machine may delay one thread wake-up)."""
+    tick (the median; a loaded shared machine may delay one thread wake-up). Each stall
+    comes a while after the trial's first command, not after a fixed time from its
+    start: a loaded machine may take longer than that to build the controller."""
     lat = []
     for k in range(3):
         drv = RecordingDriver()
         g = _guard(drv)
-        threading.Timer(0.2 + 0.0033 * k, drv.block.set).start()
+
+        def stall(drv=drv, k=k):
+            drv.commanded.wait(10)
+            time.sleep(0.1 + 0.0033 * k)
+            drv.block.set()
+
+        threading.Thread(target=stall, daemon=True).start()
         # the port unblocks once the watchdog has aborted the trial (not after 5 s)
         threading.Thread(target=lambda g=g, drv=drv: g.abort.wait(10) and drv.release.set(),
                          daemon=True).start()
