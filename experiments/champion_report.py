@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -95,7 +96,8 @@ def pick_command(robust: dict) -> str:
             + " --champion" * robust["champion"]
             + f" --tie-rounds {robust['tie_rounds']}" * bool(robust["tie_rounds"])
             + f" --tie-tol {robust.get('tie_tol', 0.0):g}" * bool(robust.get("tie_tol"))
-            + "".join(f" --set {item}" for item in robust.get("set", [])))
+            + "".join(f" --set {shlex.quote(item)}" for item in robust.get("set", []))
+            + f" --envs {shlex.quote(str(robust.get('envs')))}" * bool(robust.get("envs")))
 
 
 def judge(run: Path, seeds: list[int]) -> dict:

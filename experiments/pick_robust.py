@@ -22,13 +22,16 @@ EXP.toml``, ``switch_phases.py --genome``).
 ``--set SECTION.KEY=VALUE`` changes the logged experiment for the validation only (as
 ``sgoce evolve --set``): e.g. ``--set evaluator.miss_cost=3.0`` scores every missed goal
 so that reaching it counts more than passing close, when the run itself was not scored so.
+``--envs FILE.toml`` validates in the arenas of an arena file (``[[environment]]`` tables
+and an optional ``duration_cycles``, as ``sgoce test --envs``) instead of the run's
+training environments: e.g. a goal seeker picked for the sources of a later stage.
 
 Writes ``RUN/robust.genome`` and ``RUN/robust.json`` (every candidate's logged fitness
 and validation fitnesses, the pick); prints one line per candidate.
 
     .venv/bin/python experiments/pick_robust.py runs/obstasym/s1_6k [--top 20]
         [--seeds 2001 2002 2003] [--score mean|min] [--champion] [--tie-rounds R]
-        [--tie-tol TOL] [--set evaluator.miss_cost=3.0]
+        [--tie-tol TOL] [--set evaluator.miss_cost=3.0] [--envs FILE.toml]
 """
 
 from __future__ import annotations
@@ -113,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="scores within TOL x |best| of the best tie (default 0: equal)")
     p.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="change the logged experiment for the validation (repeatable)")
+    p.add_argument("--envs", type=Path, default=None, metavar="FILE.toml",
+                   help="validate in these arenas, not the run's training environments")
     args = p.parse_args(argv)
     need = ["population.json"] + ["champion.json", "champion.genome"] * args.champion
     if missing := [f for f in need if not (args.run / f).is_file()]:
@@ -127,15 +132,21 @@ def main(argv: list[str] | None = None) -> int:
     from sgoce_dist.core.experiment import ExperimentError, with_overrides
     from sgoce_dist.core.grammar import parse_genome
     from sgoce_dist.sim.runner import evaluate_genomes, evaluator_problem
+    from sgoce_dist.tools.cli_test import read_arenas
 
     exp, _wall = logged_run(args.run)
     try:
         exp = with_overrides(exp, parse_sets(args.set))
-    except ExperimentError as exc:
+        if args.envs:
+            arenas, duration = read_arenas(args.envs)
+            exp = with_overrides(exp, {"evaluator": {"environments": arenas} | (
+                {"duration_cycles": duration} if duration else {})})
+    except (ExperimentError, OSError, ValueError) as exc:
         print(f"pick_robust: {exc}", file=sys.stderr)
         return 2
-    if args.set and (problem := evaluator_problem(exp["evaluator"])):
-        print(f"pick_robust: --set: {problem}", file=sys.stderr)
+    if (args.set or args.envs) and (problem := evaluator_problem(exp["evaluator"])):
+        what = "/".join(o for o, v in (("--set", args.set), ("--envs", args.envs)) if v)
+        print(f"pick_robust: {what}: {problem}", file=sys.stderr)
         return 2
     ranked = candidates(args.run, args.top, args.champion)
     genomes = [parse_genome(i["genome"]) for i in ranked]
@@ -160,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
     (args.run / "robust.genome").write_text(ranked[best]["genome"])
     (args.run / "robust.json").write_text(json.dumps(
         {"seeds": args.seeds, "score": args.score, "top": args.top, "set": args.set,
+         "envs": str(args.envs) if args.envs else None,
          "champion": args.champion, "tie_rounds": args.tie_rounds, "tie_tol": args.tie_tol,
          "pick": rows[best], "candidates": rows}, indent=1))
     name = "the logged champion" if ranked[best].get("champion") else f"slot {rows[best]['slot']}"

@@ -25,6 +25,12 @@ def test_pick_command_repeats_the_options_that_made_the_pick(cr):
     assert cr.pick_command(full) == (
         "experiments/pick_robust.py --top 40 --champion --tie-rounds 3 --tie-tol 0.01"
         " --set evaluator.miss_cost=3.0 --set evaluator.noise=0.2")
+    # a value with spaces is quoted for the shell; the arena file comes last
+    spaced = {**plain, "set": ['evaluator.environments=[{name="a", source=[1.0, 0.0]}]'],
+              "envs": "experiments/goal_pick_sources.toml"}
+    assert cr.pick_command(spaced) == (
+        "experiments/pick_robust.py --top 20 --set 'evaluator.environments=[{name=\"a\", "
+        "source=[1.0, 0.0]}]' --envs experiments/goal_pick_sources.toml")
 
 
 def test_a_seeded_run_names_the_committed_file_it_was_seeded_with():

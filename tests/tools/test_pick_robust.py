@@ -153,3 +153,30 @@ def test_set_changes_the_validation_only(pr, sim_run, capsys):
     assert pr.main([*args, "--set", "evaluator.miss_cots=3.0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("pick_robust: --set: ") and "miss_cots" in err[0]
+
+
+def test_envs_validates_in_the_arena_file(pr, sim_run, tmp_path, capsys):
+    """``--envs FILE``: the run's own arena in a file scores as the run's training set,
+    bit for bit; its source 1 m farther scores every candidate lower (the closest-approach
+    cost grows with the distance left); a broken file is one line and exit 2."""
+    args = [str(sim_run), "--top", "2", "--seeds", "2001", "2002"]
+    assert pr.main(args) == 0
+    plain = json.loads((sim_run / "robust.json").read_text())["candidates"]
+    same, far, bad = (tmp_path / n for n in ("same.toml", "far.toml", "bad.toml"))
+    same.write_text('duration_cycles = 40\n[[environment]]\nname = "far"\n'
+                    'source = [3.0, 0.0]\n')
+    far.write_text('[[environment]]\nname = "farther"\nsource = [4.0, 0.0]\n')
+    bad.write_text('[[environment]]\nname = "x"\nsource = [4.0]\n')
+    assert pr.main([*args, "--envs", str(same)]) == 0
+    got = json.loads((sim_run / "robust.json").read_text())
+    assert got["envs"] == str(same)
+    assert [c["validation"] for c in got["candidates"]] == [c["validation"] for c in plain]
+    assert pr.main([*args, "--envs", str(far)]) == 0
+    for a, b in zip(plain, json.loads((sim_run / "robust.json").read_text())["candidates"],
+                    strict=True):
+        assert all(y < x for x, y in zip(a["validation"], b["validation"], strict=True))
+    capsys.readouterr()
+    for broken in (bad, tmp_path / "missing.toml"):
+        assert pr.main([*args, "--envs", str(broken)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("pick_robust: "), err
