@@ -58,10 +58,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         d = load_experiment(exp, parse_sets(args.sets) if args.sets else None)
         out = rebase(args.genome.read_text(), d)
+        args.out.write_text(out.to_text() + "\n")
     except (OSError, ExperimentError, TreeError, ValueError) as e:
         print(f"rebase.py: {e}", file=sys.stderr)
         return 2
-    args.out.write_text(out.to_text() + "\n")
     print(f"wrote {args.out}: the evolved subprograms of {args.genome} on {exp}")
     return 0
 
