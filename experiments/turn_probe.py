@@ -24,6 +24,12 @@ inhibiting GRAD2's cells on the touching side, and tests each with ``sgoce test`
 five training arenas and on the same arenas with the source moved 30 m ahead, where
 GRAD2 smells almost nothing (15 s): reached and collided, summed over ``--seeds``
 (about 10 s per reflex and seed).
+
+``--memory-reflex FILE`` writes ``MEMORY``, a contact reflex with a memory, as a mirrored
+module on the experiment whose module 3 may also DRAW from its own cells
+(``obstacle_avoidance_circles_recurrent.toml``): on a touch it holds the other front leg
+down and tips GRAD2 away from the touching side, and a self-connection keeps it on for
+seconds after the touch ends.
 """
 
 from __future__ import annotations
@@ -48,9 +54,11 @@ ROOT = Path(__file__).resolve().parent
 SEPARATE = ROOT / "obstacle_avoidance_separate.toml"
 CIRCLES = ROOT / "obstacle_avoidance_circles.toml"
 INTO_GOAL = ROOT / "obstacle_avoidance_circles_into_goal.toml"
+RECURRENT = ROOT / "obstacle_avoidance_circles_recurrent.toml"
 BASE = {SEPARATE: ROOT / "champions/obstacle_separate_seed1.genome",
         CIRCLES: ROOT / "champions/obstacle_circles_seed0.genome",
-        INTO_GOAL: ROOT / "champions/obstacle_circles_seed0.genome"}
+        INTO_GOAL: ROOT / "champions/obstacle_circles_seed0.genome",
+        RECURRENT: ROOT / "baselines/obstacle_reflex_robust_goal.genome"}
 OFF = "SIMULT3[SETBIAS(b=-4.0) DEFTAU SIMULT4[NOLINK NOLINK NOLINK NOLINK]]"
 REACH = 2.0
 """The largest r of a GROW2 under the default instruction ranges."""
@@ -94,6 +102,11 @@ REFLEXES = {"hold R1 R2": [("UP.R1", -8.0), ("UP.R2", -8.0)],
             "GRAD2 left off, L2 inner -8, L2 cell -8": [*GRAD2_OFF, ("L2 inner", -8.0),
                                                          ("L2 cell", -8.0)]}
 """Contact reflexes of the left half (mirrored on the right), for ``--reflexes``."""
+MEMORY = {"links": [("UP.R1", -8.0), ("G.L inner", -8.0), ("G.R inner", 8.0)],
+          "bias": -4.0, "tau": 1.5, "self": 5.0}
+"""``--memory-reflex``: off until a touch (bias -4); the touch (+8 from the antenna) and
+the self-connection (+5) together drive it on, and after the touch the self-connection
+alone holds it near its threshold for a few time constants before it falls back."""
 
 
 def load(path: Path, overrides: dict | None = None) -> dict:
@@ -102,15 +115,30 @@ def load(path: Path, overrides: dict | None = None) -> dict:
 
 
 def module_tree(precursor, bias: float, links: list[tuple[tuple[float, float], float]],
-                layer: bool = False) -> str:
+                layer: bool = False, tau: float | None = None,
+                self_weight: float | None = None) -> str:
     """A GRAM3 neuron with ``GROW2`` links aimed at module-0 points (its module is 2), or
-    with ``layer`` at points of module 3's own layer (``LAYER``)."""
+    with ``layer`` at points of module 3's own layer (``LAYER``); ``tau``: its time
+    constant (else the default); ``self_weight``: a ``DRAW`` from itself (GRAM3+DRAW)."""
     out = []
     for (x, y), w in links:
         a, r = aim(precursor, (x, y) if layer else (x, y + 20.0))
         out.append(f"GROW2(a={a!r},r={r!r},w={w!r})")
+    if self_weight is not None:
+        out.append(f"DRAW(a=0.0,r=0.0,w={float(self_weight)!r})")
     out += ["NOLINK"] * (4 - len(out))
-    return f"SIMULT3[SETBIAS(b={bias!r}) DEFTAU SIMULT4[{' '.join(out)}]]"
+    t = "DEFTAU" if tau is None else f"SETTAU(tau={float(tau)!r})"
+    return f"SIMULT3[SETBIAS(b={bias!r}) {t} SIMULT4[{' '.join(out)}]]"
+
+
+def memory_reflex() -> str:
+    """The genome text of ``MEMORY`` on ``RECURRENT``."""
+    lp = next(p for p in build_experiment(load(RECURRENT)).setup.precursors
+              if p.name == "precursor.antenna.left")
+    m = MEMORY
+    return with_module(RECURRENT, {"12": module_tree(
+        lp, m["bias"], [(LAYER[c], w) for c, w in m["links"]], layer=True, tau=m["tau"],
+        self_weight=m["self"])})
 
 
 def with_module(exp: Path, trees: dict[str, str]) -> str:
@@ -184,7 +212,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--write-mirrored", type=Path, metavar="DIR")
     ap.add_argument("--reflexes", type=Path, metavar="DIR",
                     help="test the contact reflexes on the into_goal experiment")
+    ap.add_argument("--memory-reflex", type=Path, metavar="FILE",
+                    help="write the contact reflex with a memory (GRAM3+DRAW)")
     args = ap.parse_args(argv)
+    if args.memory_reflex:
+        args.memory_reflex.write_text(memory_reflex())
+        print(f"wrote {args.memory_reflex}")
+        return 0
     if args.reflexes:
         run_reflexes(args.reflexes, args.seeds)
         return 0

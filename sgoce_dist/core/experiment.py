@@ -241,7 +241,8 @@ def build_experiment(d: Mapping[str, Any]) -> ExperimentSpec:
             kwargs["grammar"] = grammar_by_name(str(setup_d.pop("grammar")))
         except ValueError as exc:
             raise ExperimentError(f"[setup].grammar: {exc}") from exc
-    for flag in ("mirrored", "separate", "into_goal"):  # the avoidance module's shape (setups.py)
+    # the avoidance module's shape (setups.py)
+    for flag in ("mirrored", "separate", "into_goal", "recurrent"):
         if flag in setup_d:
             value = setup_d.pop(flag)
             if not isinstance(value, bool):

@@ -266,6 +266,12 @@ GRAM3 = _g("GRAM3", "Start1", {"Start1": "SIMULT3(Bias, Tau, Connex)", **_NEURON
                                "Link": "GROW2 | NOLINK"})
 """Figure 23: obstacle avoidance (no division, up to 4 GROW2 per precursor)."""
 
+GRAM3_DRAW = _g("GRAM3+DRAW", "Start1", {"Start1": "SIMULT3(Bias, Tau, Connex)", **_NEURON,
+                                        "Link": "GROW2 | DRAW | NOLINK"})
+"""GRAM3 whose links may also be DRAWs: connections into the neuron from a cell of its own
+module (itself, the other precursor's neuron, an antenna's sensory cell), which GRAM3
+leaves out; a self-connection makes the one neuron a memory of a touch."""
+
 # Production weights of the unconstrained grammar: the expected number of children per
 # node is about 0.96 (nearly critical branching), so random trees have a mean size of
 # about 20 nodes with a long tail that the node bound cuts.
@@ -284,7 +290,8 @@ def unconstrained(max_nodes: int = 256, continuation_weight: float = 1.0) -> Gra
     return Grammar(f"FREE{max_nodes}", "Any", {"Any": tuple(prods)}, max_nodes)
 
 
-GRAMMARS: dict[str, Grammar] = {g.name: g for g in (GRAM1, GRAMT, GRAMP, GRAM2, GRAM3)}
+GRAMMARS: dict[str, Grammar] = {g.name: g for g in (GRAM1, GRAMT, GRAMP, GRAM2, GRAM3,
+                                                    GRAM3_DRAW)}
 
 
 def grammar_by_name(name: str) -> Grammar:
@@ -296,5 +303,5 @@ def grammar_by_name(name: str) -> Grammar:
     raise ValueError(f"unknown grammar {name!r}; known: {', '.join(GRAMMARS)}, FREE<n>")
 
 
-__all__ = ["GRAM1", "GRAM2", "GRAM3", "GRAMP", "GRAMT", "Grammar", "GrammarError",
+__all__ = ["GRAM1", "GRAM2", "GRAM3", "GRAM3_DRAW", "GRAMP", "GRAMT", "Grammar", "GrammarError",
            "InstructionSpec", "Production", "grammar_by_name", "parse_genome", "unconstrained"]

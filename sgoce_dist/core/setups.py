@@ -32,7 +32,7 @@ import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
-from .grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, Grammar
+from .grammar import GRAM1, GRAM2, GRAM3, GRAM3_DRAW, GRAMP, GRAMT, Grammar
 from .instructions import ANGLE, LINK_R, WEIGHT, ParamSpec
 from .substrate import Module, Motoneuron, Precursor, SensorCell, Setup
 from .templates import GenomeTemplate
@@ -229,7 +229,8 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
                              *, waits: tuple[int, int] = (1, 3),
                              draw_weight: float = DEFAULT_DRAW_WEIGHT, mirrored: bool = True,
                              separate: bool = False, into_goal: bool = False,
-                             reach: float = LINK_R.hi) -> tuple[Setup, GenomeTemplate]:
+                             reach: float = LINK_R.hi, recurrent: bool = False
+                             ) -> tuple[Setup, GenomeTemplate]:
     """Figure 22: module 1 (goal seeking: ``odour.left/right``, precursors 6, 7) and
     module 2 (obstacle avoidance: ``antenna.left/right``, precursors 8, 9); GROW2/DRAW2
     allowed from modules 1 and 2 into module 0 only (Module 3 -> Module 2 forbidden);
@@ -242,7 +243,10 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
     grows its own network. ``into_goal=True`` also lets module 3's GROW2/DRAW2 reach the
     goal-seeking module (the nearest cell of the two wins), which the paper forbids.
     ``reach``: the longest ``GROW2`` of the avoidance module (GRAM3's ``r`` range, 2 by
-    default: module 3's precursors then reach no leg motoneuron of the other side)."""
+    default: module 3's precursors then reach no leg motoneuron of the other side).
+    ``recurrent=True``: module 3 evolves under ``GRAM3_DRAW``, whose links may also be
+    DRAWs from cells of its own module (a self-connection, the other side's neuron, an
+    antenna's sensory cell), which GRAM3 leaves out."""
     sensors, motors, precs = _locomotion_cells()
     p2, s2, progs2 = _sensor_module(1, "odour", 11, draw_weight, waits[0], 6)
     right = 13 if separate else 12          # the right avoidance precursor's subprogram
@@ -266,9 +270,11 @@ def obstacle_avoidance_setup(locomotion: Tree | None = None, goal_seeking: Tree 
         names += ("obstacle avoidance, left (evolved)", "obstacle avoidance, right (evolved)")
     else:
         names += ("obstacle avoidance (evolved)",)
-    gram3 = GRAM3 if reach == LINK_R.hi else dataclasses.replace(
-        GRAM3, name=f"GRAM3(r<={reach:g})",
-        params={"GROW2": (ANGLE, ParamSpec("r", 0.0, float(reach)), WEIGHT)})
+    gram3 = GRAM3_DRAW if recurrent else GRAM3
+    if reach != LINK_R.hi:
+        gram3 = dataclasses.replace(
+            gram3, name=gram3.name.replace("GRAM3", f"GRAM3(r<={reach:g})"),
+            params={"GROW2": (ANGLE, ParamSpec("r", 0.0, float(reach)), WEIGHT)})
     evolved = tuple((k, gram3) for k in sorted({12, right}))
     return setup, GenomeTemplate(tuple(fixed), evolved, (10, 11), names)
 

@@ -140,7 +140,11 @@ def generate() -> str:
                     "forbids"),
                    ("reach", "`2`", "obstacle avoidance only: the longest GROW2 of the "
                     "avoidance module (its grammar's `r` range, in substrate units; at 2 "
-                    "its precursors reach no leg motoneuron of the other side)")])
+                    "its precursors reach no leg motoneuron of the other side)"),
+                   ("recurrent", "`false`", "obstacle avoidance only: `true` evolves the "
+                    "avoidance module under GRAM3+DRAW, whose links may also be DRAWs from "
+                    "cells of its own module (a self-connection: a memory of a touch; the "
+                    "other side's neuron; an antenna's sensory cell)")])
     run_rows = [("budget", "`1000`", "offspring events of a run (`--budget`)"),
                 ("seed", "`0`", "the run's seed (`--seed`): every random draw derives from it"),
                 ("initial_genomes_file", "`[]`", "genome files that take the first slots of "

@@ -118,7 +118,7 @@ def test_parse_genome_annotates_listed_subprograms():
 
 def test_grammar_by_name():
     assert grammar_by_name("GRAM1") is GRAM1
-    assert set(GRAMMARS) == {"GRAM1", "GRAMT", "GRAMP", "GRAM2", "GRAM3"}
+    assert set(GRAMMARS) == {"GRAM1", "GRAMT", "GRAMP", "GRAM2", "GRAM3", "GRAM3+DRAW"}
     assert grammar_by_name("FREE32").max_nodes == 32
     with pytest.raises(ValueError, match="unknown grammar"):
         grammar_by_name("GRAM9")

@@ -13,6 +13,7 @@ from sgoce_dist.core.grammar import (
     GRAM1,
     GRAM2,
     GRAM3,
+    GRAM3_DRAW,
     GRAMP,
     GRAMT,
     Grammar,
@@ -35,7 +36,7 @@ from sgoce_dist.core.operators import (
 from sgoce_dist.core.tree import Genome, Tree, parse_tree
 
 FREE64 = unconstrained(64)
-GRAMMARS = [GRAM1, GRAMT, GRAMP, GRAM2, GRAM3, FREE64]
+GRAMMARS = [GRAM1, GRAMT, GRAMP, GRAM2, GRAM3, GRAM3_DRAW, FREE64]
 IDS = [g.name for g in GRAMMARS]
 SEEDS = st.integers(0, 2**32 - 1)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sgoce_dist.core.development import develop
-from sgoce_dist.core.grammar import GRAM1, GRAM2, GRAM3, GRAMP, GRAMT, GrammarError
+from sgoce_dist.core.grammar import GRAM1, GRAM2, GRAM3, GRAM3_DRAW, GRAMP, GRAMT, GrammarError
 from sgoce_dist.core.setups import (
     LEGS,
     MUSCLES,
@@ -197,6 +197,51 @@ def test_into_goal_lets_module_2_grow_into_module_1_and_nothing_into_module_2():
             if mod[q] == 2 and p < d.network.n_neurons:
                 assert mod[p] == 2
     assert into == {0, 1}   # GRAM3 grows no links inside its own module
+
+
+def test_recurrent_avoidance_module_may_draw_from_its_own_module_only():
+    """recurrent = true: module 3 evolves under GRAM3+DRAW; its DRAWs bring connections
+    into its neurons from cells of its own module (the neurons, the antenna sensors),
+    which random genomes do grow; nothing of another module links into it. GRAM3
+    itself refuses a DRAW."""
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL, recurrent=True)
+    assert tpl.evolved == ((12, GRAM3_DRAW),)
+    assert setup == obstacle_avoidance_setup(LOCO, GOAL)[0]
+    _, reach = obstacle_avoidance_setup(LOCO, GOAL, recurrent=True, reach=4.0)
+    assert reach.evolved[0][1].name == "GRAM3(r<=4)+DRAW"
+    assert reach.evolved[0][1].params["GROW2"][1].hi == 4.0
+    rng = np.random.default_rng(12)
+    inner = 0
+    for _ in range(20):
+        d = develop(tpl.random_genome(rng), setup, NOPRUNE)
+        net = d.network
+        mod, n = net.module, net.n_neurons
+        names = list(net.input_names)
+        own = {n + names.index("antenna.left"), n + names.index("antenna.right")}
+        for p, q, w in _net_links(d):
+            if q < n and mod[q] == 2:
+                assert p in own or (p < n and mod[p] == 2)
+                # beyond the setup's DRAW of each precursor's own antenna (weight 8)
+                inner += not (p in own and w == 8.0)
+    assert inner > 0
+    with pytest.raises(GrammarError):
+        GRAM3.annotate(parse_tree("SIMULT3[DEFBIAS DEFTAU SIMULT4[DRAW(a=0.0,r=0.0,w=6.0) "
+                                  "NOLINK NOLINK NOLINK]]"))
+
+
+def test_a_draw_at_distance_zero_is_a_self_connection():
+    """DRAW(r = 0) aims at the drawing cell's own position: the nearest cell is itself,
+    so each side's neuron gets one connection from itself, of the DRAW's weight."""
+    setup, tpl = obstacle_avoidance_setup(LOCO, GOAL, recurrent=True)
+    t = parse_tree("SIMULT3[SETBIAS(b=-4.0) SETTAU(tau=0.3) SIMULT4[DRAW(a=0.0,r=0.0,w=6.0) "
+                   "NOLINK NOLINK NOLINK]]")
+    d = develop(tpl.genome(t), setup, NOPRUNE)
+    net = d.network
+    side = [i for i in range(net.n_neurons) if net.module[i] == 2]
+    assert len(side) == 2
+    selfs = [(p, w) for p, q, w in _net_links(d) if p == q and p in side]
+    assert sorted(selfs) == [(i, 6.0) for i in side]
+    assert not [q for p, q, _ in _net_links(d) if q in side and p < net.n_neurons and p != q]
 
 
 def test_an_unmirrored_avoidance_module_grows_translated_copies():

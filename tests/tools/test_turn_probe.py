@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from sgoce_dist.core.experiment import build_experiment
-from sgoce_dist.core.grammar import parse_genome
+from sgoce_dist.core.grammar import GrammarError, parse_genome
 
 from .scripts import experiment_script
 
@@ -108,3 +108,37 @@ def test_the_separate_halves_reflex_baseline_grows_the_mirrored_one(tp):
     b = two.develop(parse_genome(sep.read_text())).network
     for f in ("tau", "bias", "pre", "post", "weight", "positions", "module"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+def test_the_memory_reflex_baseline_remembers_a_touch_through_a_self_connection(tp, tmp_path):
+    """experiments/baselines/obstacle_memory_reflex_recurrent.genome is what
+    ``--memory-reflex`` writes; on the recurrent experiment each side's neuron has the
+    time constant and bias of ``MEMORY``, one self-connection of weight 5, its antenna's
+    drive of 8, and GROW2 links to the other front leg's UP motoneuron and GRAD2's two
+    inner cells; the right side mirrors the left. The plain obstacle experiment (GRAM3)
+    refuses it."""
+    out = tmp_path / "memory.genome"
+    assert tp.main(["--memory-reflex", str(out)]) == 0
+    committed = tp.ROOT / "baselines/obstacle_memory_reflex_recurrent.genome"
+    assert out.read_text() == committed.read_text()
+    spec = build_experiment(tp.load(tp.RECURRENT))
+    genome = parse_genome(committed.read_text(), dict(spec.template.evolved))
+    net = spec.develop(genome).network
+    n = len(net.tau)
+    side = [int(i) for i in np.nonzero(net.module[:n] == 2)[0]]
+    assert len(side) == 2
+    names = list(net.input_names)
+    for i in side:
+        assert net.tau[i] == 1.5 and net.bias[i] == -4.0
+        into = sorted((int(net.pre[c]), float(net.weight[c]))
+                      for c in np.nonzero(net.post == i)[0])
+        ant = [n + names.index(f"antenna.{s}") for s in ("left", "right")]
+        assert into in ([(i, 5.0), (ant[0], 8.0)], [(i, 5.0), (ant[1], 8.0)])
+        assert sorted(w for c in np.nonzero(net.pre == i)[0] if int(net.post[c]) != i
+                      for w in [float(net.weight[c])]) == [-8.0, -8.0, 8.0]
+    got = module_links(spec, committed.read_text())
+    assert got["right"] == sorted(((-x, y), w) for (x, y), w in got["left"])
+    assert ((2.5, 1.5), -8.0) in got["left"]   # UP.R1
+    plain = build_experiment(tp.load(tp.ROOT / "obstacle_avoidance_circles_robust_goal.toml"))
+    with pytest.raises(GrammarError, match="DRAW"):
+        parse_genome(committed.read_text(), dict(plain.template.evolved))
