@@ -96,6 +96,8 @@ def pick_command(robust: dict) -> str:
             + " --champion" * robust["champion"]
             + f" --tie-rounds {robust['tie_rounds']}" * bool(robust["tie_rounds"])
             + f" --tie-tol {robust.get('tie_tol', 0.0):g}" * bool(robust.get("tie_tol"))
+            + f" --score {robust.get('score')}" * (robust.get("score", "mean") != "mean")
+            + f" --by {robust.get('by')}" * (robust.get("by", "fitness") != "fitness")
             + "".join(f" --set {shlex.quote(item)}" for item in robust.get("set", []))
             + f" --envs {shlex.quote(str(robust.get('envs')))}" * bool(robust.get("envs")))
 

@@ -26,12 +26,17 @@ so that reaching it counts more than passing close, when the run itself was not 
 and an optional ``duration_cycles``, as ``sgoce test --envs``) instead of the run's
 training environments: e.g. a goal seeker picked for the sources of a later stage.
 
+``--by reached`` scores each validation evaluation by the share of its arenas reached
+without a collision (the goal and obstacle stages' ``reached`` term, what their bar
+counts) instead of its fitness; counts tie often, so give it ``--tie-rounds``.
+
 Writes ``RUN/robust.genome`` and ``RUN/robust.json`` (every candidate's logged fitness
 and validation fitnesses, the pick); prints one line per candidate.
 
     .venv/bin/python experiments/pick_robust.py runs/obstasym/s1_6k [--top 20]
         [--seeds 2001 2002 2003] [--score mean|min] [--champion] [--tie-rounds R]
         [--tie-tol TOL] [--set evaluator.miss_cost=3.0] [--envs FILE.toml]
+        [--by fitness|reached]
 """
 
 from __future__ import annotations
@@ -118,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="change the logged experiment for the validation (repeatable)")
     p.add_argument("--envs", type=Path, default=None, metavar="FILE.toml",
                    help="validate in these arenas, not the run's training environments")
+    p.add_argument("--by", choices=("fitness", "reached"), default="fitness",
+                   help="score an evaluation by its fitness or its share of arenas reached")
     args = p.parse_args(argv)
     need = ["population.json"] + ["champion.json", "champion.genome"] * args.champion
     if missing := [f for f in need if not (args.run / f).is_file()]:
@@ -151,13 +158,25 @@ def main(argv: list[str] | None = None) -> int:
     ranked = candidates(args.run, args.top, args.champion)
     genomes = [parse_genome(i["genome"]) for i in ranked]
 
+    def value(r) -> float:
+        if args.by == "fitness":
+            return r.fitness
+        if "reached" not in r.terms:
+            raise KeyError(f"--by reached: the run's fitness has no 'reached' term "
+                           f"(terms: {', '.join(sorted(r.terms)) or 'none'})")
+        return float(r.terms["reached"])
+
     def evaluate(idx: list[int], seeds: list[int]) -> list[list[float]]:
         res = evaluate_genomes(exp, [genomes[j] for j in idx for _ in seeds],
                                [s for _ in idx for s in seeds])
         k = len(seeds)
-        return [[r.fitness for r in res[i * k:(i + 1) * k]] for i in range(len(idx))]
+        return [[value(r) for r in res[i * k:(i + 1) * k]] for i in range(len(idx))]
 
-    best, fits = successive_pick(len(ranked), evaluate, blocks, args.score, args.tie_tol)
+    try:
+        best, fits = successive_pick(len(ranked), evaluate, blocks, args.score, args.tie_tol)
+    except KeyError as exc:
+        print(f"pick_robust: {exc.args[0]}", file=sys.stderr)
+        return 2
     agg = np.mean if args.score == "mean" else np.min
     rows = []
     for j, ind in enumerate(ranked):
@@ -170,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
               + ", ".join(f"{f:.4f}" for f in fits[j]) + f" -> {args.score} {score:.4f}")
     (args.run / "robust.genome").write_text(ranked[best]["genome"])
     (args.run / "robust.json").write_text(json.dumps(
-        {"seeds": args.seeds, "score": args.score, "top": args.top, "set": args.set,
+        {"seeds": args.seeds, "score": args.score, "by": args.by, "top": args.top,
+         "set": args.set,
          "envs": str(args.envs) if args.envs else None,
          "champion": args.champion, "tie_rounds": args.tie_rounds, "tie_tol": args.tie_tol,
          "pick": rows[best], "candidates": rows}, indent=1))

@@ -31,6 +31,12 @@ def test_pick_command_repeats_the_options_that_made_the_pick(cr):
     assert cr.pick_command(spaced) == (
         "experiments/pick_robust.py --top 20 --set 'evaluator.environments=[{name=\"a\", "
         "source=[1.0, 0.0]}]' --envs experiments/goal_pick_sources.toml")
+    # the worst seed, and the share of arenas reached, instead of the mean fitness
+    counted = {**plain, "score": "min", "by": "reached", "tie_rounds": 2}
+    assert cr.pick_command(counted) == (
+        "experiments/pick_robust.py --top 20 --tie-rounds 2 --score min --by reached")
+    assert cr.pick_command({**plain, "score": "mean", "by": "fitness"}) == (
+        "experiments/pick_robust.py --top 20")
 
 
 def test_a_seeded_run_names_the_committed_file_it_was_seeded_with():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -180,3 +181,26 @@ def test_envs_validates_in_the_arena_file(pr, sim_run, tmp_path, capsys):
         assert pr.main([*args, "--envs", str(broken)]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("pick_robust: "), err
+
+
+def test_by_reached_scores_the_share_of_arenas_reached(pr, sim_run, tmp_path, capsys):
+    """``--by reached``: no genome reaches the run's source 3 m ahead in 0.4 s, so every
+    validation value is 0.0; with the source where the point between the antenna tips
+    starts (0.25 m torso half length + 0.12 cos 0.45 m ahead), every one is 1.0. A fitness
+    without a ``reached`` term is one line and exit 2."""
+    args = [str(sim_run), "--top", "2", "--seeds", "2001", "2002", "--by", "reached"]
+    assert pr.main(args) == 0
+    got = json.loads((sim_run / "robust.json").read_text())
+    assert got["by"] == "reached"
+    assert [c["validation"] for c in got["candidates"]] == [[0.0, 0.0], [0.0, 0.0]]
+    at = tmp_path / "at.toml"
+    x = 0.25 + 0.12 * math.cos(0.45)
+    at.write_text(f'duration_cycles = 40\n[[environment]]\nname = "here"\n'
+                  f'source = [{x!r}, 0.0]\n')
+    assert pr.main([*args, "--envs", str(at)]) == 0
+    got = json.loads((sim_run / "robust.json").read_text())
+    assert [c["validation"] for c in got["candidates"]] == [[1.0, 1.0], [1.0, 1.0]]
+    capsys.readouterr()
+    assert pr.main([*args, "--set", "evaluator.fitness=locomotion"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no 'reached' term" in err[0], err
