@@ -57,6 +57,10 @@ TEST_SEEDS = range(1001, 1014)
 Evaluate = Callable[[list[int], list[int]], list[list[float]]]
 
 
+class MissingTerm(Exception):
+    """``--by reached`` on a fitness without a ``reached`` term."""
+
+
 def seed_blocks(seeds: Sequence[int], rounds: int) -> list[list[int]]:
     """The first block and ``rounds`` more, each shifted on by the block's length."""
     return [[s + r * len(seeds) for s in seeds] for r in range(rounds + 1)]
@@ -162,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.by == "fitness":
             return r.fitness
         if "reached" not in r.terms:
-            raise KeyError(f"--by reached: the run's fitness has no 'reached' term "
+            raise MissingTerm(f"--by reached: the run's fitness has no 'reached' term "
                            f"(terms: {', '.join(sorted(r.terms)) or 'none'})")
         return float(r.terms["reached"])
 
@@ -174,8 +178,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         best, fits = successive_pick(len(ranked), evaluate, blocks, args.score, args.tie_tol)
-    except KeyError as exc:
-        print(f"pick_robust: {exc.args[0]}", file=sys.stderr)
+    except MissingTerm as exc:
+        print(f"pick_robust: {exc}", file=sys.stderr)
         return 2
     agg = np.mean if args.score == "mean" else np.min
     rows = []
