@@ -75,9 +75,10 @@ def probe(experiment: dict, genome, seeds: list[int]) -> list[dict]:
             t = int(np.flatnonzero(hit)[0])
             fwd = f.heading[t]
             left = np.array([-fwd[1], fwd[0]])
-            rel = f.torso_points()[t] - f.torso[t, :2]
-            inside = env.inside_obstacle(f.torso_points()[t])
-            parts = [torso_part(float(p @ fwd), float(p @ left), hx) for p in rel[inside]]
+            pts = f.torso_points()[t]
+            inside = env.inside_obstacle(pts)
+            parts = [torso_part(float(p @ fwd), float(p @ left), hx)
+                     for p in pts[inside] - f.torso[t, :2]]
             before = np.flatnonzero(touch[:t + 1].any(axis=1))
             dt = cfg.control_dt
             rows.append({"seed": seed, "arena": env.name, "t": t * dt, "parts": parts,
