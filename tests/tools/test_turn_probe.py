@@ -123,19 +123,21 @@ def test_the_memory_reflex_baseline_remembers_a_touch_through_a_self_connection(
     assert out.read_text() == committed.read_text()
     spec = build_experiment(tp.load(tp.RECURRENT))
     genome = parse_genome(committed.read_text(), dict(spec.template.evolved))
-    net = spec.develop(genome).network
+    dev = spec.develop(genome)
+    net = dev.network
     n = len(net.tau)
     side = [int(i) for i in np.nonzero(net.module[:n] == 2)[0]]
     assert len(side) == 2
     names = list(net.input_names)
     for i in side:
+        own = spec.setup.precursors[dev.lineage[i]].name.rsplit(".", 1)[1]  # left / right
         assert net.tau[i] == 1.5 and net.bias[i] == -4.0
         into = sorted((int(net.pre[c]), float(net.weight[c]))
                       for c in np.nonzero(net.post == i)[0])
-        ant = [n + names.index(f"antenna.{s}") for s in ("left", "right")]
-        assert into in ([(i, 5.0), (ant[0], 8.0)], [(i, 5.0), (ant[1], 8.0)])
-        assert sorted(w for c in np.nonzero(net.pre == i)[0] if int(net.post[c]) != i
-                      for w in [float(net.weight[c])]) == [-8.0, -8.0, 8.0]
+        assert into == sorted([(i, 5.0), (n + names.index(f"antenna.{own}"), 8.0)])
+        out_w = sorted(float(net.weight[c]) for c in np.nonzero(net.pre == i)[0]
+                       if int(net.post[c]) != i)
+        assert out_w == [-8.0, -8.0, 8.0]
     got = module_links(spec, committed.read_text())
     assert got["right"] == sorted(((-x, y), w) for (x, y), w in got["left"])
     assert ((2.5, 1.5), -8.0) in got["left"]   # UP.R1
