@@ -141,8 +141,9 @@ def run_pipeline(args: argparse.Namespace, plan: dict, out: Path) -> int:
     """Run (or continue) every stage of ``plan`` into ``out``; the first non-zero exit
     status of a stage stops the pipeline and is returned."""
     from ..config import add_initial_genomes
-    from .cli_evolve import launch, sanitize
+    from .cli_evolve import sanitize
     from .cli_resume import resume_log
+    from .launch import launch
 
     out.mkdir(parents=True, exist_ok=True)
     saved = out / "pipeline.json"

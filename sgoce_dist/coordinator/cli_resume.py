@@ -25,8 +25,8 @@ from pathlib import Path
 from typing import Any
 
 from ..clihelp import parser
-from .cli_evolve import add_runtime_args, launch
 from .genomes import expand, referred, request_key
+from .launch import add_runtime_args, launch
 from .log import LogProblem, read_log, unpack
 
 REPLAYED = ("/request", "/result", "/failure", "/migration", "/event")

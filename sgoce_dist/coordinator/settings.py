@@ -1,7 +1,7 @@
 """The coordinator's runtime settings: one frozen dataclass, one set of defaults.
 
 Every entry point takes its defaults from here: ``sgoce evolve``'s flags
-(:func:`.cli_evolve.add_runtime_args`), :class:`.node.Coordinator`, the scheduler and the
+(:func:`.launch.add_runtime_args`), :class:`.node.Coordinator`, the scheduler and the
 benchmarks, so a run configured nowhere behaves the same whichever way it was started.
 """
 
