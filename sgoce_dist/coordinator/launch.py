@@ -144,7 +144,7 @@ def _terminate(signum: int, frame: Any) -> None:  # noqa: ARG001
 def launch(args: argparse.Namespace, experiment: dict, *, seed: int, budget: int, mode: str,
            window: int, out: Path, run: str, replay: Any = None, snapshot: Any = None,
            header_extra: dict | None = None, log_name: str = "run.mcap") -> int:
-    """Start local workers + coordinator; shared by ``evolve`` and ``resume``."""
+    """Start local workers + coordinator; shared by ``evolve``, ``resume`` and pipelines."""
     # A process started in the background by a non-interactive shell inherits SIGINT
     # ignored, and Python then never raises KeyboardInterrupt: restore it, so Ctrl-C (or
     # kill -INT) always stops the run cleanly with a resumable log.
