@@ -6,10 +6,11 @@ adds Gaussian noise of sd ``--noise`` drawn from the evaluation's seed. For each
 ``reevaluate`` p and seed, one ordered run of ``--budget`` events (N = ``--pop``); prints
 the champion's logged fitness, its true fitness (noise-free) and how many evaluations
 its fitness is the mean of, and the mean true fitness of the final population's 10 best
-by their (noisy) fitness. Means and ranges over the seeds.
+by their (noisy) fitness (with ``--prior-evals k``, by the shrunk means the tournaments
+compare). Means and ranges over the seeds.
 
     .venv/bin/python bench/bench_reevaluate.py [--noise 2] [--budget 4000] [--pop 50]
-        [--p 0 0.1 0.2 0.4] [--min-evals 2 4] [--seeds 0 1 2 3 4]
+        [--p 0 0.1 0.2 0.4] [--min-evals 2 4] [--prior-evals 0 2] [--seeds 0 1 2 3 4]
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from sgoce_dist.core.evolve import EAConfig, EvalResult, EvalTask, Evolver
 from sgoce_dist.core.grammar import GRAM1
 from sgoce_dist.core.operators import GenomeSpec
+from sgoce_dist.core.population import shrunk
 from sgoce_dist.core.tree import Genome
 
 
@@ -37,6 +39,8 @@ def main() -> None:
     ap.add_argument("--p", type=float, nargs="+", default=[0.0, 0.1, 0.2, 0.4])
     ap.add_argument("--min-evals", type=int, nargs="+", default=[2],
                     help="champion_min_evals values tried with each p > 0")
+    ap.add_argument("--prior-evals", type=float, nargs="+", default=[0.0],
+                    help="EAConfig.prior_evals values tried with each p > 0")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     args = ap.parse_args()
     spec = GenomeSpec.single(GRAM1)
@@ -47,19 +51,23 @@ def main() -> None:
 
     print(f"noise sd {args.noise}, budget {args.budget}, N {args.pop}, "
           f"seeds {args.seeds}")
-    print(f"{'p':>5} {'min':>3} {'champion logged':>16} {'champion true':>14} {'its evals':>9} "
-          f"{'top-10 true':>12} {'final best true':>12}")
-    for p, m in [(q, m) for q in args.p for m in (args.min_evals if q else [1])]:
+    print(f"{'p':>5} {'min':>3} {'k':>4} {'champion logged':>16} {'champion true':>14} "
+          f"{'its evals':>9} {'top-10 true':>12} {'final best true':>12}")
+    for p, m, k in [(q, m, k) for q in args.p for m in (args.min_evals if q else [1])
+                    for k in (args.prior_evals if q else [0.0])]:
         rows = []
         for seed in args.seeds:
-            cfg = EAConfig(pop_size=args.pop, reevaluate=p, champion_min_evals=m)
+            cfg = EAConfig(pop_size=args.pop, reevaluate=p, champion_min_evals=m,
+                           prior_evals=k)
             ev = Evolver(cfg, spec, seed, args.budget)
             while not ev.done:
                 t = ev.ask()
                 ev.tell(t.eval_id, noisy(t))
             g, f = ev.champion()
             ring = ev.rings[0]
-            top = sorted(range(ring.size), key=lambda i: -ring.fitness[i])[:10]
+            med = float(np.median(ring.fitness))
+            top = sorted(range(ring.size), key=lambda i: -shrunk(
+                ring.fitness[i], ring.evaluations[i], med, k))[:10]
             ok = [i for i in range(ring.size) if ring.evaluations[i] >= m] or range(ring.size)
             now = max(ok, key=lambda i: ring.fitness[i])
             rows.append((f, true_fitness(g), ev.champion_evaluations(),
@@ -68,7 +76,7 @@ def main() -> None:
         a = np.asarray(rows)
         f = [f"{a[:, c].mean():.2f} ({a[:, c].min():.2f}-{a[:, c].max():.2f})"
              for c in range(5)]
-        print(f"{p:>5} {m:>3} {f[0]:>16} {f[1]:>14} {a[:, 2].mean():>9.1f} {f[3]:>12} "
+        print(f"{p:>5} {m:>3} {k:>4g} {f[0]:>16} {f[1]:>14} {a[:, 2].mean():>9.1f} {f[3]:>12} "
               f"{f[4]:>12}")
 
 

@@ -40,6 +40,10 @@ class EAConfig:
         champion_min_evals: with ``reevaluate > 0``, an individual evaluated at least this
             many times outranks, as champion, every individual evaluated fewer times
             (``champion_evaluations``).
+        prior_evals: tournaments compare each individual's mean of ``n`` evaluations
+            shrunk towards the ring's median as if it had this many more evaluations
+            scoring the median (0 = the raw means); with ``reevaluate`` one lucky draw
+            no longer outranks a mean of many.
     """
 
     pop_size: int = 200
@@ -56,6 +60,7 @@ class EAConfig:
     ordered: bool = True
     reevaluate: float = 0.0
     champion_min_evals: int = 2
+    prior_evals: float = 0.0
 
     def __post_init__(self) -> None:
         def err(name: str, want: str) -> None:
@@ -77,6 +82,10 @@ class EAConfig:
         v = self.reevaluate
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v < 1.0:
             err("reevaluate", "a number in [0, 1)")
+        v = self.prior_evals
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
+                math.isfinite(v) and v >= 0):
+            err("prior_evals", "a finite number >= 0")
         r = self.radius
         if isinstance(r, bool) or not isinstance(r, (int, float)) or not (
                 math.isfinite(r) and r > 0):

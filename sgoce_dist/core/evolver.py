@@ -64,7 +64,8 @@ class Evolver:
             raise ValueError(f"{len(spec.initial)} initial genomes for an initial population "
                              f"of {self.n_initial}")
         self.total = self.n_initial + self.budget
-        self.rings: list[Ring] = islands.make_rings(n_isl, n, config.radius)
+        self.rings: list[Ring] = islands.make_rings(n_isl, n, config.radius,
+                                                    config.prior_evals)
         self.integrated = 0
         self._next_init = 0                 # next initial id to hand out
         self._next_gen = self.n_initial     # next offspring id to generate

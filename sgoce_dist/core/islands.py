@@ -22,12 +22,14 @@ from .seeding import EMIGRATION, IMMIGRATION, MIGRATION, event_rng
 from .tree import Genome, TreeError
 
 
-def make_rings(n_islands: int, size: int, radius: float) -> list[Ring]:
-    """``n_islands`` empty rings of ``size`` individuals sharing one neighbourhood law."""
+def make_rings(n_islands: int, size: int, radius: float, prior_evals: float = 0.0
+               ) -> list[Ring]:
+    """``n_islands`` empty rings of ``size`` individuals sharing one neighbourhood law
+    (``prior_evals``: :class:`Ring`'s)."""
     hood = Neighbourhood(size, radius)
     rings: list[Ring] = []
     for _ in range(n_islands):
-        r = Ring(size, radius)
+        r = Ring(size, radius, prior_evals)
         r.hood = hood
         rings.append(r)
     return rings

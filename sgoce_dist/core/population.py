@@ -20,6 +20,12 @@ twice. Selection keeps the fitter (maximisation), anti-selection the less fit. E
 fitness (including two failed individuals, fitness ``−inf``) is broken by a fair coin
 ``rng.random() < 0.5`` (a draw made only on ties). A failed individual (``−inf``) is
 therefore never chosen as the better of a pair unless both failed.
+
+With ``prior_evals = k > 0`` tournaments compare each individual's mean ``f`` of ``n``
+evaluations shrunk towards the ring's median ``m`` (over its finite fitnesses) as if it
+had ``k`` more evaluations scoring ``m``: ``(n f + k m) / (n + k)``, the posterior mean
+of a normal prior centred on the population. One lucky draw then ranks below a mean of
+many that is almost as good; ``k = 0`` compares the raw means.
 """
 
 from __future__ import annotations
@@ -134,6 +140,14 @@ def better(fa: float, fb: float, rng: np.random.Generator) -> bool:
     return bool(rng.random() < 0.5)
 
 
+def shrunk(f: float, n: int, m: float, k: float) -> float:
+    """A mean ``f`` of ``n`` evaluations with ``k`` pseudo-evaluations scoring ``m``
+    (``−inf`` stays ``−inf``)."""
+    if f == -math.inf:
+        return f
+    return (n * f + k * m) / (n + k)
+
+
 class Ring:
     """A steady-state ring of genomes with fitnesses (mutable; owned by an island).
 
@@ -142,24 +156,40 @@ class Ring:
         fitness: their fitnesses (``−inf`` = failed or not yet evaluated): the mean of
             their evaluations.
         evaluations: how many evaluations each fitness is the mean of (0: empty slot).
+        prior_evals: the weight, in evaluations, of the ring's median in the fitness
+            tournaments compare (0: the raw means; see the module docstring).
     """
 
-    def __init__(self, size: int, radius: float) -> None:
+    def __init__(self, size: int, radius: float, prior_evals: float = 0.0) -> None:
         self.hood = Neighbourhood(size, radius)
         self.size = size
+        self.prior_evals = prior_evals
         self.genomes: list[Genome | None] = [None] * size
         self.fitness: list[float] = [-math.inf] * size
         self.evaluations: list[int] = [0] * size
 
+    def ranked(self, a: int, b: int) -> tuple[float, float]:
+        """The fitnesses a tournament compares for slots ``a`` and ``b``."""
+        fa, fb = self.fitness[a], self.fitness[b]
+        k = self.prior_evals
+        if not k:
+            return fa, fb
+        finite = [f for f in self.fitness if f != -math.inf]
+        if not finite:
+            return fa, fb
+        m = float(np.median(finite))
+        na, nb = self.evaluations[a], self.evaluations[b]
+        return shrunk(fa, na, m, k), shrunk(fb, nb, m, k)
+
     def select(self, centre: int, rng: np.random.Generator) -> int:
         """Two-tournament selection around ``centre``: the fitter of two (index)."""
         a, b = self.hood.draw_pair(centre, rng)
-        return a if better(self.fitness[a], self.fitness[b], rng) else b
+        return a if better(*self.ranked(a, b), rng) else b
 
     def anti_select(self, centre: int, rng: np.random.Generator) -> int:
         """Two-tournament anti-selection around ``centre``: the less fit of two (index)."""
         a, b = self.hood.draw_pair(centre, rng)
-        return b if better(self.fitness[a], self.fitness[b], rng) else a
+        return b if better(*self.ranked(a, b), rng) else a
 
     def replace(self, slot: int, genome: Genome, fitness: float, evaluations: int = 1) -> None:
         """Put ``genome`` with ``fitness`` (the mean of ``evaluations``) at ``slot``."""
@@ -187,4 +217,5 @@ class Ring:
         return float(np.median(np.asarray(self.fitness, dtype=float)))
 
 
-__all__ = ["Neighbourhood", "Ring", "better", "circular_distance", "neighbourhood_weights"]
+__all__ = ["Neighbourhood", "Ring", "better", "circular_distance", "neighbourhood_weights",
+           "shrunk"]

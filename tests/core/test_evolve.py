@@ -95,7 +95,9 @@ def test_config_defaults_are_the_papers() -> None:
                                  {"n_islands": 0}, {"param_sigma": -1}, {"ordered": 1},
                                  {"migration_interval": -1}, {"pop_size": True},
                                  {"reevaluate": 1.0}, {"reevaluate": -0.1},
-                                 {"reevaluate": True}, {"champion_min_evals": 0}])
+                                 {"reevaluate": True}, {"champion_min_evals": 0},
+                                 {"prior_evals": -1}, {"prior_evals": math.inf},
+                                 {"prior_evals": True}])
 def test_config_validation(bad: dict) -> None:
     key = next(iter(bad))
     with pytest.raises(ValueError, match=f"EAConfig.{key}"):

@@ -16,6 +16,7 @@ from sgoce_dist.core.population import (
     better,
     circular_distance,
     neighbourhood_weights,
+    shrunk,
 )
 
 CHI2_999 = {1: 10.83, 2: 13.82, 3: 16.27, 4: 18.47, 5: 20.52, 6: 22.46, 7: 24.32, 8: 26.12,
@@ -187,3 +188,41 @@ def test_draw_pair_bisection_equals_the_linear_scans(size, radius, seed):
     a, b = np.random.default_rng(seed), np.random.default_rng(seed)
     for c in range(40):
         assert h.draw_pair(c, a) == _scan_pair(h, c, b)
+
+
+def test_shrunk_by_hand() -> None:
+    assert shrunk(-1.0, 1, -5.0, 2.0) == pytest.approx(-11 / 3)   # (−1 − 10) / 3
+    assert shrunk(-3.0, 9, -5.0, 1.0) == pytest.approx(-3.2)      # (−27 − 5) / 10
+    assert shrunk(-math.inf, 4, -5.0, 2.0) == -math.inf
+    assert shrunk(2.5, 3, -5.0, 0.0) == 2.5
+
+
+def _two_of_a_ring(prior_evals: float) -> tuple[Ring, int, int]:
+    """A ring of 5 (radius 4 reaches all) with one lucky draw (slot 0: −1.4, 1
+    evaluation), one mean of ten almost as good (slot 1: −2.0) and three at −6.0, the
+    median."""
+    ring = Ring(5, 4, prior_evals)
+    for slot, (f, n) in enumerate([(-1.4, 1), (-2.0, 10), (-6.0, 3), (-6.0, 3), (-6.0, 3)]):
+        ring.replace(slot, None, f, n)  # type: ignore[arg-type]
+    return ring, 0, 1
+
+
+def test_prior_evals_ranks_a_mean_of_many_above_one_lucky_draw() -> None:
+    """k = 2: slot 0 ranks (−1.4 − 12) / 3 = −4.47, slot 1 (−20 − 12) / 12 = −2.67, so slot
+    1 wins every tournament between them; with k = 0 slot 0 does (the raw means)."""
+    shrink, a, b = _two_of_a_ring(2.0)
+    assert shrink.ranked(a, b) == pytest.approx(((-1.4 - 12) / 3, (-20 - 12) / 12))
+    raw, _, _ = _two_of_a_ring(0.0)
+    assert raw.ranked(a, b) == (-1.4, -2.0)
+    rng = np.random.default_rng(3)
+    for ring, winner in ((shrink, b), (raw, a)):
+        picks = Counter()
+        for _ in range(4000):
+            x, y = ring.hood.draw_pair(2, rng)
+            if {x, y} == {a, b}:
+                picks[winner == (x if better(*ring.ranked(x, y), rng) else y)] += 1
+        assert picks[False] == 0 and picks[True] > 100
+    # the median is over the finite fitnesses: with slot 4 failed it is that of
+    # −1.4, −2, −6, −6, i.e. −4 (with −inf counted it would stay −6)
+    shrink.replace(4, None, -math.inf)  # type: ignore[arg-type]
+    assert shrink.ranked(a, b) == pytest.approx(((-1.4 - 8) / 3, (-20 - 8) / 12))
