@@ -47,6 +47,9 @@ class SimConfig:
         max_speed: CoM speed beyond which the simulation is declared diverged, m/s.
         check_every: cycles between checks of MuJoCo's warning counters.
         threads: threads stepping the physics of a batch (1 = in the calling thread).
+        collision_margin: m added to every side of the torso outline for the collision
+            test, so that an evaluation ending on a collision ends that much sooner and a
+            pass must keep that clearance (0 = the torso itself).
     """
 
     body: BodyConfig = field(default_factory=BodyConfig)
@@ -59,6 +62,12 @@ class SimConfig:
     max_speed: float = 20.0
     check_every: int = 10
     threads: int = 1
+    collision_margin: float = 0.0
+
+    def __post_init__(self) -> None:
+        m = self.collision_margin
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not 0 <= m < 1:
+            raise ValueError(f"collision_margin must be a number in [0, 1) m, got {m!r}")
 
     @property
     def control_dt(self) -> float:
@@ -249,7 +258,8 @@ def _result(loop: LoopRecord, b: int, lay: SensorLayout, env: Environment, cfg: 
     n, T = int(loop.cycles[b]), len(commands)
     own = commands[:n] if commands.ndim == 2 else commands[:n, b]  # (n, 2) of network b
     f0 = Frame(loop.sd0[b:b + 1], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
-    f = Frame(loop.sd[b, :n], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    f = Frame(loop.sd[b, :n], lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height,
+              cfg.collision_margin)
     col = collided(f, env) if fit.stops_at_collision and env.obstacles else np.zeros(n, bool)
     rec = Recording(cfg.control_dt, f0.com[0].copy(), f0.goal_point()[0], f0.heading[0],
                     f0.theta[0].copy(), f0.h[0].copy(), f.com.copy(), f.theta.copy(),

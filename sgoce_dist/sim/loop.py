@@ -152,7 +152,8 @@ def run_loop(models: Sequence[mujoco.MjModel], lay: SensorLayout,
 
     for i in np.flatnonzero(started):
         begin_row(int(i), t0)
-    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height)
+    fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height,
+               cfg.collision_margin)
     ch, inp = np.zeros((B, len(CHANNELS))), np.zeros((B, net.max_inputs))
     mot, ctrl = np.zeros((B, net.max_motors)), np.zeros((B, nu))
     inp_flat, ctrl_flat, mot_flat = inp.reshape(-1), ctrl.reshape(-1), mot.reshape(-1)

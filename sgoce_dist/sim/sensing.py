@@ -39,7 +39,9 @@ class Frame:
     """Named views of one control step's sensordata stack ``sd`` (B, nsensordata)."""
 
     def __init__(self, sd: np.ndarray, lay: SensorLayout, body: BodyConfig,
-                 contact_threshold: float, leg_up_height: float) -> None:
+                 contact_threshold: float, leg_up_height: float, margin: float = 0.0) -> None:
+        """``margin`` (m) is added to every side of the torso outline that
+        :meth:`torso_points` samples (the collision test): 0 is the torso itself."""
         # Views into ``sd``: the frame always reflects the stack's current contents.
         self.theta = sd[:, lay.theta]
         self.h = sd[:, lay.h]
@@ -52,7 +54,7 @@ class Frame:
         self.torso = sd[:, lay.torsopos]
         self.xaxis = sd[:, lay.torsoxaxis]
         self.body = body
-        hx, hy = body.torso_size[0] / 2, body.torso_size[1] / 2
+        hx, hy = body.torso_size[0] / 2 + margin, body.torso_size[1] / 2 + margin
         self._outline = (_TORSO_OUTLINE[None, :, 0:1] * hx, _TORSO_OUTLINE[None, :, 1:2] * hy)
         self.threshold = contact_threshold
         self.leg_up_height = leg_up_height

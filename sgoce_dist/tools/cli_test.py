@@ -14,7 +14,9 @@ run's (or the genome's) experiment (setup, frozen modules, fitness, physics), on
 noise seed ``--seed``: a run that scored each evaluation on several noise draws
 (``repeats``) is tested one draw at a time, so that reached and collided are one
 simulation's, not a mean of several; a run that drew its arenas per evaluation
-(``arena_mirror``, ``arena_jitter``) is tested in the arenas as written. Per arena it
+(``arena_mirror``, ``arena_jitter``) is tested in the arenas as written; one trained with
+its torso inflated for the collision test (``collision_margin``) is tested on the torso
+itself, unless ``--set evaluator.collision_margin=M`` asks for a margin. Per arena it
 prints whether the goal was reached (centre between the antenna tips within the goal
 radius), whether the torso hit an obstacle, the time it took, the closest approach, the
 distance walked, the stable fraction, the falls and the fitness; it writes ``test.json``
@@ -184,6 +186,11 @@ def main(argv: list[str] | None = None) -> int:
         print("sgoce test: the run scored each evaluation on several noise draws "
               "(repeats); each test below is one draw", file=sys.stderr)
     ev.pop("repeat_score", None)
+    asked = any(a.split("=", 1)[0].strip() == "evaluator.collision_margin"
+                for a in args.set or [])
+    if not asked and ev.pop("collision_margin", 0.0):
+        print("sgoce test: the experiment inflated the torso for its collision test "
+              "(collision_margin); the tests below use the torso itself", file=sys.stderr)
     if any([ev.pop("arena_mirror", False), ev.pop("arena_jitter", 0.0)]):
         print("sgoce test: the run drew its arenas per evaluation (mirrored, obstacles "
               "moved); the tests below use each arena as written", file=sys.stderr)

@@ -187,3 +187,28 @@ def test_a_run_that_drew_its_arenas_is_tested_in_the_arenas_as_written(workdir):
     the harness tests the arenas the file names, so the wall stays where it is written."""
     assert "as written" in _as_the_plain_run(
         workdir, "arena_mirror = true\narena_jitter = 0.3", "drawn")
+
+
+def test_a_run_trained_with_a_collision_margin_is_tested_on_the_torso_itself(workdir):
+    """A post 3 cm beside the torso's flank: under ``collision_margin = 0.05`` the run
+    would end on a collision at once; the harness drops the margin (the rows are the
+    plain run's) unless ``--set`` asks for it, and then the post is hit."""
+    tmp = workdir
+    (tmp / "post.toml").write_text('[[environment]]\nname = "post-beside"\n'
+                                   'source = [3.0, 0.0]\ncircles = [[0.0, 0.13, 0.02]]\n')
+    (tmp / "margin.toml").write_text(EXP.replace("noise = 0.1",
+                                                 "noise = 0.1\ncollision_margin = 0.05"))
+    args = ("--envs", str(tmp / "post.toml"), "--seed", "7")
+    genome = (str(tmp / "run" / "champion.genome"), "--experiment", str(tmp / "margin.toml"))
+
+    def rows(*extra: str) -> tuple[list[dict], str]:
+        out = tmp / f"m{len(extra)}"
+        r = sgoce("test", *extra, *args, "--out", str(out))
+        assert r.returncode == 0, r.stderr
+        return json.loads((out / "test.json").read_text())["arenas"], r.stderr
+
+    plain, _ = rows(str(tmp / "run"))
+    dropped, said = rows(*genome)
+    asked, _ = rows(*genome, "--set", "evaluator.collision_margin=0.05")
+    assert "torso itself" in said and dropped == plain and not plain[0]["collided"]
+    assert asked[0]["collided"] and asked[0]["t_end"] < plain[0]["t_end"]

@@ -79,6 +79,23 @@ def test_antenna_contact():
     assert collided(fr, Environment(obstacles=(box(0.25, 0.0, 0.1, 0.1),)))[0]
 
 
+def test_collision_margin_inflates_the_torso_outline():
+    """A post 3 cm beside the torso's left flank (the flank at y = 0.08 m, the post's
+    edge at 0.11): no collision at a margin of 2 cm, a collision at 4 cm; the antenna
+    channels do not change."""
+    env = Environment(obstacles=(Circle(0.0, 0.13, 0.02),))
+    cfg = SimConfig()
+    model, lay = compiled(env, cfg.body)
+    sd = _start(model, env, cfg.body).sensordata[None].copy()
+    hits = []
+    for m in (0.0, 0.02, 0.04):
+        fr = Frame(sd, lay, cfg.body, cfg.contact_threshold, cfg.leg_up_height, m)
+        ant, col = obstacle_contacts(fr, env)
+        assert not ant.any()
+        hits.append(bool(col[0]) and bool(collided(fr, env)[0]))
+    assert hits == [False, False, True]
+
+
 def test_obstacle_contacts_are_the_antenna_channels_and_the_collisions():
     """One test of all points gives what channels' antenna columns and collided give
     apart, on random poses among circles, a triangle, a concave notch and walls."""

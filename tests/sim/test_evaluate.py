@@ -209,6 +209,25 @@ def test_goal_and_obstacle_fitness():
     assert r.reason == "collision" and r.terms["collided"] == 1.0
 
 
+def test_collision_margin_ends_a_collision_sooner():
+    """The tripod walks straight into a post: with the torso outline inflated by 5 cm the
+    run ends on a collision earlier (the front edge meets the inflated post about 5 cm
+    of walking sooner) and scores it as one; 0 is the default."""
+    wall = Environment(sources=(OdourSource(2.0, 0.0),), obstacles=(Circle(0.9, 0.0, 0.2),))
+    plain = evaluate(tripod_cpg(), wall, NONE, 1000, 0, fitness="obstacle")
+    wide = evaluate(tripod_cpg(), wall, NONE, 1000, 0, SimConfig(collision_margin=0.05),
+                    fitness="obstacle")
+    assert plain.reason == wide.reason == "collision" and wide.terms["collided"] == 1.0
+    assert wide.trace.cycles < plain.trace.cycles
+    assert SimConfig().collision_margin == 0.0
+
+
+@pytest.mark.parametrize("bad", [-0.01, 1.0, float("nan"), float("inf"), True, "0.1"])
+def test_collision_margin_must_be_a_small_distance(bad):
+    with pytest.raises(ValueError, match="collision_margin"):
+        SimConfig(collision_margin=bad)
+
+
 def test_goal_stability_gate_divides_the_cost():
     """stable_min = m: cost / max(0.01, min(1, s_bar / m) ** p); off, the paper's -cost.
     The reference tripod is stable ~99 % of the time: under m = 0.5 the gate is 1, above
