@@ -178,6 +178,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         arenas = [dict(e, name=e.get("name", f"env{i}")) for i, e in enumerate(envs)]
         duration = None
+    from ..config import parse_sets
     from ..sim.runner import plan_from_evaluator
 
     ev = dict(exp["evaluator"])
@@ -186,8 +187,7 @@ def main(argv: list[str] | None = None) -> int:
         print("sgoce test: the run scored each evaluation on several noise draws "
               "(repeats); each test below is one draw", file=sys.stderr)
     ev.pop("repeat_score", None)
-    asked = any(a.split("=", 1)[0].strip() == "evaluator.collision_margin"
-                for a in args.set or [])
+    asked = "collision_margin" in parse_sets(args.set or []).get("evaluator", {})
     if not asked and ev.pop("collision_margin", 0.0):
         print("sgoce test: the experiment inflated the torso for its collision test "
               "(collision_margin); the tests below use the torso itself", file=sys.stderr)
