@@ -37,13 +37,18 @@ class EAConfig:
         reevaluate: the probability that an offspring event re-evaluates an individual
             (tournament-selected around the event's position) on the event's noise seed
             instead of breeding; its fitness becomes the mean of its evaluations.
-        champion_min_evals: with ``reevaluate > 0``, an individual evaluated at least this
-            many times outranks, as champion, every individual evaluated fewer times
-            (``champion_evaluations``).
+        champion_min_evals: with ``reevaluate > 0`` or ``confirm_top > 0``, an individual
+            evaluated at least this many times outranks, as champion, every individual
+            evaluated fewer times (``champion_evaluations``).
         prior_evals: tournaments compare each individual's mean of ``n`` evaluations
             shrunk towards the ring's median as if it had this many more evaluations
             scoring the median (0 = the raw means); with ``reevaluate`` one lucky draw
             no longer outranks a mean of many.
+        confirm_top: the share of each ring, ranked by mean fitness, that may not stay
+            on fewer than ``champion_min_evals`` evaluations: while the ring's best
+            ``ceil(confirm_top · N)`` hold such an individual with no re-evaluation in
+            flight, an offspring event re-evaluates the best of them instead of
+            breeding (0 = never). A lucky first draw is confirmed or falls back at once.
     """
 
     pop_size: int = 200
@@ -61,6 +66,7 @@ class EAConfig:
     reevaluate: float = 0.0
     champion_min_evals: int = 2
     prior_evals: float = 0.0
+    confirm_top: float = 0.0
 
     def __post_init__(self) -> None:
         def err(name: str, want: str) -> None:
@@ -82,6 +88,9 @@ class EAConfig:
         v = self.reevaluate
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v < 1.0:
             err("reevaluate", "a number in [0, 1)")
+        v = self.confirm_top
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 <= v <= 1.0:
+            err("confirm_top", "a number in [0, 1]")
         v = self.prior_evals
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not (
                 math.isfinite(v) and v >= 0):
@@ -102,9 +111,10 @@ class EAConfig:
     @property
     def champion_evaluations(self) -> int:
         """Evaluations an individual needs to outrank, as champion, every individual
-        with fewer: ``champion_min_evals`` with re-evaluation (a few lucky draws do not
-        make a champion once an individual evaluated that often exists), else 1."""
-        return self.champion_min_evals if self.reevaluate > 0 else 1
+        with fewer: ``champion_min_evals`` with re-evaluation or confirmation (a few
+        lucky draws do not make a champion once an individual evaluated that often
+        exists), else 1."""
+        return self.champion_min_evals if self.reevaluate > 0 or self.confirm_top > 0 else 1
 
     @classmethod
     def from_dict(cls, d: Mapping[str, object]) -> EAConfig:

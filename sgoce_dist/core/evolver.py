@@ -34,6 +34,9 @@ class _Pending:
 
 REEVAL = "reeval"
 """The variation code of an event that re-evaluates an individual instead of breeding."""
+CONFIRM = "confirm"
+"""The variation code of a re-evaluation that confirms a ring's top individual
+(``EAConfig.confirm_top``)."""
 
 # ----------------------------------------------------------------------------- evolver
 class Evolver:
@@ -110,6 +113,12 @@ class Evolver:
         cfg = self.config
         isl = (k - self.n_initial) % cfg.n_islands
         ring = self.rings[isl]
+        if cfg.confirm_top:
+            slot = self._unconfirmed(isl)
+            if slot is not None:  # no random draw: the ring's state decides
+                genome = ring.genomes[slot]
+                self._pending[k] = _Pending(isl, slot, genome, CONFIRM, (slot, -1))  # type: ignore[arg-type]
+                return EvalTask(k, isl, genome, eval_seed(self.seed, isl, k))  # type: ignore[arg-type]
         rng = event_rng(self.seed, isl, k, GENERATION)
         if cfg.reevaluate and rng.random() < cfg.reevaluate:  # no draw when off
             pos = int(rng.integers(cfg.pop_size))
@@ -124,6 +133,24 @@ class Evolver:
                                           cfg)
         self._pending[k] = _Pending(isl, pos, genome, var.code(), (a, b))
         return EvalTask(k, isl, genome, eval_seed(self.seed, isl, k))
+
+    def _unconfirmed(self, isl: int) -> int | None:
+        """The best of island ``isl``'s top ``ceil(confirm_top · N)`` (by mean, finite,
+        lower slot on ties) evaluated fewer than ``champion_min_evals`` times and with no
+        re-evaluation of its genome in flight, or None."""
+        ring = self.rings[isl]
+        top = math.ceil(self.config.confirm_top * ring.size)
+        f = ring.fitness
+        order = sorted((i for i in range(ring.size) if f[i] > -math.inf),
+                       key=lambda i: (-f[i], i))[:top]
+        need = self.config.champion_min_evals
+        busy = {p.parents[0] for p in self._pending.values()
+                if p.island == isl and p.variation in (REEVAL, CONFIRM)
+                and _same(p.genome, ring.genomes[p.parents[0]])}
+        for i in order:
+            if ring.evaluations[i] < need and i not in busy:
+                return i
+        return None
 
     def _generate_ready(self) -> None:
         """Ordered mode: generate every offspring whose window condition now holds."""
@@ -205,7 +232,7 @@ class Evolver:
             events.append({"type": "init", "eval_id": k, "island": isl, "slot": slot,
                            "fitness": f, "failed": f == -math.inf})
             return
-        if p.variation == REEVAL:
+        if p.variation in (REEVAL, CONFIRM):
             self._reevaluated(k, p, f, events)
         elif f == -math.inf:
             events.append({"type": "discard", "eval_id": k, "island": isl,
@@ -234,7 +261,9 @@ class Evolver:
         held = ring.genomes[slot]
         e = {"type": "reeval", "eval_id": k, "island": p.island, "position": p.position,
              "slot": slot, "sample": f}
-        if held is not p.genome and held != p.genome:
+        if p.variation == CONFIRM:
+            e["confirm"] = True
+        if not _same(p.genome, held):
             e.update(stale=True)
         else:
             ring.add_evaluation(slot, f)
@@ -343,6 +372,11 @@ class Evolver:
         return ev
 
 
+def _same(a: Genome | None, b: Genome | None) -> bool:
+    """The same genome (identity, or equal content after a restore)."""
+    return a is b or a == b
+
+
 def champion_key(fitness: float, evaluations: int, needed: int) -> tuple[bool, float]:
     """What champions are ranked by: an individual evaluated at least ``needed`` times
     (:attr:`EAConfig.champion_evaluations`) with a finite mean outranks every other; then
@@ -350,4 +384,4 @@ def champion_key(fitness: float, evaluations: int, needed: int) -> tuple[bool, f
     return (evaluations >= needed and fitness > -math.inf, fitness)
 
 
-__all__ = ["REEVAL", "SNAPSHOT_FORMAT", "Evolver", "champion_key", "continues_to"]
+__all__ = ["CONFIRM", "REEVAL", "SNAPSHOT_FORMAT", "Evolver", "champion_key", "continues_to"]

@@ -32,12 +32,15 @@ def drive(ev: Evolver, rng: np.random.Generator, held: list[EvalTask], steps: in
     return seen
 
 
-@pytest.mark.parametrize("reevaluate, prior_evals", [(0.0, 0.0), (0.3, 0.0), (0.3, 2.0)])
+@pytest.mark.parametrize("reevaluate, prior_evals, confirm_top",
+                         [(0.0, 0.0, 0.0), (0.3, 0.0, 0.0), (0.3, 2.0, 0.0), (0.0, 0.0, 0.25)])
 @pytest.mark.parametrize("ordered", [True, False])
 @pytest.mark.parametrize("cut", [0, 3, 11, 40])
-def test_a_restored_checkpoint_continues_exactly(ordered, cut, reevaluate, prior_evals):
+def test_a_restored_checkpoint_continues_exactly(ordered, cut, reevaluate, prior_evals,
+                                                 confirm_top):
     cfg = EAConfig(pop_size=12, window=6, n_islands=2, migration_interval=9,
-                   ordered=ordered, reevaluate=reevaluate, prior_evals=prior_evals)
+                   ordered=ordered, reevaluate=reevaluate, prior_evals=prior_evals,
+                   confirm_top=confirm_top)
     a = Evolver(cfg, SPEC3, 7, 240)
     held: list[EvalTask] = []
     drive(a, np.random.default_rng(1), held, cut)
