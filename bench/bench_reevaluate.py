@@ -7,10 +7,13 @@ adds Gaussian noise of sd ``--noise`` drawn from the evaluation's seed. For each
 the champion's logged fitness, its true fitness (noise-free) and how many evaluations
 its fitness is the mean of, and the mean true fitness of the final population's 10 best
 by their (noisy) fitness (with ``--prior-evals k``, by the shrunk means the tournaments
-compare). Means and ranges over the seeds.
+compare). ``--confirm-top q`` values are tried with every p (``EAConfig.confirm_top``:
+a ring's top q re-evaluated until they hold ``min-evals`` draws). Means and ranges over
+the seeds.
 
     .venv/bin/python bench/bench_reevaluate.py [--noise 2] [--budget 4000] [--pop 50]
-        [--p 0 0.1 0.2 0.4] [--min-evals 2 4] [--prior-evals 0 2] [--seeds 0 1 2 3 4]
+        [--p 0 0.1 0.2 0.4] [--min-evals 2 4] [--prior-evals 0 2] [--confirm-top 0 0.1]
+        [--seeds 0 1 2 3 4]
 """
 
 from __future__ import annotations
@@ -41,6 +44,8 @@ def main() -> None:
                     help="champion_min_evals values tried with each p > 0")
     ap.add_argument("--prior-evals", type=float, nargs="+", default=[0.0],
                     help="EAConfig.prior_evals values tried with each p > 0")
+    ap.add_argument("--confirm-top", type=float, nargs="+", default=[0.0],
+                    help="EAConfig.confirm_top values tried with each p")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     args = ap.parse_args()
     spec = GenomeSpec.single(GRAM1)
@@ -51,18 +56,23 @@ def main() -> None:
 
     print(f"noise sd {args.noise}, budget {args.budget}, N {args.pop}, "
           f"seeds {args.seeds}")
-    print(f"{'p':>5} {'min':>3} {'k':>4} {'champion logged':>16} {'champion true':>14} "
-          f"{'its evals':>9} {'top-10 true':>12} {'final best true':>12}")
-    for p, m, k in [(q, m, k) for q in args.p for m in (args.min_evals if q else [1])
-                    for k in (args.prior_evals if q else [0.0])]:
+    print(f"{'p':>5} {'q':>4} {'min':>3} {'k':>4} {'champion logged':>16} "
+          f"{'champion true':>14} {'its evals':>9} {'top-10 true':>12} {'final best true':>12}"
+          f" {'offspring':>9}")
+    grid = [(p, c, m, k) for p in args.p for c in args.confirm_top
+            for m in (args.min_evals if p or c else [1])
+            for k in (args.prior_evals if p else [0.0])]
+    for p, c, m, k in grid:
         rows = []
         for seed in args.seeds:
             cfg = EAConfig(pop_size=args.pop, reevaluate=p, champion_min_evals=m,
-                           prior_evals=k)
+                           prior_evals=k, confirm_top=c)
             ev = Evolver(cfg, spec, seed, args.budget)
+            bred = 0
             while not ev.done:
                 t = ev.ask()
-                ev.tell(t.eval_id, noisy(t))
+                bred += sum(e["type"] in ("replace", "discard")
+                            for e in ev.tell(t.eval_id, noisy(t)))
             g, f = ev.champion()
             ring = ev.rings[0]
             med = float(np.median(ring.fitness))
@@ -72,12 +82,12 @@ def main() -> None:
             now = max(ok, key=lambda i: ring.fitness[i])
             rows.append((f, true_fitness(g), ev.champion_evaluations(),
                          np.mean([true_fitness(ring.genomes[i]) for i in top]),
-                         true_fitness(ring.genomes[now])))
+                         true_fitness(ring.genomes[now]), bred))
         a = np.asarray(rows)
         f = [f"{a[:, c].mean():.2f} ({a[:, c].min():.2f}-{a[:, c].max():.2f})"
              for c in range(5)]
-        print(f"{p:>5} {m:>3} {k:>4g} {f[0]:>16} {f[1]:>14} {a[:, 2].mean():>9.1f} {f[3]:>12} "
-              f"{f[4]:>12}")
+        print(f"{p:>5} {c:>4g} {m:>3} {k:>4g} {f[0]:>16} {f[1]:>14} {a[:, 2].mean():>9.1f} "
+              f"{f[3]:>12} {f[4]:>12} {a[:, 5].mean():>9.0f}")
 
 
 if __name__ == "__main__":
