@@ -119,14 +119,15 @@ def test_the_champion_is_a_mean_of_several_draws_once_one_exists(need: int) -> N
     assert champion_key(2.0, 1, 1) == (True, 2.0) and champion_key(-math.inf, 3, 2)[0] is False
 
 
-def test_run_state_folds_the_same_champion_as_the_evolver() -> None:
+@pytest.mark.parametrize("extra", [{"reevaluate": 0.3}, {"confirm_top": 0.2}])
+def test_run_state_folds_the_same_champion_as_the_evolver(extra: dict) -> None:
     """The log's reader (RunState: monitor, inspect, replay --eval champion) rebuilds the
-    Evolver's champion from the records a run writes."""
+    Evolver's champion from the records a run writes, with re-evaluation or confirmation."""
     from sgoce_dist.coordinator.runstate import RunState
 
-    cfg = EAConfig(pop_size=12, reevaluate=0.3)
+    cfg = EAConfig(pop_size=12, **extra)
     records: list[tuple[str, dict]] = [
-        ("/run", {"experiment": {"evolution": {"pop_size": 12, "reevaluate": 0.3}}})]
+        ("/run", {"experiment": {"evolution": {"pop_size": 12, **extra}}})]
     res = evolve(SPEC3, noisy, 300, 6, cfg, record=lambda t, m: records.append((t, m)))
     st = RunState()
     for i, (topic, m) in enumerate(records):
