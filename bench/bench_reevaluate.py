@@ -11,7 +11,14 @@ compare). ``--confirm-top q`` values are tried with every p (``EAConfig.confirm_
 a ring's top q re-evaluated until they hold ``min-evals`` draws). Means and ranges over
 the seeds.
 
-    .venv/bin/python bench/bench_reevaluate.py [--noise 2] [--budget 4000] [--pop 50]
+``--kind ceiling`` models the obstacle stage instead, where every pass scores about the
+same whatever the genome: an evaluation scores min(b + noise, ``--ceiling``), b the bias
+sum, and the true fitness printed is the share of evaluations that reach the ceiling,
+Φ((b − ceiling) / sd). One lucky draw of a genome that passes one time in ten scores
+like the best.
+
+    .venv/bin/python bench/bench_reevaluate.py [--kind gauss|ceiling] [--ceiling 28]
+        [--noise 2] [--budget 4000] [--pop 50]
         [--p 0 0.1 0.2 0.4] [--min-evals 2 4] [--prior-evals 0 2] [--confirm-top 0 0.1]
         [--seeds 0 1 2 3 4]
 """
@@ -19,6 +26,7 @@ the seeds.
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -29,13 +37,15 @@ from sgoce_dist.core.population import shrunk
 from sgoce_dist.core.tree import Genome
 
 
-def true_fitness(genome: Genome) -> float:
+def bias_sum(genome: Genome) -> float:
     t = genome.subprograms[0]
     return float(sum(p[0] for op, p in zip(t.ops, t.params, strict=True) if op == "SETBIAS"))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--kind", choices=("gauss", "ceiling"), default="gauss")
+    ap.add_argument("--ceiling", type=float, default=28.0)
     ap.add_argument("--noise", type=float, default=2.0)
     ap.add_argument("--budget", type=int, default=4000)
     ap.add_argument("--pop", type=int, default=50)
@@ -50,11 +60,17 @@ def main() -> None:
     args = ap.parse_args()
     spec = GenomeSpec.single(GRAM1)
 
-    def noisy(task: EvalTask) -> EvalResult:
-        n = float(np.random.default_rng(task.seed).normal(0.0, args.noise))
-        return EvalResult(true_fitness(task.genome) + n)
+    def true_fitness(genome: Genome) -> float:
+        if args.kind == "gauss":
+            return bias_sum(genome)
+        z = (bias_sum(genome) - args.ceiling) / args.noise
+        return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
-    print(f"noise sd {args.noise}, budget {args.budget}, N {args.pop}, "
+    def noisy(task: EvalTask) -> EvalResult:
+        f = bias_sum(task.genome) + float(np.random.default_rng(task.seed).normal(0.0, args.noise))
+        return EvalResult(f if args.kind == "gauss" else min(f, args.ceiling))
+
+    print(f"{args.kind} noise {args.noise}, budget {args.budget}, N {args.pop}, "
           f"seeds {args.seeds}")
     print(f"{'p':>5} {'q':>4} {'min':>3} {'k':>4} {'champion logged':>16} "
           f"{'champion true':>14} {'its evals':>9} {'top-10 true':>12} {'final best true':>12}"
