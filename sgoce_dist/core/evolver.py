@@ -135,22 +135,13 @@ class Evolver:
         return EvalTask(k, isl, genome, eval_seed(self.seed, isl, k))
 
     def _unconfirmed(self, isl: int) -> int | None:
-        """The best of island ``isl``'s top ``ceil(confirm_top · N)`` (by mean, finite,
-        lower slot on ties) evaluated fewer than ``champion_min_evals`` times and with no
-        re-evaluation of its genome in flight, or None."""
+        """The slot a confirmation re-evaluates on island ``isl`` (:meth:`Ring.unconfirmed`),
+        passing over genomes whose re-evaluation is in flight; or None."""
         ring = self.rings[isl]
-        top = math.ceil(self.config.confirm_top * ring.size)
-        f = ring.fitness
-        order = sorted((i for i in range(ring.size) if f[i] > -math.inf),
-                       key=lambda i: (-f[i], i))[:top]
-        need = self.config.champion_min_evals
         busy = {p.parents[0] for p in self._pending.values()
                 if p.island == isl and p.variation in (REEVAL, CONFIRM)
                 and _same(p.genome, ring.genomes[p.parents[0]])}
-        for i in order:
-            if ring.evaluations[i] < need and i not in busy:
-                return i
-        return None
+        return ring.unconfirmed(self.config.confirm_top, self.config.champion_min_evals, busy)
 
     def _generate_ready(self) -> None:
         """Ordered mode: generate every offspring whose window condition now holds."""

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -206,6 +207,14 @@ class Ring:
         else:
             self.fitness[slot] = (old * n + fitness) / (n + 1)
         self.evaluations[slot] = n + 1
+
+    def unconfirmed(self, share: float, need: int, busy: Collection[int] = ()) -> int | None:
+        """The best of the ring's top ``ceil(share · N)`` by mean (finite fitnesses,
+        lower index on ties) evaluated fewer than ``need`` times and not in ``busy``."""
+        f = self.fitness
+        top = sorted((i for i in range(self.size) if f[i] > -math.inf),
+                     key=lambda i: (-f[i], i))[:math.ceil(share * self.size)]
+        return next((i for i in top if self.evaluations[i] < need and i not in busy), None)
 
     def best(self) -> int:
         """Index of the fittest individual (lowest index on ties)."""

@@ -226,3 +226,18 @@ def test_prior_evals_ranks_a_mean_of_many_above_one_lucky_draw() -> None:
     # −1.4, −2, −6, −6, i.e. −4 (with −inf counted it would stay −6)
     shrink.replace(4, None, -math.inf)  # type: ignore[arg-type]
     assert shrink.ranked(a, b) == pytest.approx(((-1.4 - 8) / 3, (-20 - 8) / 12))
+
+
+def test_unconfirmed_is_the_best_of_the_top_share_short_of_evaluations() -> None:
+    ring = Ring(10, 4)
+    fit = [1.0, 5.0, -math.inf, 5.0, 3.0, 0.0, 4.0, 2.0, 2.5, 1.5]
+    for i, f in enumerate(fit):
+        ring.replace(i, None, f, evaluations=4 if i == 1 else 1)  # type: ignore[arg-type]
+    # top 3 by mean, lower index on ties: 1 (5.0, confirmed), 3 (5.0), 6 (4.0)
+    assert ring.unconfirmed(0.3, 4) == 3
+    assert ring.unconfirmed(0.3, 4, busy={3}) == 6
+    assert ring.unconfirmed(0.3, 4, busy={3, 6}) is None       # 4 (3.0) is not in the top 3
+    assert ring.unconfirmed(0.21, 4, busy={3}) == 6            # ceil(2.1) = 3
+    assert ring.unconfirmed(0.1, 4) is None                    # top 1: slot 1, confirmed
+    assert ring.unconfirmed(0.1, 5) == 1                       # ... unless 5 are needed
+    assert ring.unconfirmed(1.0, 2, busy={0, 3, 4, 5, 6, 7, 8, 9}) is None  # 2 (−inf) never
