@@ -48,7 +48,8 @@ class EAConfig:
             on fewer than ``champion_min_evals`` evaluations: while the ring's best
             ``ceil(confirm_top · N)`` hold such an individual with no re-evaluation in
             flight, an offspring event re-evaluates the best of them instead of
-            breeding (0 = never). A lucky first draw is confirmed or falls back at once.
+            breeding (0 = never). A lucky first draw is confirmed or leaves the top
+            within about ``window`` events.
     """
 
     pop_size: int = 200

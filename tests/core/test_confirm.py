@@ -61,6 +61,7 @@ def test_no_genome_is_confirmed_twice_at_once() -> None:
     cfg = EAConfig(pop_size=16, window=8, confirm_top=0.25, champion_min_evals=3)
     e = Evolver(cfg, SPEC3, 2, 200)
     flight: dict[int, tuple[int, int]] = {}
+    together = 0                        # confirmations asked beside another in flight
     while not e.done:
         batch = []
         while (t := e.ask()) is not None:
@@ -71,11 +72,12 @@ def test_no_genome_is_confirmed_twice_at_once() -> None:
                 key = (p.island, p.parents[0])
                 assert all(v != key or e.rings[key[0]].genomes[key[1]] != t.genome
                            for v in flight.values())
+                together += bool(flight)
                 flight[t.eval_id] = key
         for t in batch:
             flight.pop(t.eval_id, None)
             e.tell(t.eval_id, noisy(t))
-    assert e.done
+    assert e.done and together > 10     # the check above was put to the test
 
 
 def test_ordered_mode_with_confirmation_is_invariant_to_arrival_order() -> None:
